@@ -1,0 +1,145 @@
+"""Validation at the public boundary.
+
+Every public entry point checks its arguments here, so that messages read the
+same everywhere: "The 'x' parameter of Y must be …. Got … instead."
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ctxmem._typing import FloatArray
+from ctxmem.exceptions import ShapeError, ValidationError
+
+__all__ = [
+    "as_float_array",
+    "check_bool",
+    "check_in",
+    "check_int",
+    "check_number",
+    "check_probability",
+    "describe",
+    "must",
+]
+
+
+def describe(value: Any) -> str:
+    """A short printable description of ``value`` for error messages."""
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape} and dtype {value.dtype}"
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def must(name: str, owner: str, constraint: str, value: Any) -> str:
+    """The standard message: "The 'name' parameter of owner must be constraint. Got value."""
+    return f"The {name!r} parameter of {owner} must be {constraint}. Got {describe(value)} instead."
+
+
+def check_number(
+    value: Any,
+    name: str,
+    owner: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_inclusive: bool = True,
+    high_inclusive: bool = True,
+) -> float:
+    """Return ``value`` as a finite float inside the given bounds, or raise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValidationError(must(name, owner, "a real number", value))
+    f = float(value)
+    if not math.isfinite(f):
+        raise ValidationError(must(name, owner, "a finite number", value))
+    lo_ok = low is None or (f >= low if low_inclusive else f > low)
+    hi_ok = high is None or (f <= high if high_inclusive else f < high)
+    if not (lo_ok and hi_ok):
+        lb = "-inf" if low is None else f"{'[' if low_inclusive else '('}{low:g}"
+        hb = "inf" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
+        if low is None:
+            lb = "(-inf"
+        if high is None:
+            hb = "inf)"
+        raise ValidationError(must(name, owner, f"a number in {lb}, {hb}", value))
+    return f
+
+
+def check_probability(value: Any, name: str, owner: str) -> float:
+    """Return ``value`` as a float in [0, 1], or raise."""
+    return check_number(value, name, owner, low=0.0, high=1.0)
+
+
+def check_int(value: Any, name: str, owner: str, *, low: int | None = None,
+              high: int | None = None) -> int:
+    """Return ``value`` as an int inside [low, high], or raise (bools are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValidationError(must(name, owner, "an integer", value))
+    i = int(value)
+    if (low is not None and i < low) or (high is not None and i > high):
+        lo = "-inf" if low is None else str(low)
+        hi = "inf" if high is None else str(high)
+        raise ValidationError(must(name, owner, f"an integer in [{lo}, {hi}]", value))
+    return i
+
+
+def check_bool(value: Any, name: str, owner: str) -> bool:
+    """Return ``value`` if it is a bool, or raise."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValidationError(must(name, owner, "a bool", value))
+    return bool(value)
+
+
+def check_in(value: Any, name: str, owner: str, options: Sequence[Any]) -> Any:
+    """Return ``value`` if it is one of ``options``, or raise."""
+    try:
+        ok = value in options
+    except TypeError:
+        ok = False
+    if not ok:
+        shown = ", ".join(repr(o) for o in options)
+        raise ValidationError(must(name, owner, f"one of {{{shown}}}", value))
+    return value
+
+
+def as_float_array(
+    value: Any,
+    name: str,
+    owner: str,
+    *,
+    ndim: int | None = None,
+    shape: tuple[int | None, ...] | None = None,
+    allow_nan: bool = False,
+    nonnegative: bool = False,
+) -> FloatArray:
+    """Convert ``value`` to a float64 array and check rank, shape and values.
+
+    ``shape`` may hold ``None`` for a free axis. NaN is refused unless ``allow_nan``;
+    infinities are always refused. The returned array is a fresh copy when the
+    input was not already float64, so callers may keep it.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValidationError(must(name, owner, "an array of real numbers", value)) from e
+    if ndim is not None and arr.ndim != ndim:
+        raise ShapeError(must(name, owner, f"a {ndim}-D array", arr))
+    if shape is not None:
+        if arr.ndim != len(shape) or any(
+            s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
+        ):
+            want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+            raise ShapeError(must(name, owner, f"an array of shape {want}", arr))
+    if np.isinf(arr).any():
+        raise ValidationError(must(name, owner, "free of infinities", arr))
+    if not allow_nan and np.isnan(arr).any():
+        raise ValidationError(must(name, owner, "free of NaN", arr))
+    if nonnegative and (np.nan_to_num(arr, nan=0.0) < 0).any():
+        raise ValidationError(
+            must(name, owner, "non-negative", arr) + f" (minimum {np.nanmin(arr):g})"
+        )
+    return arr

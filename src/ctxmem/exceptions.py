@@ -1,0 +1,85 @@
+"""The exceptions ctxmem raises.
+
+Every error ctxmem raises on purpose derives from :class:`CtxmemError`, so
+``except ctxmem.exceptions.CtxmemError`` catches them all. The tree::
+
+    CtxmemError
+    ├── ValidationError (also ValueError)      bad argument: shape, dtype, range, NaN/inf
+    │   ├── ShapeError                          an array of the wrong shape or rank
+    │   ├── UnknownLabelError (also KeyError)   an object category the vocabulary lacks
+    │   ├── UnknownContextError (also KeyError) a context nobody taught
+    │   └── ScenarioError                       a malformed scenario file
+    ├── NotFittedError (also RuntimeError)     predicting before learning
+    ├── EmptyMemoryError (also RuntimeError)   learning with nothing taught
+    ├── WeightsError (also ValueError)         a corrupt, truncated or mismatched weight file
+    ├── StoreError (also RuntimeError)         the durable store cannot be read or written
+    └── MissingDependencyError (also ImportError) an optional extra is not installed
+
+A call that raises leaves the object it was called on unchanged.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CtxmemError",
+    "EmptyMemoryError",
+    "MissingDependencyError",
+    "NotFittedError",
+    "ScenarioError",
+    "ShapeError",
+    "StoreError",
+    "UnknownContextError",
+    "UnknownLabelError",
+    "ValidationError",
+    "WeightsError",
+]
+
+
+class CtxmemError(Exception):
+    """Base class of every error ctxmem raises on purpose."""
+
+
+class ValidationError(CtxmemError, ValueError):
+    """An argument fails its documented constraint."""
+
+
+class ShapeError(ValidationError):
+    """An array argument has the wrong rank or shape."""
+
+
+class UnknownLabelError(ValidationError, KeyError):
+    """An object category that the vocabulary does not hold."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0]) if self.args else ""
+
+
+class UnknownContextError(ValidationError, KeyError):
+    """A context that was never taught."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class ScenarioError(ValidationError):
+    """A scenario file that does not have the documented shape."""
+
+
+class NotFittedError(CtxmemError, RuntimeError):
+    """A model was asked to predict before it learned anything."""
+
+
+class EmptyMemoryError(CtxmemError, RuntimeError):
+    """Learning was asked for while nothing had been taught."""
+
+
+class WeightsError(CtxmemError, ValueError):
+    """A weight file is corrupt, truncated, or does not match the model."""
+
+
+class StoreError(CtxmemError, RuntimeError):
+    """The durable store cannot be opened, read or written."""
+
+
+class MissingDependencyError(CtxmemError, ImportError):
+    """An optional dependency is needed; the message names the extra to install."""
