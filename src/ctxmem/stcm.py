@@ -54,7 +54,7 @@ class Observation:
     day: int
 
     def __post_init__(self) -> None:
-        lv = as_float_array(self.lv, "lv", "Observation", ndim=1, nonnegative=True)
+        lv = as_float_array(self.lv, "lv", "Observation", ndim=1, nonnegative=True).copy()
         lv.setflags(write=False)
         object.__setattr__(self, "lv", lv)
         if not isinstance(self.context, str) or not self.context:

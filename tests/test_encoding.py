@@ -1,0 +1,102 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ctxmem.encoding import Detection, Encoder, Vocabulary, pad_lv
+from ctxmem.exceptions import ShapeError, UnknownLabelError, ValidationError
+
+LABELS = st.lists(st.sampled_from(["milk", "apple", "book", "mouse", "honey"]), max_size=12)
+
+
+def test_vocabulary_is_stable_and_grows() -> None:
+    v = Vocabulary(["milk", "apple", "milk"])
+    assert v.labels == ("milk", "apple")
+    assert v.add("book") == 2
+    assert v.add("milk") == 0
+    assert v.index("apple") == 1
+    assert list(v) == ["milk", "apple", "book"]
+
+
+def test_vocabulary_rejects_unknown_and_bad_labels() -> None:
+    v = Vocabulary(["milk"])
+    with pytest.raises(UnknownLabelError, match="'bread'"):
+        v.index("bread")
+    with pytest.raises(ValidationError, match="'label' parameter"):
+        v.add("")
+    with pytest.raises(ValidationError):
+        v.extend(["ok", 3])  # type: ignore[list-item]
+    assert v.labels == ("milk",)  # nothing added by the failed extend
+
+
+@pytest.mark.parametrize(
+    ("mode", "expected"),
+    [("presence", [1.0, 1.0, 0.0]), ("count", [2.0, 1.0, 0.0]), ("confidence", [0.9, 0.5, 0.0])],
+)
+def test_encode_modes(mode: str, expected: list[float]) -> None:
+    enc = Encoder(Vocabulary(["milk", "apple", "book"]), mode=mode)  # type: ignore[arg-type]
+    dets = [Detection("milk", 0.9), Detection("apple", 0.5), Detection("milk", 0.3)]
+    np.testing.assert_allclose(enc.encode(dets), expected)
+
+
+def test_encode_unknown_label_raises_and_changes_nothing() -> None:
+    v = Vocabulary(["milk"])
+    enc = Encoder(v)
+    with pytest.raises(UnknownLabelError, match="bread"):
+        enc.encode([Detection("milk"), Detection("bread")])
+    assert v.labels == ("milk",)
+    np.testing.assert_array_equal(enc.encode([Detection("bread")], ignore_unknown=True), [0.0])
+
+
+def test_grow_adds_after_validation_only() -> None:
+    v = Vocabulary()
+    enc = Encoder(v)
+    with pytest.raises(ValidationError):
+        enc.encode([Detection("milk"), Detection("apple", confidence=1.5)], grow=True)
+    assert len(v) == 0
+    np.testing.assert_array_equal(enc.encode([Detection("apple")], grow=True), [1.0])
+
+
+def test_min_confidence_drops_weak_detections() -> None:
+    enc = Encoder(Vocabulary(["milk"]), min_confidence=0.5)
+    np.testing.assert_array_equal(enc.encode([Detection("milk", 0.4)]), [0.0])
+
+
+def test_old_lvs_pad_and_decode() -> None:
+    v = Vocabulary(["milk"])
+    enc = Encoder(v)
+    old = enc.encode([Detection("milk")])
+    v.add("apple")
+    assert enc.decode(old) == ["milk"]
+    np.testing.assert_array_equal(enc.pad(old), [1.0, 0.0])
+    with pytest.raises(ShapeError):
+        pad_lv([1.0, 0.0, 1.0], 2)
+    with pytest.raises(ValidationError, match="non-negative"):
+        enc.decode([-1.0, 0.0])
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ValidationError, match="'mode' parameter of Encoder"):
+        Encoder(Vocabulary(), mode="bag")  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'detections'"):
+        Encoder(Vocabulary(["milk"])).encode("milk")  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'vocabulary'"):
+        Encoder(["milk"])  # type: ignore[arg-type]
+
+
+@given(LABELS)
+def test_presence_round_trip(labels: list[str]) -> None:
+    enc = Encoder(Vocabulary())
+    lv = enc.encode([Detection(label) for label in labels], grow=True)
+    assert set(enc.decode(lv)) == set(labels)
+    assert ((lv == 0) | (lv == 1)).all()
+
+
+@given(LABELS)
+def test_count_sums_to_detections(labels: list[str]) -> None:
+    enc = Encoder(Vocabulary(), mode="count")
+    lv = enc.encode([Detection(label) for label in labels], grow=True)
+    assert lv.sum() == len(labels)
+    assert enc.decode(lv, threshold=1.0) == [x for x in enc.vocabulary if x in labels]
