@@ -1,0 +1,872 @@
+"""SUSTAIN: a clustering network model of category learning (Love, Medin & Gureckis 2004).
+
+SUSTAIN (Supervised and Unsupervised STratified Adaptive Incremental Network)
+keeps a small, growing set of clusters in the space of the stimulus
+dimensions. A stimulus activates every cluster through attention-weighted
+receptive fields (one tuning λ per dimension); the clusters compete, the most
+activated one alone passes its output to the units of the queried dimension
+(the category label), and only that winner learns. A new cluster is recruited
+on the stimulus when the winner belongs to another category (supervised
+learning) or when no cluster is activated at least τ (unsupervised learning).
+
+The maths sits in small pure functions (:func:`dimension_distances`,
+:func:`cluster_activations`, :func:`competition_outputs`,
+:func:`response_probabilities`, :func:`humble_targets`, :func:`lambda_step`,
+:func:`position_step`). They broadcast over leading axes, so the per-trial
+:class:`Sustain` learner and the vectorised many-subject engine of
+:mod:`ctxmem.bench` run the very same algebra.
+
+Dimensions are declared with ``dims``: an ``int`` n ≥ 2 is a nominal
+dimension coded by n one-hot units; the string ``"continuous"`` is one
+real-valued unit. ``Sustain.continuous(d)`` declares d continuous dimensions
+(the object dimensions of the conceptual space of :mod:`ctxmem.encoding`).
+
+Examples
+--------
+>>> m = Sustain(SustainParams(), dims=[2, 2, 2], labels=["A", "B"])
+>>> res = m.learn_one([0, 1, 0, 1, 1, 0], "A")
+>>> res.proba, res.winner, res.recruited
+({'A': 0.5, 'B': 0.5}, 0, True)
+>>> res = m.learn_one([1, 0, 1, 0, 0, 1], "B")
+>>> m.n_clusters_, m.cluster_labels_
+(2, ('A', 'B'))
+>>> m.predict_one([0, 1, 0, 1, 1, 0])
+'A'
+
+References
+----------
+.. [1] B. C. Love, D. L. Medin, T. M. Gureckis, "SUSTAIN: A Network Model of
+   Category Learning", Psychological Review 111(2), 309-332, 2004.
+.. [2] J. K. Kruschke, "ALCOVE: An exemplar-based connectionist model of
+   category learning", Psychological Review 99(1), 1992 (the humble teacher).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any, Final, Literal
+
+import numpy as np
+
+from ctxmem._typing import BoolArray, FloatArray, IntArray, Label
+from ctxmem._validation import as_float_array, check_bool, check_int, check_number, must
+from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
+
+__all__ = [
+    "CONTINUOUS",
+    "LAMBDA_FLOOR",
+    "DimSpec",
+    "DimensionLayout",
+    "LearnResult",
+    "Sustain",
+    "SustainParams",
+    "cluster_activations",
+    "competition_outputs",
+    "dimension_distances",
+    "humble_targets",
+    "lambda_step",
+    "position_step",
+    "response_probabilities",
+]
+
+#: The ``dims`` entry that declares a continuous (one real-valued unit) dimension.
+CONTINUOUS: Final = "continuous"
+
+#: One entry of ``dims``: n ≥ 2 one-hot units of a nominal dimension, or ``"continuous"``.
+DimSpec = int | Literal["continuous"]
+
+#: Smallest tuning a dimension may reach. Eq. 13 can only push λ below zero when
+#: λμ > 1 and μ > 13/η (continuous dimensions with a wide range); λ ≤ 0 has no
+#: meaning in eq. 5, so λ is held at this floor instead (attention ~ λ^r ≈ 0).
+LAMBDA_FLOOR: Final = 1e-6
+
+_STATE_FORMAT: Final = "ctxmem.sustain"
+_STATE_VERSION: Final = 1
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+@dataclass(frozen=True)
+class SustainParams:
+    """SUSTAIN's five parameters; the defaults are Love et al.'s (2004) fit to SHJ (1961).
+
+    Parameters
+    ----------
+    r : float, default 9.01245
+        Attentional focus (> 0): the attention a dimension receives is λ^r.
+    beta : float, default 1.252233
+        Cluster competition (> 0): the winner's output is A^β / Σ A^β · A.
+    d : float, default 16.924073
+        Decision consistency (> 0): the softmax gain over the output units.
+    eta : float, default 0.092327
+        Learning rate in (0, 1] shared by positions, tunings and weights.
+    tau : float, default 0.0
+        Recruitment threshold in [0, 1]: a cluster is recruited when the best
+        activation falls below τ (0 switches unsupervised recruitment off).
+
+    Raises
+    ------
+    ValidationError
+        A parameter that is not a finite number inside its range.
+    """
+
+    r: float = 9.01245
+    beta: float = 1.252233
+    d: float = 16.924073
+    eta: float = 0.092327
+    tau: float = 0.0
+
+    def __post_init__(self) -> None:
+        owner = "SustainParams"
+        for name in ("r", "beta", "d"):
+            value = check_number(getattr(self, name), name, owner, low=0.0, low_inclusive=False)
+            object.__setattr__(self, name, value)
+        eta = check_number(self.eta, "eta", owner, low=0.0, high=1.0, low_inclusive=False)
+        object.__setattr__(self, "eta", eta)
+        object.__setattr__(self, "tau", check_number(self.tau, "tau", owner, low=0.0, high=1.0))
+
+    def as_dict(self) -> dict[str, float]:
+        """The parameters as a plain dict (JSON-serialisable)."""
+        return {"r": self.r, "beta": self.beta, "d": self.d, "eta": self.eta, "tau": self.tau}
+
+
+# --------------------------------------------------------------------------- dimension layout
+
+
+@dataclass(frozen=True)
+class DimensionLayout:
+    """How the stimulus units group into dimensions.
+
+    Attributes
+    ----------
+    dims : tuple of DimSpec
+        The declaration, normalised (ints and ``"continuous"``).
+    sizes : IntArray, shape (n_dims,)
+        Units per dimension (1 for a continuous one).
+    unit_dim : IntArray, shape (n_units,)
+        The dimension of each unit.
+    membership : FloatArray, shape (n_units, n_dims)
+        ``membership[u, j]`` is 1/2 when unit u codes nominal dimension j, 1 when it
+        is continuous dimension j, else 0; so μ = |x − h| @ membership (eq. 4).
+    fill : FloatArray, shape (n_units,)
+        The position a new cluster takes on a unit whose dimension is unknown
+        (NaN) in the recruiting stimulus: 1/n for a nominal unit (the centre of the
+        simplex), 0 for a continuous one (the conceptual space's "absent").
+    """
+
+    dims: tuple[DimSpec, ...]
+    sizes: IntArray
+    unit_dim: IntArray
+    membership: FloatArray
+    fill: FloatArray
+
+    @property
+    def n_dims(self) -> int:
+        """Number of stimulus dimensions."""
+        return len(self.dims)
+
+    @property
+    def n_units(self) -> int:
+        """Number of stimulus units."""
+        return int(self.unit_dim.shape[0])
+
+    @classmethod
+    def parse(cls, dims: Any, owner: str = "Sustain") -> DimensionLayout:
+        """Check and normalise a ``dims`` declaration.
+
+        Raises
+        ------
+        ValidationError
+            ``dims`` is not a non-empty sequence of ints ≥ 2 and ``"continuous"``.
+        """
+        if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence) or len(dims) == 0:
+            raise ValidationError(
+                must("dims", owner, "a non-empty sequence of ints >= 2 and 'continuous'", dims)
+            )
+        norm: list[DimSpec] = []
+        for i, spec in enumerate(dims):
+            if isinstance(spec, str) and spec == CONTINUOUS:
+                norm.append(CONTINUOUS)
+            elif isinstance(spec, (int, np.integer)) and not isinstance(spec, bool) and spec >= 2:
+                norm.append(int(spec))
+            else:
+                raise ValidationError(
+                    must(f"dims[{i}]", owner, "an int >= 2 (nominal) or 'continuous'", spec)
+                )
+        sizes = np.array([1 if s == CONTINUOUS else s for s in norm], dtype=np.int64)
+        unit_dim = np.repeat(np.arange(len(norm), dtype=np.int64), sizes)
+        membership = np.zeros((unit_dim.shape[0], len(norm)), dtype=np.float64)
+        fill = np.zeros(unit_dim.shape[0], dtype=np.float64)
+        for u, j in enumerate(unit_dim):
+            nominal = norm[j] != CONTINUOUS
+            membership[u, j] = 0.5 if nominal else 1.0
+            fill[u] = 1.0 / float(sizes[j]) if nominal else 0.0
+        return cls(tuple(norm), sizes, unit_dim, membership, fill)
+
+    def known_dims(self, x: FloatArray, name: str = "x", owner: str = "Sustain") -> BoolArray:
+        """Which dimensions of stimulus ``x`` (shape (..., n_units)) are known.
+
+        A dimension is unknown when its units are NaN; a nominal dimension must
+        then be NaN on all of its units.
+
+        Raises
+        ------
+        ValidationError
+            A nominal dimension with some but not all units NaN.
+        """
+        nan = np.isnan(x).astype(np.float64)
+        # number of NaN units in each dimension
+        count = nan @ (self.membership > 0).astype(np.float64)
+        partial = (count > 0) & (count < self.sizes)
+        if partial.any():
+            j = int(np.argwhere(partial)[0][-1])
+            raise ValidationError(
+                must(
+                    name,
+                    owner,
+                    f"NaN on all {int(self.sizes[j])} units of nominal dimension {j} or on none",
+                    x,
+                )
+            )
+        known: BoolArray = count == 0
+        return known
+
+
+# --------------------------------------------------------------------------- pure algebra
+
+
+def dimension_distances(x: FloatArray, positions: FloatArray, membership: FloatArray) -> FloatArray:
+    """Eq. 4: the distance μ_ij of stimulus x to cluster i on each dimension j.
+
+    μ_ij = ½ Σ_{u∈j} |x_u − h_iu| for a nominal dimension (half the L1 distance of
+    the one-hot codes: 1 between two different values) and |x_u − h_iu| for a
+    continuous one.
+
+    Parameters
+    ----------
+    x : FloatArray, shape (..., n_units)
+        The stimulus, without NaN (fill unknown units with any finite value and
+        leave their dimensions out through ``known`` in the next steps).
+    positions : FloatArray, shape (..., k, n_units)
+        Cluster positions.
+    membership : FloatArray, shape (n_units, n_dims)
+        :attr:`DimensionLayout.membership`.
+
+    Returns
+    -------
+    FloatArray, shape (..., k, n_dims)
+    """
+    diff = np.abs(x[..., None, :] - positions)
+    mu: FloatArray = diff @ membership
+    return mu
+
+
+def cluster_activations(
+    mu: FloatArray, lambdas: FloatArray, r: float, known: BoolArray | None = None
+) -> FloatArray:
+    """Eq. 5: activation A_i = Σ_j λ_j^r e^{−λ_j μ_ij} / Σ_j λ_j^r over the known dimensions.
+
+    The attention weights λ_j^r are divided by (max_j λ_j)^r first: the ratio is
+    unchanged and λ^r cannot overflow.
+
+    Parameters
+    ----------
+    mu : FloatArray, shape (..., k, n_dims)
+    lambdas : FloatArray, shape (..., n_dims)
+        Positive tunings.
+    r : float
+        Attentional focus.
+    known : BoolArray, shape (..., n_dims), optional
+        The dimensions that take part (default: all).
+
+    Returns
+    -------
+    FloatArray, shape (..., k), values in [0, 1].
+    """
+    if known is None:
+        known = np.ones(lambdas.shape, dtype=np.bool_)
+    lam_max = np.max(np.where(known, lambdas, 0.0), axis=-1, keepdims=True)
+    lam_max = np.where(lam_max > 0.0, lam_max, 1.0)
+    attention = np.where(known, (lambdas / lam_max) ** r, 0.0)
+    total = attention.sum(axis=-1, keepdims=True)
+    num = (attention[..., None, :] * np.exp(-lambdas[..., None, :] * mu)).sum(axis=-1)
+    act: FloatArray = num / total
+    return act
+
+
+def competition_outputs(act: FloatArray, beta: float) -> FloatArray:
+    """Eq. 6: each cluster's output if it wins, H_i^out = A_i^β / Σ_k A_k^β · A_i.
+
+    Only the winner's entry is used (the others' output is 0 by eq. 6). Where all
+    activations are 0 the outputs are 0. Give padding clusters activation 0.
+
+    Parameters
+    ----------
+    act : FloatArray, shape (..., k)
+        Activations (eq. 5).
+    beta : float
+        Cluster competition.
+
+    Returns
+    -------
+    FloatArray, shape (..., k)
+    """
+    powered = act**beta
+    total = powered.sum(axis=-1, keepdims=True)
+    out: FloatArray = np.divide(
+        powered * act, total, out=np.zeros_like(act), where=np.broadcast_to(total > 0, act.shape)
+    )
+    return out
+
+
+def response_probabilities(outputs: FloatArray, d: float) -> FloatArray:
+    """Eq. 8: softmax with gain d over the output units C of the queried dimension.
+
+    Parameters
+    ----------
+    outputs : FloatArray, shape (..., n_labels)
+        C_z = H_winner^out · w_winner,z (eq. 7).
+    d : float
+        Decision consistency.
+
+    Returns
+    -------
+    FloatArray, shape (..., n_labels), rows summing to 1.
+    """
+    z = d * outputs
+    z = z - z.max(axis=-1, keepdims=True)
+    e = np.exp(z)
+    p: FloatArray = e / e.sum(axis=-1, keepdims=True)
+    return p
+
+
+def humble_targets(outputs: FloatArray, correct: BoolArray) -> FloatArray:
+    """Eq. 9, Kruschke's humble teacher: max(C, 1) for the correct unit, min(C, 0) for others.
+
+    An output already beyond its target is not pulled back.
+    """
+    t: FloatArray = np.where(correct, np.maximum(outputs, 1.0), np.minimum(outputs, 0.0))
+    return t
+
+
+def lambda_step(
+    lambdas: FloatArray, mu_winner: FloatArray, eta: float, known: BoolArray | None = None
+) -> FloatArray:
+    """Eq. 13: Δλ_j = η e^{−λ_j μ_j} (1 − λ_j μ_j), μ the winner's distance before it moves.
+
+    Unknown dimensions keep their λ; the result is held at :data:`LAMBDA_FLOOR` or above.
+    """
+    lm = lambdas * mu_winner
+    new = np.maximum(lambdas + eta * np.exp(-lm) * (1.0 - lm), LAMBDA_FLOOR)
+    out: FloatArray = new if known is None else np.where(known, new, lambdas)
+    return out
+
+
+def position_step(
+    position: FloatArray, x: FloatArray, eta: float, known_units: BoolArray | None = None
+) -> FloatArray:
+    """Eq. 12: the winner moves toward the stimulus, Δh = η (x − h); unknown units stay."""
+    new = position + eta * (x - position)
+    out: FloatArray = new if known_units is None else np.where(known_units, new, position)
+    return out
+
+
+# --------------------------------------------------------------------------- the learner
+
+
+@dataclass(frozen=True)
+class LearnResult:
+    """What one :meth:`Sustain.learn_one` trial did.
+
+    Attributes
+    ----------
+    proba : dict
+        Label → probability of responding with it, computed *before* the
+        trial's learning (the response the model would have given). Empty for
+        an unsupervised trial of a model that knows no label.
+    winner : int
+        Index of the winning cluster, after recruitment.
+    recruited : bool
+        Whether a new cluster was recruited on this trial (it is then the winner).
+    activation : float
+        The winner's activation A (eq. 5) after recruitment.
+    """
+
+    proba: dict[Label, float]
+    winner: int
+    recruited: bool
+    activation: float
+
+
+def _readonly(a: FloatArray) -> FloatArray:
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+class Sustain:
+    """The SUSTAIN network, trial by trial (Love, Medin & Gureckis 2004, eqs. 4-14).
+
+    Parameters
+    ----------
+    params : SustainParams, optional
+        The model parameters (default: the SHJ fit, ``SustainParams()``).
+    dims : sequence of DimSpec
+        The stimulus dimensions in the order of the input units: an int n ≥ 2 is
+        a nominal dimension of n one-hot units, ``"continuous"`` one real unit.
+        For d continuous dimensions use :meth:`continuous`.
+    labels : sequence of hashable, optional
+        Category labels known from the start, in output-unit order. The label is
+        the queried nominal dimension; its units are fixed here, and labels not
+        declared are added (with zero weights) the first time they arrive.
+        Declaring them matters only for the probabilities reported before a
+        label is first seen (e.g. P = 0.5 on the very first SHJ trial).
+    seed : int or numpy.random.Generator, optional
+        Seeds the generator :meth:`learn_many` shuffles with.
+
+    Attributes
+    ----------
+    n_clusters_ : int
+        Number of clusters k.
+    centroids_ : FloatArray, shape (k, n_units)
+        Cluster positions over the stimulus units (the label units are not included).
+    lambdas_ : FloatArray, shape (n_dims,)
+        Receptive-field tuning of each stimulus dimension; starts at 1.
+    weights_ : FloatArray, shape (k, n_labels)
+        Weights from each cluster to each label's output unit.
+    labels_ : tuple
+        Known labels, in output-unit order.
+    cluster_labels_ : tuple, length k
+        The label each cluster was recruited for (``None`` for a cluster recruited
+        on an unsupervised trial). Supervised SUSTAIN only ever updates a winner of
+        the trial's own category, so this is also the label its position on the
+        label units codes, and the only one its weights can grow toward.
+
+    Notes
+    -----
+    Conventions (each reproduces the published Type I trace of catlearn's
+    ``slpSUSTAIN`` to 1e-7; see ``docs/sustain.md``):
+
+    - The label dimension is queried: it takes no part in the activation, on
+      learning trials as well as in prediction, and has no λ of its own.
+    - Supervised recruitment: the winner's category differs from the trial's
+      label, or its activation is below τ. Unsupervised trials (``y=None``)
+      recruit when the best activation is below τ, and learn positions and λ only.
+    - After a recruit, activations and outputs are recomputed and the new cluster
+      is the winner (even if an older cluster sits at the same point). Otherwise
+      ties go to the earliest cluster.
+    - Only the winner learns (eqs. 12-14), with one rate η; μ in eq. 13 is the
+      winner's distance before its move.
+    - A NaN dimension is unknown: it is left out of eq. 5 and neither its
+      positions nor its λ learn.
+
+    Examples
+    --------
+    >>> m = Sustain.continuous(3, labels=["kitchen", "office"])
+    >>> _ = m.learn_one([1.0, 0.0, 1.0], "kitchen")
+    >>> _ = m.learn_one([0.0, 1.0, 0.0], "office")
+    >>> m.centroids_.shape, m.lambdas_.shape, m.cluster_labels_
+    ((2, 3), (3,), ('kitchen', 'office'))
+    """
+
+    def __init__(
+        self,
+        params: SustainParams | None = None,
+        dims: Sequence[DimSpec] | None = None,
+        *,
+        labels: Sequence[Label] = (),
+        seed: int | np.random.Generator | None = None,
+    ) -> None:
+        owner = "Sustain"
+        if params is None:
+            params = SustainParams()
+        if not isinstance(params, SustainParams):
+            raise ValidationError(must("params", owner, "a SustainParams", params))
+        if dims is None:
+            raise ValidationError(must("dims", owner, "given (a sequence of DimSpec)", dims))
+        self.params = params
+        self.dims = dims
+        self.labels = labels
+        self.seed = seed
+        self._layout = DimensionLayout.parse(dims, owner)
+        label_list = self._check_labels(labels, "labels", owner)
+        if seed is not None and not isinstance(seed, np.random.Generator):
+            check_int(seed, "seed", owner, low=0)
+        self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        n_units, n_dims = self._layout.n_units, self._layout.n_dims
+        self._positions: FloatArray = np.zeros((0, n_units), dtype=np.float64)
+        self._weights: FloatArray = np.zeros((0, len(label_list)), dtype=np.float64)
+        self._lambdas: FloatArray = np.ones(n_dims, dtype=np.float64)
+        self._labels: list[Label] = label_list
+        self._label_index: dict[Label, int] = {lab: i for i, lab in enumerate(label_list)}
+        self._cluster_labels: list[Label | None] = []
+
+    @classmethod
+    def continuous(
+        cls,
+        n_dims: int,
+        params: SustainParams | None = None,
+        *,
+        labels: Sequence[Label] = (),
+        seed: int | np.random.Generator | None = None,
+    ) -> Sustain:
+        """A SUSTAIN over ``n_dims`` continuous dimensions (one unit each).
+
+        Same as ``Sustain(params, dims=["continuous"] * n_dims, ...)``.
+        """
+        n = check_int(n_dims, "n_dims", "Sustain.continuous", low=1)
+        return cls(params, [CONTINUOUS] * n, labels=labels, seed=seed)
+
+    # ------------------------------------------------------------------ checks
+
+    @staticmethod
+    def _check_labels(labels: Any, name: str, owner: str) -> list[Label]:
+        if isinstance(labels, (str, bytes)) or not isinstance(labels, Sequence):
+            raise ValidationError(must(name, owner, "a sequence of hashable labels", labels))
+        out: list[Label] = []
+        for lab in labels:
+            if lab is None or not isinstance(lab, Hashable):
+                raise ValidationError(
+                    must(name, owner, "a sequence of hashable labels other than None", labels)
+                )
+            if lab in out:
+                raise ValidationError(must(name, owner, "free of repeated labels", labels))
+            out.append(lab)
+        return out
+
+    def _check_x(self, x: Any, owner: str, name: str = "x") -> tuple[FloatArray, BoolArray]:
+        arr = as_float_array(x, name, owner, shape=(self._layout.n_units,), allow_nan=True)
+        known = self._layout.known_dims(arr, name, owner)
+        if not known.any():
+            raise ValidationError(must(name, owner, "known (not NaN) on at least one dimension", x))
+        return arr, known
+
+    @staticmethod
+    def _check_y(y: Any, owner: str, name: str = "y") -> None:
+        if not isinstance(y, Hashable):
+            raise ValidationError(must(name, owner, "a hashable label or None", y))
+
+    # ------------------------------------------------------------------ learned state
+
+    @property
+    def n_clusters_(self) -> int:
+        """Number of clusters."""
+        return int(self._positions.shape[0])
+
+    @property
+    def centroids_(self) -> FloatArray:
+        """Cluster positions over the stimulus units, shape (k, n_units), read-only."""
+        return _readonly(self._positions)
+
+    @property
+    def lambdas_(self) -> FloatArray:
+        """Tuning λ of each stimulus dimension, shape (n_dims,), read-only."""
+        return _readonly(self._lambdas)
+
+    @property
+    def weights_(self) -> FloatArray:
+        """Cluster-to-output weights, shape (k, n_labels), read-only."""
+        return _readonly(self._weights)
+
+    @property
+    def labels_(self) -> tuple[Label, ...]:
+        """Known labels in output-unit order."""
+        return tuple(self._labels)
+
+    @property
+    def cluster_labels_(self) -> tuple[Label | None, ...]:
+        """The label each cluster was recruited for (None: recruited unsupervised)."""
+        return tuple(self._cluster_labels)
+
+    @property
+    def layout(self) -> DimensionLayout:
+        """The parsed dimension layout."""
+        return self._layout
+
+    # ------------------------------------------------------------------ forward pass
+
+    def _forward(
+        self, xf: FloatArray, known: BoolArray, positions: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """μ (k, D), A (k,), H_out (k,) for a NaN-free stimulus ``xf``."""
+        mu = dimension_distances(xf, positions, self._layout.membership)
+        act = cluster_activations(mu, self._lambdas, self.params.r, known)
+        return mu, act, competition_outputs(act, self.params.beta)
+
+    def _proba(self, outputs: FloatArray, labels: Sequence[Label]) -> dict[Label, float]:
+        if len(labels) == 0:
+            return {}
+        p = response_probabilities(outputs, self.params.d)
+        return {lab: float(pi) for lab, pi in zip(labels, p, strict=True)}
+
+    def cluster_activations_one(self, x: Any) -> FloatArray:
+        """Activation A (eq. 5) of every cluster by stimulus ``x``, shape (k,).
+
+        Raises
+        ------
+        NotFittedError
+            No cluster yet.
+        ShapeError, ValidationError
+            ``x`` of the wrong shape, with infinities, or with a partly NaN nominal dimension.
+        """
+        xa, known = self._check_x(x, "Sustain.cluster_activations_one")
+        if self.n_clusters_ == 0:
+            raise NotFittedError("This Sustain has no cluster yet: call learn_one first.")
+        _, act, _ = self._forward(np.nan_to_num(xa, nan=0.0), known, self._positions)
+        return act
+
+    def predict_proba_one(self, x: Any) -> dict[Label, float]:
+        """Probability of each known label for stimulus ``x`` (eqs. 4-8).
+
+        Raises
+        ------
+        NotFittedError
+            No cluster or no label yet.
+        ShapeError, ValidationError
+            ``x`` of the wrong shape, with infinities, or with a partly NaN nominal dimension.
+        """
+        xa, known = self._check_x(x, "Sustain.predict_proba_one")
+        if self.n_clusters_ == 0 or not self._labels:
+            raise NotFittedError(
+                "This Sustain has learned no labelled trial yet: call learn_one(x, y) first."
+            )
+        _, act, hout = self._forward(np.nan_to_num(xa, nan=0.0), known, self._positions)
+        win = int(np.argmax(act))
+        return self._proba(hout[win] * self._weights[win], self._labels)
+
+    def predict_one(self, x: Any) -> Label:
+        """The most probable label for ``x`` (ties: the earliest label)."""
+        proba = self.predict_proba_one(x)
+        return max(proba, key=lambda lab: proba[lab])
+
+    # ------------------------------------------------------------------ learning
+
+    def learn_one(self, x: Any, y: Label | None = None) -> LearnResult:
+        """Present one trial and learn from it.
+
+        Parameters
+        ----------
+        x : array-like of float, shape (n_units,)
+            The stimulus units; NaN marks an unknown dimension (all of its units).
+        y : hashable or None
+            The category label (supervised trial), or None (unsupervised trial).
+
+        Returns
+        -------
+        LearnResult
+
+        Raises
+        ------
+        ShapeError, ValidationError
+            A bad ``x`` or unhashable ``y``. The model is then unchanged.
+        """
+        owner = "Sustain.learn_one"
+        xa, known = self._check_x(x, owner)
+        self._check_y(y, owner)
+        p = self.params
+        xf = np.nan_to_num(xa, nan=0.0)
+        known_units = known[self._layout.unit_dim]
+
+        labels = list(self._labels)
+        weights = self._weights
+        if y is not None and y not in self._label_index:
+            labels.append(y)
+            weights = np.hstack([weights, np.zeros((weights.shape[0], 1))])
+        positions = self._positions
+        cluster_labels = list(self._cluster_labels)
+
+        # forward pass: the response before learning
+        k = positions.shape[0]
+        if k > 0:
+            mu, act, hout = self._forward(xf, known, positions)
+            win = int(np.argmax(act))  # first maximum: ties go to the earliest cluster
+            outputs = hout[win] * weights[win]
+        else:
+            outputs = np.zeros(len(labels))
+        proba = self._proba(outputs, labels)
+
+        # recruitment (eqs. 10-11)
+        if k == 0:
+            recruit = True
+        else:
+            recruit = bool(act[win] < p.tau) or (y is not None and cluster_labels[win] != y)
+        if recruit:
+            new = np.where(known_units, xf, self._layout.fill)
+            positions = np.vstack([positions, new[None, :]])
+            weights = np.vstack([weights, np.zeros((1, len(labels)))])
+            cluster_labels.append(y)
+            mu, act, hout = self._forward(xf, known, positions)
+            win = positions.shape[0] - 1
+            outputs = hout[win] * weights[win]
+
+        # learning, winner only (eqs. 12-14)
+        positions = positions.copy()
+        positions[win] = position_step(positions[win], xf, p.eta, known_units)
+        lambdas = lambda_step(self._lambdas, mu[win], p.eta, known)
+        if y is not None:
+            correct = np.array([lab == y for lab in labels], dtype=np.bool_)
+            targets = humble_targets(outputs, correct)
+            weights = weights.copy()
+            weights[win] = weights[win] + p.eta * (targets - outputs) * hout[win]
+
+        # commit
+        self._positions, self._weights, self._lambdas = positions, weights, lambdas
+        self._cluster_labels = cluster_labels
+        if len(labels) != len(self._labels):
+            self._labels = labels
+            self._label_index = {lab: i for i, lab in enumerate(labels)}
+        return LearnResult(proba, win, recruit, float(act[win]))
+
+    def learn_many(
+        self,
+        X: Any,
+        y: Sequence[Label | None] | None = None,
+        *,
+        epochs: int = 1,
+        shuffle: bool = True,
+        rng: int | np.random.Generator | None = None,
+    ) -> list[LearnResult]:
+        """Learn the rows of ``X`` for ``epochs`` passes, in a new random order each pass.
+
+        Parameters
+        ----------
+        X : array-like, shape (n, n_units)
+        y : sequence of labels (or None entries), length n, optional
+            None (the default) makes every trial unsupervised.
+        epochs : int, default 1
+        shuffle : bool, default True
+            Shuffle the order every epoch; False keeps the row order.
+        rng : int or Generator, optional
+            The generator that shuffles (default: the model's own).
+
+        Returns
+        -------
+        list of LearnResult, one per trial in presentation order.
+
+        Raises
+        ------
+        ShapeError, ValidationError
+            Checked for all rows before any learning, so a bad call changes nothing.
+        """
+        owner = "Sustain.learn_many"
+        arr = as_float_array(X, "X", owner, shape=(None, self._layout.n_units), allow_nan=True)
+        n = arr.shape[0]
+        ys: list[Label | None] = [None] * n if y is None else list(y)
+        if len(ys) != n:
+            raise ShapeError(must("y", owner, f"of length {n} (the rows of X)", y))
+        for i in range(n):
+            self._check_x(arr[i], owner, f"X[{i}]")
+            self._check_y(ys[i], owner, f"y[{i}]")
+        epochs = check_int(epochs, "epochs", owner, low=1)
+        shuffle = check_bool(shuffle, "shuffle", owner)
+        if rng is None:
+            gen = self._rng
+        elif isinstance(rng, np.random.Generator):
+            gen = rng
+        else:
+            gen = np.random.default_rng(check_int(rng, "rng", owner, low=0))
+        results: list[LearnResult] = []
+        for _ in range(epochs):
+            order = gen.permutation(n) if shuffle else np.arange(n)
+            for i in order:
+                results.append(self.learn_one(arr[i], ys[i]))
+        return results
+
+    # ------------------------------------------------------------------ persistence
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything learned, as a plain JSON-serialisable dict (if the labels are).
+
+        Labels should be str, int, float or bool for a JSON round trip.
+        """
+        return {
+            "format": _STATE_FORMAT,
+            "version": _STATE_VERSION,
+            "params": self.params.as_dict(),
+            "dims": list(self._layout.dims),
+            "labels": list(self._labels),
+            "centroids": self._positions.tolist(),
+            "lambdas": self._lambdas.tolist(),
+            "weights": self._weights.tolist(),
+            "cluster_labels": list(self._cluster_labels),
+            "rng": self._rng.bit_generator.state,
+        }
+
+    @classmethod
+    def from_state(cls, state: Any) -> Sustain:
+        """Rebuild a model saved with :meth:`get_state`.
+
+        Raises
+        ------
+        ValidationError
+            ``state`` is not such a dict, or its arrays do not fit together.
+        """
+        owner = "Sustain.from_state"
+        if not isinstance(state, dict):
+            raise ValidationError(must("state", owner, "a dict from Sustain.get_state", state))
+        keys = ("params", "dims", "labels", "centroids", "lambdas", "weights", "cluster_labels")
+        missing = [key for key in keys if key not in state]
+        if state.get("format") != _STATE_FORMAT or missing:
+            raise ValidationError(
+                must("state", owner, f"a dict from Sustain.get_state (missing {missing})", state)
+            )
+        if state.get("version") != _STATE_VERSION:
+            raise ValidationError(
+                must("state['version']", owner, str(_STATE_VERSION), state.get("version"))
+            )
+        params_d = state["params"]
+        if not isinstance(params_d, dict):
+            raise ValidationError(must("state['params']", owner, "a dict", params_d))
+        try:
+            params = SustainParams(**params_d)
+        except TypeError as e:
+            raise ValidationError(
+                must("state['params']", owner, "the fields of SustainParams", params_d)
+            ) from e
+        model = cls(params, state["dims"], labels=[_hashable(v) for v in state["labels"]])
+        lay = model._layout
+        k = len(state["cluster_labels"])
+        n_lab = len(model._labels)
+        pos = as_float_array(state["centroids"], "state['centroids']", owner)
+        pos = pos.reshape(0, lay.n_units) if pos.size == 0 else pos
+        pos = as_float_array(pos, "state['centroids']", owner, shape=(k, lay.n_units))
+        w = as_float_array(state["weights"], "state['weights']", owner)
+        w = w.reshape(k, n_lab) if w.size == 0 else w
+        w = as_float_array(w, "state['weights']", owner, shape=(k, n_lab))
+        lam = as_float_array(state["lambdas"], "state['lambdas']", owner, shape=(lay.n_dims,))
+        if (lam <= 0).any():
+            raise ValidationError(must("state['lambdas']", owner, "positive", lam))
+        clabels = [None if v is None else _hashable(v) for v in state["cluster_labels"]]
+        for lab in clabels:
+            if lab is not None and lab not in model._label_index:
+                raise ValidationError(
+                    must("state['cluster_labels']", owner, "labels from state['labels']", lab)
+                )
+        model._positions, model._weights, model._lambdas = pos.copy(), w.copy(), lam.copy()
+        model._cluster_labels = clabels
+        rng_state = state.get("rng")
+        if rng_state is not None:
+            try:
+                model._rng.bit_generator.state = rng_state
+            except (TypeError, ValueError, KeyError) as e:
+                raise ValidationError(
+                    must("state['rng']", owner, "a numpy PCG64 state", rng_state)
+                ) from e
+        return model
+
+    def __repr__(self) -> str:
+        return (
+            f"Sustain({self.params!r}, dims={list(self._layout.dims)!r}, "
+            f"n_clusters_={self.n_clusters_}, labels_={self.labels_!r})"
+        )
+
+
+def _hashable(value: Any) -> Label:
+    """Labels come back from JSON as lists where they were tuples: make them hashable again."""
+    if isinstance(value, list):
+        return tuple(_hashable(v) for v in value)
+    if not isinstance(value, Hashable):
+        raise ValidationError(must("state['labels']", "Sustain.from_state", "hashable", value))
+    return value
