@@ -14,9 +14,9 @@ Examples
 ...     r.teach("office", [D("book")])
 >>> r.learn_contexts()
 >>> r.observe([D("apple")], "kitchen", day=1)
->>> r.observe([D("book")], "office", day=2)
 >>> r.end_day(1) is None
 True
+>>> r.observe([D("book")], "office", day=2)
 >>> r.end_day(2).missing
 ('milk',)
 >>> r.compare(["bread"])

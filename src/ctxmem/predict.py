@@ -162,7 +162,7 @@ def window_missing(lvs: Any, centroids: Any, lambdas: Any) -> tuple[BoolArray, F
     owner = "window_missing"
     c, lam = _check_model(centroids, lambdas, owner)
     x = as_float_array(lvs, "lvs", owner, shape=(None, c.shape[1]), nonnegative=True)
-    held = (c > 0).any(axis=0)
+    held: BoolArray = np.any(c > 0, axis=0)
     if x.shape[0] == 0:
         return held.copy(), np.where(held, 1.0, 0.0)
     # One (N, k, d) block at most ~8M doubles at a time, so 100 000 LVs stay cheap.

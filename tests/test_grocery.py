@@ -1,0 +1,44 @@
+from __future__ import annotations
+
+import pytest
+
+from ctxmem.exceptions import ValidationError
+from ctxmem.grocery import GroceryList
+from ctxmem.predict import MissingItem, MissingReport
+
+
+def report(day: int, *names: str, storage: tuple[str, ...] = ()) -> MissingReport:
+    items = tuple(MissingItem(n, 0.5, in_storage=n in storage) for n in names)
+    return MissingReport(day, "product", items)
+
+
+def test_list_follows_the_latest_report_and_keeps_history() -> None:
+    g = GroceryList()
+    assert g.items == () and g.report is None
+    g.update(report(2, "milk", "apple"))
+    g.update(report(4, "milk", "cereal", storage=("cereal",)))
+    assert g.items == ("milk",)
+    assert g.in_storage == ("cereal",)
+    assert [r.day for r in g.history] == [2, 4]
+    assert len(g) == 1
+
+
+def test_compare_with_user_list() -> None:
+    g = GroceryList()
+    g.update(report(6, "banana", "milk", "cereal", "mouse"))
+    assert g.compare(["banana", " Mouse "]) == ("milk", "cereal")
+    assert g.compare([]) == ("banana", "milk", "cereal", "mouse")
+    with pytest.raises(ValidationError, match="'user_list'"):
+        g.compare("banana")
+    with pytest.raises(ValidationError, match="strings"):
+        g.compare(["banana", 3])  # type: ignore[list-item]
+
+
+def test_reset_after_shopping() -> None:
+    g = GroceryList()
+    g.update(report(6, "milk"))
+    g.reset()
+    assert g.items == () and g.compare(["x"]) == ()
+    assert len(g.history) == 1
+    with pytest.raises(ValidationError):
+        g.update(["milk"])  # type: ignore[arg-type]
