@@ -71,7 +71,7 @@ def test_equality_is_not_missing() -> None:
 def test_tiny_differences_stay_strictly_inside_bounds() -> None:
     v = missing_activation([1.0 - 1e-15, 0.0], [[1.0, 1.0]], [1e-300, 1e6])
     assert 0.0 < v[0] < 1.0  # exp() rounds to 1: kept just below 1
-    assert 0.0 < v[1]  # exp(-1e6) underflows: floored at the smallest normal double
+    assert v[1] > 0.0  # exp(-1e6) underflows: floored at the smallest normal double
     assert np.isfinite(log_missing_activation([0.0, 0.0], [[1.0, 1.0]], [1.0, 1e6])).all()
 
 

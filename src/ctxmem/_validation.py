@@ -74,8 +74,9 @@ def check_probability(value: Any, name: str, owner: str) -> float:
     return check_number(value, name, owner, low=0.0, high=1.0)
 
 
-def check_int(value: Any, name: str, owner: str, *, low: int | None = None,
-              high: int | None = None) -> int:
+def check_int(
+    value: Any, name: str, owner: str, *, low: int | None = None, high: int | None = None
+) -> int:
     """Return ``value`` as an int inside [low, high], or raise (bools are refused)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ValidationError(must(name, owner, "an integer", value))
@@ -106,6 +107,12 @@ def check_in(value: Any, name: str, owner: str, options: Sequence[Any]) -> Any:
     return value
 
 
+def _shape_matches(actual: tuple[int, ...], wanted: tuple[int | None, ...]) -> bool:
+    return len(actual) == len(wanted) and all(
+        w is None or w == a for a, w in zip(actual, wanted, strict=True)
+    )
+
+
 def as_float_array(
     value: Any,
     name: str,
@@ -128,12 +135,9 @@ def as_float_array(
         raise ValidationError(must(name, owner, "an array of real numbers", value)) from e
     if ndim is not None and arr.ndim != ndim:
         raise ShapeError(must(name, owner, f"a {ndim}-D array", arr))
-    if shape is not None:
-        if arr.ndim != len(shape) or any(
-            s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
-        ):
-            want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-            raise ShapeError(must(name, owner, f"an array of shape {want}", arr))
+    if shape is not None and not _shape_matches(arr.shape, shape):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise ShapeError(must(name, owner, f"an array of shape {want}", arr))
     if np.isinf(arr).any():
         raise ValidationError(must(name, owner, "free of infinities", arr))
     if not allow_nan and np.isnan(arr).any():
