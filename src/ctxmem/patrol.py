@@ -1,0 +1,159 @@
+"""Patrol policies: which context the robot visits next.
+
+A policy spends the day's budget of visits. It sees only what the robot
+knows — the robot's own :class:`~ctxmem.household.GroceryReminder` (its
+taught contexts, its memories, its reasoner's beliefs), the day, and how many
+visits are left today — never the household itself. The paper's policy is
+:class:`RandomPatrol`: every visit goes to a patrolled context drawn
+uniformly at random.
+
+A policy is anything with a ``name`` and a ``next_context`` method
+(:class:`PatrolPolicy`); register a factory with :func:`register_patrol` to
+make it available by name to scenario files and the ``ctxmem simulate``
+command.
+
+Examples
+--------
+>>> import numpy as np
+>>> class Robot:  # the part of a GroceryReminder a policy may read
+...     patrolled_contexts = ("kitchen", "home_office")
+>>> p = make_patrol("cyclic")
+>>> rng = np.random.default_rng(0)
+>>> [p.next_context(Robot(), day=1, visits_left=v, rng=rng) for v in (3, 2, 1)]
+['kitchen', 'home_office', 'kitchen']
+>>> sorted(PATROL_POLICIES)
+['cyclic', 'random']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+from ctxmem._validation import describe
+from ctxmem.exceptions import ValidationError
+
+if TYPE_CHECKING:  # the runtime imports patrol policies, not the other way round
+    from ctxmem.household import GroceryReminder
+
+__all__ = [
+    "PATROL_POLICIES",
+    "CyclicPatrol",
+    "PatrolPolicy",
+    "RandomPatrol",
+    "make_patrol",
+    "register_patrol",
+]
+
+
+@runtime_checkable
+class PatrolPolicy(Protocol):
+    """Chooses the next context to visit.
+
+    Attributes
+    ----------
+    name : str
+        The name the policy is registered under.
+    """
+
+    name: str
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        """The next context to visit.
+
+        Parameters
+        ----------
+        reminder : GroceryReminder
+            The robot's own knowledge (never the world's state).
+        day : int
+            The logical day (1-based within the week).
+        visits_left : int
+            Visits left today, this one included (>= 1).
+        rng : numpy.random.Generator
+            The only source of randomness a policy may use.
+
+        Returns
+        -------
+        str
+            One of ``reminder.patrolled_contexts``.
+        """
+        ...
+
+
+class RandomPatrol:
+    """The paper's policy: each visit a patrolled context drawn uniformly at random."""
+
+    name = "random"
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        contexts = reminder.patrolled_contexts
+        return contexts[int(rng.integers(len(contexts)))]
+
+
+class CyclicPatrol:
+    """Visit the patrolled contexts in turn (a baseline with no luck in it).
+
+    The tour starts at the first patrolled context and carries over from one
+    day to the next, so with ``visits_per_day`` visits a day every context is
+    seen about equally often.
+    """
+
+    name = "cyclic"
+
+    def __init__(self) -> None:
+        self._next = 0
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        contexts = reminder.patrolled_contexts
+        c = contexts[self._next % len(contexts)]
+        self._next += 1
+        return c
+
+
+#: Policy name -> a factory making a fresh policy (policies may hold state).
+PATROL_POLICIES: dict[str, Callable[[], PatrolPolicy]] = {
+    "random": RandomPatrol,
+    "cyclic": CyclicPatrol,
+}
+
+
+def register_patrol(name: str, factory: Callable[[], PatrolPolicy]) -> None:
+    """Make a policy available by ``name`` (replacing any of that name)."""
+    if not isinstance(name, str) or not name:
+        raise ValidationError(
+            f"The 'name' parameter of register_patrol must be a non-empty string. "
+            f"Got {describe(name)} instead."
+        )
+    if not callable(factory):
+        raise ValidationError(
+            f"The 'factory' parameter of register_patrol must be callable. "
+            f"Got {describe(factory)} instead."
+        )
+    PATROL_POLICIES[name] = factory
+
+
+def make_patrol(name: str) -> PatrolPolicy:
+    """A fresh policy of the registered ``name``.
+
+    Raises
+    ------
+    ValidationError
+        When no policy of that name is registered; the message lists those that are.
+    """
+    try:
+        factory = PATROL_POLICIES[name]
+    except (KeyError, TypeError):
+        shown = ", ".join(repr(k) for k in sorted(PATROL_POLICIES))
+        raise ValidationError(
+            f"The 'patrol' parameter of make_patrol must be one of {{{shown}}}. "
+            f"Got {describe(name)} instead."
+        ) from None
+    return factory()

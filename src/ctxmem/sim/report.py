@@ -1,0 +1,273 @@
+"""Terminal output of the simulator: the paper's tables, summaries, a progress bar.
+
+On a terminal, false alarms are red and missed items blue, as in the paper's
+Tables I–III; when the output is piped (``color=False``) the same cells carry
+plain markers instead: ``!milk`` is a false alarm (reported, not missing),
+``?banana`` a miss (missing, not reported).
+
+Examples
+--------
+>>> from ctxmem.sim.metrics import score
+>>> mark_items(["milk", "apple"], score(["milk", "apple"], ["milk", "banana"]), color=False)
+'milk, !apple, ?banana'
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Sequence
+from typing import Any, TextIO
+
+from ctxmem.sim.metrics import Score, Spread
+from ctxmem.sim.runner import RunResult, Summary
+
+__all__ = [
+    "PAPER_RESULTS",
+    "ProgressBar",
+    "format_run",
+    "format_summary",
+    "mark_items",
+    "use_color",
+]
+
+RED = "\x1b[31m"
+BLUE = "\x1b[34m"
+BOLD = "\x1b[1m"
+DIM = "\x1b[2m"
+RESET = "\x1b[0m"
+
+#: The paper's own figures (one run each), scored the way ctxmem scores: the list
+#: handed over after day 6 of every week. Exp. 2: the text says 3 of 4 missing items
+#: found; the false alarms are those of Table II's day-6 rows.
+PAPER_RESULTS: dict[str, dict[str, int]] = {
+    "paper-exp1": {"tp": 9, "fn": 2, "fp": 6, "weeks": 3},
+    "paper-exp2": {"tp": 3, "fn": 1, "fp": 3, "weeks": 3},
+    "paper-exp3": {"tp": 2, "fn": 0, "fp": 0, "weeks": 1},
+}
+
+#: The perception errors the paper counted in Exp. 1 (54 patrol visits).
+PAPER_NOISE = {"views": 54, "objects": 155, "errors": 68, "spurious": 35}
+
+
+def use_color(stream: TextIO) -> bool:
+    """Colour when ``stream`` is a terminal and ``NO_COLOR`` is not set."""
+    if os.environ.get("NO_COLOR"):
+        return False
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+def _paint(text: str, code: str, color: bool) -> str:
+    return f"{code}{text}{RESET}" if color else text
+
+
+def mark_items(predicted: Sequence[str], s: Score, color: bool) -> str:
+    """The predicted list with false alarms and misses marked (misses appended)."""
+    fp = set(s.fp)
+    cells = [x for x in predicted if x not in fp]
+    cells += [_paint(x, RED, color) if color else f"!{x}" for x in predicted if x in fp]
+    cells += [_paint(x, BLUE, color) if color else f"?{x}" for x in s.fn]
+    return ", ".join(cells) if cells else "—" if color else "-"
+
+
+def _visits(contexts: Sequence[str]) -> str:
+    n = Counter(contexts)
+    return " ".join(f"{c} {k}" for c, k in sorted(n.items()))
+
+
+def _table(rows: list[list[str]], head: list[str], color: bool) -> list[str]:
+    def width(cell: str) -> int:
+        # ANSI codes take no room on screen
+        out, skip = 0, False
+        for ch in cell:
+            if ch == "\x1b":
+                skip = True
+            elif skip:
+                skip = ch != "m"
+            else:
+                out += 1
+        return out
+
+    widths = [max(width(r[i]) for r in [head, *rows]) for i in range(len(head))]
+
+    def line(cells: list[str]) -> str:
+        return " | ".join(c + " " * (w - width(c)) for c, w in zip(cells, widths, strict=True))
+
+    sep = "-+-".join("-" * w for w in widths)
+    return [_paint(line(head).rstrip(), BOLD, color), sep, *(line(r).rstrip() for r in rows)]
+
+
+def _figures(tp: int, fp: int, fn: int) -> str:
+    p = tp / (tp + fp) if tp + fp else 1.0
+    r = tp / (tp + fn) if tp + fn else 1.0
+    f = 2 * tp / (2 * tp + fp + fn) if 2 * tp + fp + fn else 1.0
+    return f"tp {tp}  fp {fp}  fn {fn}  precision {p:.2f}  recall {r:.2f}  F1 {f:.2f}"
+
+
+def _header(settings: dict[str, Any], name: str, seeds: str) -> str:
+    p = settings["perception"]
+    return (
+        f"{name} · {seeds} · {settings['reasoner']} reasoner · {settings['patrol']} patrol · "
+        f"STCM {settings['stcm_days']} days ({settings['window']}) · "
+        f"{settings['visits_per_day']} visits/day · noise: miss {p['miss']:.2f}, "
+        f"confuse {p['confuse']:.2f}, spurious {p['spurious_per_visit']:.2f}/view"
+    )
+
+
+def format_run(result: RunResult, color: bool = False) -> str:
+    """One seed: a table per week like the paper's Tables I–III, then the figures.
+
+    Parameters
+    ----------
+    result : RunResult
+    color : bool, default False
+        ANSI colours (terminal) instead of plain markers (pipe).
+    """
+    storage = bool(result.scenario.storage)
+    out = [
+        _paint(
+            _header(result.settings(), result.scenario.name, f"seed {result.seed}"), BOLD, color
+        ),
+        "",
+    ]
+    for w in result.weeks:
+        out.append(_paint(f"Week {w.week}", BOLD, color))
+        rows = []
+        for r in (x for x in result.reports if x.week == w.week):
+            row = [str(r.day), mark_items(r.missing, r.score, color)]
+            if storage:
+                row.append(mark_items(r.in_storage, r.storage_score, color))
+            row.append(_visits(r.visits))
+            rows.append(row)
+        head = ["day", "missing groceries"] + (["in storage"] if storage else []) + ["visits"]
+        if rows:
+            out += ["  " + x for x in _table(rows, head, color)]
+        else:
+            out.append("  (no report this week)")
+        t = w.totals
+        handed = (
+            ""
+            if w.day is None or w.day == result.scenario.days_per_week
+            else f" (list of day {w.day})"
+        )
+        out.append(f"  week {w.week}{handed}: " + _figures(t.tp, t.fp, t.fn))
+        if w.user_list is not None:
+            sugg = ", ".join(w.suggestions or ()) or "nothing"
+            out.append(f"  user's list: {', '.join(w.user_list)} -> the robot adds: {sugg}")
+        out.append("")
+    t = result.totals
+    out.append(
+        _paint(f"Total over {t.weeks} week{'s' if t.weeks != 1 else ''}: ", BOLD, color)
+        + _figures(t.tp, t.fp, t.fn)
+        + f"  false alarms/week {t.false_alarms_per_week:.2f}"
+    )
+    paper = PAPER_RESULTS.get(result.scenario.name)
+    if paper:
+        out.append(
+            "Paper (one run):   "
+            + _figures(paper["tp"], paper["fp"], paper["fn"])
+            + f"  false alarms/week {paper['fp'] / paper['weeks']:.2f}"
+        )
+    n = result.noise.get("patrol")
+    if n is not None and n.views:
+        pct = 100 * n.errors / n.objects if n.objects else 0.0
+        spur = 100 * n.spurious / n.objects if n.objects else 0.0
+        out.append(
+            f"Perception on patrol: {n.views} views, {n.objects} objects, {n.errors} missed or "
+            f"mislabelled ({pct:.1f}%: {n.missed} missed, {n.confused} mislabelled), "
+            f"{n.spurious} spurious ({spur:.1f}%)"
+        )
+        if result.scenario.name == "paper-exp1":
+            out.append("  paper, Exp. 1: 54 views, 155 objects, 68 (43.8%), 35 spurious (22.6%)")
+    if not color:
+        out.append(
+            "Markers: !item false alarm (reported, not missing); "
+            "?item missed (missing, not reported)"
+        )
+    else:
+        out.append(
+            f"Colours: {_paint('false alarm', RED, True)} (reported, not missing); "
+            f"{_paint('missed', BLUE, True)} (missing, not reported)"
+        )
+    return "\n".join(out)
+
+
+def _pm(s: Spread, digits: int = 2) -> str:
+    return f"{s.mean:.{digits}f} ± {s.sd:.{digits}f}"
+
+
+def format_summary(summary: Summary, color: bool = False) -> str:
+    """Many seeds: mean ± sd of recall, precision, F1 and false alarms per week."""
+    seeds = summary.seeds
+    span = f"{len(seeds)} seeds" + (f" ({seeds[0]}..{seeds[-1]})" if seeds else "")
+    out = [_paint(_header(dict(summary.settings), summary.scenario, span), BOLD, color), ""]
+    head = ["week", "recall", "precision", "F1", "false alarms/week"]
+    rows = []
+    for i, w in enumerate(summary.weeks):
+        rows.append(
+            [
+                str(i + 1),
+                *(_pm(w[k]) for k in ("recall", "precision", "f1", "false_alarms_per_week")),
+            ]
+        )
+    t = summary.total
+    rows.append(
+        ["all", *(_pm(t[k]) for k in ("recall", "precision", "f1", "false_alarms_per_week"))]
+    )
+    out += _table(rows, head, color)
+    paper = PAPER_RESULTS.get(summary.scenario)
+    if paper:
+        tp, fp, fn = paper["tp"], paper["fp"], paper["fn"]
+        out.append("")
+        out.append(
+            f"Paper (one run): recall {tp}/{tp + fn} = {tp / (tp + fn):.2f}, precision "
+            f"{tp / (tp + fp) if tp + fp else 1.0:.2f}, F1 {2 * tp / (2 * tp + fp + fn):.2f}, "
+            f"false alarms/week {fp / paper['weeks']:.2f}"
+        )
+    n = summary.noise
+    if n.get("objects"):
+        out.append(
+            f"Perception on patrol, mean per run: {n['views']:.0f} views, "
+            f"{n['objects']:.1f} objects, "
+            f"{n['errors']:.1f} missed or mislabelled ({100 * n['errors'] / n['objects']:.1f}%), "
+            f"{n['spurious']:.1f} spurious ({100 * n['spurious'] / n['objects']:.1f}%)"
+        )
+    out.append("(± is the standard deviation over seeds; each seed's figures sum its weeks.)")
+    return "\n".join(out)
+
+
+class ProgressBar:
+    """A one-line progress bar on ``stream`` (stderr), drawn only on a terminal.
+
+    Call it as ``bar(done, total)``; it is silent when the stream is piped.
+    """
+
+    def __init__(self, label: str = "", stream: TextIO | None = None, width: int = 30) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.label = label
+        self.width = width
+        self.enabled = use_color(self.stream) or bool(
+            getattr(self.stream, "isatty", None) and self.stream.isatty()
+        )
+        self._start = time.perf_counter()
+        self._last = 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if done < total and now - self._last < 0.1:
+            return
+        self._last = now
+        frac = done / total if total else 1.0
+        fill = round(frac * self.width)
+        bar = "#" * fill + "." * (self.width - fill)
+        el = now - self._start
+        eta = el / frac - el if frac > 0 else 0.0
+        self.stream.write(f"\r{self.label} [{bar}] {done}/{total}  {el:5.1f}s  eta {eta:5.1f}s")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()
