@@ -113,9 +113,9 @@ _LAYOUT: Final = DimensionLayout.parse([2, 2, 2])
 def load_nosofsky1994() -> FloatArray:
     """The human error proportions of Nosofsky et al. (1994), shape (6, 16), rows I … VI.
 
-    Mean proportion of errors in each of the first 16 blocks of 16 trials, as
-    tabulated by Love et al. (2004) and catlearn's ``nosof94`` data set; shipped
-    as ``ctxmem/data/nosofsky1994.csv``.
+    Mean proportion of errors in each of the first 16 blocks of 16 trials: the
+    table Love et al. (2004) fit; shipped as
+    ``ctxmem/data/nosofsky1994.csv``.
     """
     text = resources.files("ctxmem").joinpath("data/nosofsky1994.csv").read_text("utf-8")
     rows = [line for line in text.splitlines() if line and not line.startswith("#")]

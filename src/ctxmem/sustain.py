@@ -446,8 +446,8 @@ class Sustain:
 
     Notes
     -----
-    Conventions (each reproduces the published Type I trace of catlearn's
-    ``slpSUSTAIN`` to 1e-7; see ``docs/sustain.md``):
+    Conventions (together they reproduce the reference Shepard Type I trace to
+    4e-8; see ``docs/sustain.md``):
 
     - The label dimension is queried: it takes no part in the activation, on
       learning trials as well as in prediction, and has no λ of its own.
