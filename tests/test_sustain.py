@@ -305,6 +305,8 @@ def test_unhashable_label_raises_and_changes_nothing() -> None:
     before = m.get_state()
     with pytest.raises(ValidationError, match="'y'"):
         m.learn_one(type_i_trials()[0][0], ["A"])  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'y'"):
+        m.learn_one(type_i_trials()[0][0], ("A", ["B"]))
     assert m.get_state() == before
 
 

@@ -43,7 +43,7 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final, Literal
 
@@ -527,7 +527,7 @@ class Sustain:
             raise ValidationError(must(name, owner, "a sequence of hashable labels", labels))
         out: list[Label] = []
         for lab in labels:
-            if lab is None or not isinstance(lab, Hashable):
+            if lab is None or not _is_hashable(lab):
                 raise ValidationError(
                     must(name, owner, "a sequence of hashable labels other than None", labels)
                 )
@@ -545,7 +545,7 @@ class Sustain:
 
     @staticmethod
     def _check_y(y: Any, owner: str, name: str = "y") -> None:
-        if not isinstance(y, Hashable):
+        if not _is_hashable(y):
             raise ValidationError(must(name, owner, "a hashable label or None", y))
 
     # ------------------------------------------------------------------ learned state
@@ -863,10 +863,20 @@ class Sustain:
         )
 
 
+def _is_hashable(value: Any) -> bool:
+    """Whether ``value`` can be hashed (a tuple holding a list is Hashable but cannot)."""
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
 def _hashable(value: Any) -> Label:
     """Labels come back from JSON as lists where they were tuples: make them hashable again."""
     if isinstance(value, list):
         return tuple(_hashable(v) for v in value)
-    if not isinstance(value, Hashable):
+    if not _is_hashable(value):
         raise ValidationError(must("state['labels']", "Sustain.from_state", "hashable", value))
-    return value
+    label: Label = value
+    return label
