@@ -19,7 +19,7 @@ from ctxmem.exceptions import CtxmemError
 __all__ = ["build_parser", "main"]
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("ctxmem.bench", "ctxmem.sim.cli")
+COMMAND_MODULES: tuple[str, ...] = ("ctxmem.bench", "ctxmem.sim.cli", "ctxmem.perception.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -72,8 +72,11 @@ class NCMParams:
         Open-set rule, see the module docstring.
     quantile : float in [0, 1]
         Which quantile of the calibration scores sets θ (or r).
-    margin : float > 0
-        Multiplies the calibrated θ (or r); > 1 rejects less.
+    margin : float > 0, default 2.0
+        Multiplies the calibrated θ (or r); > 1 rejects less. Teaching views of
+        one object are usually more alike than the robot's later views of it,
+        so the held-out distances seen in training underestimate real ones; the
+        default doubles them.
     threshold : float > 0, optional
         A fixed θ (``"distance"``) or r (``"ratio"``) instead of calibration.
     min_calibration : int ≥ 1
@@ -85,7 +88,7 @@ class NCMParams:
     metric: str = "cosine"
     rejection: str = "distance"
     quantile: float = 0.95
-    margin: float = 1.0
+    margin: float = 2.0
     threshold: float | None = None
     min_calibration: int = 3
     unknown_label: str = "unknown"
@@ -171,7 +174,7 @@ class NearestClassMean:
         metric: str = "cosine",
         rejection: str = "distance",
         quantile: float = 0.95,
-        margin: float = 1.0,
+        margin: float = 2.0,
         threshold: float | None = None,
         min_calibration: int = 3,
         unknown_label: str = "unknown",
