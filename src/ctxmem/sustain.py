@@ -598,6 +598,15 @@ class Sustain:
     def _proba(self, outputs: FloatArray, labels: Sequence[Label]) -> dict[Label, float]:
         if len(labels) == 0:
             return {}
+        if len(labels) == 1:
+            # The label is a nominal dimension, and a nominal dimension has at least two
+            # values: while one label is known, the softmax also runs over a value not seen
+            # yet, whose output is 0 (no cluster has learned a weight to it). So the first
+            # trial of Shepard's Type I reads P(A) = 0.5 with labels discovered as they
+            # arrive, exactly as with labels=["A", "B"] declared; the remaining mass is
+            # "another category", and the dict then sums to less than 1.
+            p = response_probabilities(np.append(outputs, 0.0), self.params.d)
+            return {labels[0]: float(p[0])}
         p = response_probabilities(outputs, self.params.d)
         return {lab: float(pi) for lab, pi in zip(labels, p, strict=True)}
 
