@@ -174,3 +174,33 @@ def test_sweep_writes_csv_png_json(tmp_path: Path, capsys: pytest.CaptureFixture
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["stcm_days"] == [1, 2] and doc["visits_per_day"] == [2, 4]
     assert len(doc["cells"]) == 4 and doc["n_seeds"] == 3
+
+
+class FakeTTY:
+    def __init__(self, tty: bool) -> None:
+        self.tty = tty
+        self.text = ""
+
+    def isatty(self) -> bool:
+        return self.tty
+
+    def write(self, s: str) -> int:
+        self.text += s
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+
+def test_progress_bar_only_on_a_terminal() -> None:
+    from ctxmem.sim.report import ProgressBar
+
+    tty = FakeTTY(True)
+    bar = ProgressBar("runs", stream=tty)  # type: ignore[arg-type]
+    for k in range(1, 6):
+        bar(k, 5)
+    assert "runs [" in tty.text and "5/5" in tty.text and tty.text.endswith("\n")
+    pipe = FakeTTY(False)
+    bar = ProgressBar("runs", stream=pipe)  # type: ignore[arg-type]
+    bar(5, 5)
+    assert pipe.text == ""

@@ -238,3 +238,10 @@ def test_the_robot_module_has_no_way_to_the_world() -> None:
     assert not any("world" in m or "scenario" in m or "noise" in m for m in imported)
     assert "World" not in vars(robot_module)
     assert World.__module__ == "ctxmem.sim.world"
+
+
+def test_bad_perception_override() -> None:
+    with pytest.raises(ValidationError, match="'perception'.*'mis'"):
+        run_experiment(1, perception={"mis": 0.1})
+    with pytest.raises(ScenarioError, match="'miss'"):
+        run_experiment(1, perception={"miss": 2.0})

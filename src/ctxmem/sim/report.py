@@ -249,9 +249,8 @@ class ProgressBar:
         self.stream = stream if stream is not None else sys.stderr
         self.label = label
         self.width = width
-        self.enabled = use_color(self.stream) or bool(
-            getattr(self.stream, "isatty", None) and self.stream.isatty()
-        )
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = bool(isatty and isatty())
         self._start = time.perf_counter()
         self._last = 0.0
 

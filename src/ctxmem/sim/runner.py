@@ -282,7 +282,20 @@ def apply_overrides(scenario: Scenario, **overrides: Any) -> Scenario:
                 )
             changes["perception"] = NOISE_PRESETS[value]
         elif key == "perception":
-            changes["perception"] = value if isinstance(value, Perception) else Perception(**value)
+            if isinstance(value, Perception):
+                changes["perception"] = value
+            elif isinstance(value, Mapping) and set(value) <= {
+                "miss",
+                "confuse",
+                "spurious_per_visit",
+            }:
+                changes["perception"] = Perception(**value)
+            else:
+                raise ValidationError(
+                    "The 'perception' parameter of run_experiment must be a Perception or a "
+                    "mapping of 'miss', 'confuse', 'spurious_per_visit'. "
+                    f"Got {describe(value)} instead."
+                )
         else:
             changes[key] = value
     out = scenario.replace(**changes) if changes else scenario
