@@ -204,3 +204,45 @@ def test_progress_bar_only_on_a_terminal() -> None:
     bar = ProgressBar("runs", stream=pipe)  # type: ignore[arg-type]
     bar(5, 5)
     assert pipe.text == ""
+
+
+def test_sweep_on_a_dask_cluster_by_address(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    distributed = pytest.importorskip("distributed")
+    args = [
+        "sweep",
+        "-e",
+        "3",
+        "--seeds",
+        "0:2",
+        "--stcm-days",
+        "2",
+        "--visits-per-day",
+        "3",
+        "--no-plot",
+        "--json",
+    ]
+    code, local, _ = run(capsys, *args, "--workers", "1", "--out", str(tmp_path / "a"))
+    assert code == 0
+    with distributed.LocalCluster(
+        processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None
+    ) as cluster:
+        code, remote, _ = run(
+            capsys, *args, "--dask", cluster.scheduler_address, "--out", str(tmp_path / "b")
+        )
+    assert code == 0 and json.loads(remote) == json.loads(local)
+    assert not (tmp_path / "b" / "sweep.png").exists()
+
+
+def test_importing_the_simulator_stays_light() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, ctxmem.sim, ctxmem.sim.cli, ctxmem.patrol; "
+        "print(sorted(m for m in ('matplotlib', 'dask', 'distributed', 'torch', 'cv2') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
