@@ -86,6 +86,9 @@ class GroceryReminder:
         self.reasoner: Reasoner = make_reasoner(reasoner)
         self.grocery_list = GroceryList()
         self._last_day: int | None = None  # the last day closed by end_day
+        self._observers: list[Callable[[Observation], None]] = []
+        #: Counts learnings and resets: beliefs derived elsewhere are stale when it changes.
+        self.generation_ = 0
 
     # -- teaching ------------------------------------------------------------------------
     def teach(self, context: str, detections: Sequence[Detection]) -> None:
@@ -102,6 +105,7 @@ class GroceryReminder:
         """Learn the taught contexts (SUSTAIN) and hand the result to the reasoner."""
         self.ltcm.learn()
         self.reasoner.bind(self.ltcm)
+        self.generation_ += 1
 
     @property
     def contexts(self) -> tuple[str, ...]:
@@ -153,6 +157,21 @@ class GroceryReminder:
         obs = Observation(lv, context, day)
         self.stcm.add(obs)  # raises on days going backwards, before the reasoner sees it
         self.reasoner.observe(obs)
+        for callback in self._observers:
+            callback(obs)
+
+    def add_observer(self, callback: Callable[[Observation], None]) -> None:
+        """Call ``callback(observation)`` after every stored patrol view (e.g. a GUI, a policy)."""
+        if not callable(callback):
+            raise ValidationError(
+                must("callback", "GroceryReminder.add_observer", "callable", callback)
+            )
+        self._observers.append(callback)
+
+    def remove_observer(self, callback: Callable[[Observation], None]) -> None:
+        """Stop calling ``callback``; unknown callbacks are ignored."""
+        if callback in self._observers:
+            self._observers.remove(callback)
 
     def end_day(self, day: int, look: Look | None = None) -> MissingReport | None:
         """Close ``day``; process the short-term memory if it is due.
@@ -225,6 +244,7 @@ class GroceryReminder:
         self.grocery_list.reset()
         self.stcm.clear()
         self.reasoner.reset()
+        self.generation_ += 1
 
     def _check_context(self, context: str, caller: str) -> None:
         if context not in self.ltcm.contexts:

@@ -31,14 +31,15 @@ Ayub, Nehaniv, Dautenhahn, "Don't Forget to Buy Milk", §II-F, eq. (1).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from ctxmem._typing import BoolArray, FloatArray
-from ctxmem._validation import as_float_array, check_int, must
+from ctxmem._validation import as_float_array, check_int, check_number, must
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 
 if TYPE_CHECKING:
@@ -47,13 +48,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "REASONERS",
+    "BeliefParams",
     "MissingItem",
     "MissingReport",
+    "ProbabilisticReasoner",
     "ProductReasoner",
     "Reasoner",
+    "day_transition",
     "log_missing_activation",
     "make_reasoner",
     "missing_activation",
+    "observation_log_likelihood",
     "window_missing",
 ]
 
@@ -362,10 +367,472 @@ class ProductReasoner:
         return MissingReport(day, self.name, tuple(items))
 
 
+# -- the probabilistic reasoner --------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class BeliefParams:
+    """The probabilistic reasoner's model of the household and of perception.
+
+    Parameters
+    ----------
+    prior_missing : float, default 0.05
+        P(gone) of every item after learning and after each shopping (reset).
+    run_out : float, default 0.10
+        Per-day probability that a present item is used up.
+    restock : float, default 0.02
+        Per-day probability that a gone item comes back (put where it is expected).
+    move : float, default 0.05
+        Per-day probability that a present item is moved to another patrolled context
+        (uniformly among them).
+    location_floor : float, default 0.05
+        Share of the initial location belief spread uniformly over the patrolled
+        contexts, so no context is ever ruled out for an item.
+    detection_prior : tuple of 2 floats, default (2.0, 1.0)
+        Beta prior (a, b) of an item's detection rate where it is (mean 2/3).
+    false_detection_prior : tuple of 2 floats, default (0.5, 10.0)
+        Beta prior (a, b) of an item's false-detection rate where it is not (mean ≈ 0.05).
+    threshold : float, default 0.5
+        An item is reported missing when P(gone) reaches it. Lower values favour
+        recall, higher ones fewer false alarms.
+    detection_rate, false_detection_rate : float, optional
+        Override the rates estimated from the taught views for every item.
+    """
+
+    prior_missing: float = 0.05
+    run_out: float = 0.10
+    restock: float = 0.02
+    move: float = 0.05
+    location_floor: float = 0.05
+    detection_prior: tuple[float, float] = (2.0, 1.0)
+    false_detection_prior: tuple[float, float] = (0.5, 10.0)
+    threshold: float = 0.5
+    detection_rate: float | None = None
+    false_detection_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        owner = "BeliefParams"
+        check_number(
+            self.prior_missing,
+            "prior_missing",
+            owner,
+            low=0.0,
+            high=1.0,
+            low_inclusive=False,
+            high_inclusive=False,
+        )
+        for name in ("run_out", "restock", "move"):
+            check_number(getattr(self, name), name, owner, low=0.0, high=1.0, high_inclusive=False)
+        check_number(
+            self.location_floor, "location_floor", owner, low=0.0, high=1.0, low_inclusive=False
+        )
+        check_number(
+            self.threshold,
+            "threshold",
+            owner,
+            low=0.0,
+            high=1.0,
+            low_inclusive=False,
+            high_inclusive=False,
+        )
+        for name in ("detection_prior", "false_detection_prior"):
+            pair = getattr(self, name)
+            if not (isinstance(pair, tuple) and len(pair) == 2):
+                raise ValidationError(must(name, owner, "a pair (a, b) of positive numbers", pair))
+            for v in pair:
+                check_number(v, name, owner, low=0.0, low_inclusive=False)
+        for name in ("detection_rate", "false_detection_rate"):
+            value = getattr(self, name)
+            if value is not None:
+                check_number(
+                    value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
+                )
+        if (
+            self.detection_rate is not None
+            and self.false_detection_rate is not None
+            and self.detection_rate <= self.false_detection_rate
+        ):
+            raise ValidationError(
+                must("detection_rate", owner, "above false_detection_rate", self.detection_rate)
+            )
+
+
+def _logsumexp(a: FloatArray, axis: int) -> FloatArray:
+    peak = np.max(a, axis=axis, keepdims=True)
+    peak = np.where(np.isfinite(peak), peak, 0.0)
+    with np.errstate(divide="ignore"):
+        out: FloatArray = np.log(np.sum(np.exp(a - peak), axis=axis)) + np.squeeze(peak, axis)
+    return out
+
+
+def _entropy(p: FloatArray) -> FloatArray:
+    """Binary entropy in bits, 0 at p in {0, 1}."""
+    q = np.clip(p, 1e-300, 1.0)
+    r = np.clip(1.0 - p, 1e-300, 1.0)
+    out: FloatArray = -(p * np.log2(q) + (1.0 - p) * np.log2(r))
+    return out
+
+
+def _shrunk(k: Any, n: Any, a: float, b: float) -> float:
+    """Posterior mean of a rate with a Beta(a, b) prior after k successes in n trials."""
+    return float((k + a) / (n + a + b))
+
+
+def _shrunk_to(k: Any, n: Any, mean: Any, strength: float) -> FloatArray:
+    """Posterior mean with a Beta prior of the given mean and ``strength`` pseudo-trials."""
+    out: FloatArray = (k + strength * mean) / (n + strength)
+    return out
+
+
+def _expected_presence(
+    views: Sequence[FloatArray],
+    contexts: tuple[str, ...],
+    centroids: FloatArray,
+    lambdas: FloatArray,
+    cluster_ctx: tuple[str, ...],
+) -> FloatArray:
+    """How strongly each context holds each item, shape (d, C), from the LTCM clusters.
+
+    A context's clusters are averaged, each weighted by the share of the context's
+    taught views it is nearest to (attention-weighted L1, SUSTAIN's metric). A
+    cluster SUSTAIN recruited for one odd view (a phantom detection, a missed
+    object) then weighs one view's worth, not as much as the context's main cluster.
+    """
+    d = centroids.shape[1]
+    held = np.zeros((d, len(contexts)))
+    for k, (ctx, x) in enumerate(zip(contexts, views, strict=True)):
+        rows = [i for i, c in enumerate(cluster_ctx) if c == ctx]
+        if not rows:
+            continue
+        mine = np.clip(centroids[rows], 0.0, 1.0)
+        if len(x):
+            dist = np.abs(x[:, None, :] - mine[None, :, :]) @ lambdas  # (n, r)
+            wins = np.bincount(np.argmin(dist, axis=1), minlength=len(rows)).astype(np.float64)
+        else:
+            wins = np.ones(len(rows))
+        held[:, k] = (wins / wins.sum()) @ mine
+    return held
+
+
+def observation_log_likelihood(
+    detected: BoolArray, visited: int, p_detect: FloatArray, p_false: FloatArray
+) -> FloatArray:
+    """``log P(view | state)`` for every item and state, shape (n, 1 + C).
+
+    State 0 is "gone from the patrolled contexts"; state ``1 + c`` is "in patrolled
+    context c". In the visited context the item is detected with
+    ``1 − (1 − p_detect)(1 − p_false)``; anywhere else, or when gone, only falsely,
+    with ``p_false``. So a detection never favours "gone" and a miss never
+    disfavours it: ``P(D=1 | there) ≥ P(D=1 | not there)``.
+
+    Parameters
+    ----------
+    detected : bool array (n,)
+    visited : int
+        Index of the visited context among the C patrolled ones.
+    p_detect : array (n, C)
+        Detection rate of each item in each context, were it there.
+    p_false : array (n,)
+        False-detection rate of each item where it is not.
+    """
+    n_ctx = p_detect.shape[1]
+    p = np.repeat(p_false[:, None], 1 + n_ctx, axis=1)
+    p[:, 1 + visited] = 1.0 - (1.0 - p_detect[:, visited]) * (1.0 - p_false)
+    return np.where(detected[:, None], np.log(p), np.log1p(-p))
+
+
+def day_transition(
+    log_belief: FloatArray, days: int, params: BeliefParams, log_home: FloatArray
+) -> FloatArray:
+    """Advance beliefs (n, 1 + C) by ``days`` days of running out, restocking and moving.
+
+    With P(gone) = g, P(in c) = b_c and ``home`` the initial location belief::
+
+        g'   = g (1 − restock) + (1 − g) run_out
+        b_c' = (1 − run_out) [(1 − move) b_c + move (1 − g) / C] + g restock home_c
+
+    P(gone) evolves on its own, whatever the locations: without evidence it drifts
+    from the prior toward ``run_out / (run_out + restock)``, which is how old
+    evidence fades. Computed in logs (log-sum-exp), so nothing underflows.
+    """
+    n_ctx = log_belief.shape[1] - 1
+    with np.errstate(divide="ignore"):
+        l_ro, l_keep = np.log(params.run_out), np.log1p(-params.run_out)
+        l_rs, l_stay_gone = np.log(params.restock), np.log1p(-params.restock)
+        l_mv, l_stay = np.log(params.move), np.log1p(-params.move)
+    b = log_belief
+    for _ in range(days):
+        g, loc = b[:, :1], b[:, 1:]
+        present = _logsumexp(loc, axis=1)[:, None]
+        g_new = np.logaddexp(g + l_stay_gone, present + l_ro)
+        loc_new = np.logaddexp(
+            l_keep + np.logaddexp(loc + l_stay, present + l_mv - np.log(n_ctx)),
+            g + l_rs + log_home,
+        )
+        b = np.concatenate([g_new, loc_new], axis=1)
+        b = b - _logsumexp(b, axis=1)[:, None]
+    return b
+
+
+class ProbabilisticReasoner:
+    """P(gone) for every item, filtered visit by visit (DESIGN.md §3).
+
+    Each item is in one of ``1 + C`` states: gone, or in one of the ``C``
+    patrolled contexts. The belief over them starts from the LTCM (where the
+    clusters hold the item) and is updated exactly, by Bayes' rule, after every
+    view with the likelihoods of :func:`observation_log_likelihood`; between days
+    :func:`day_transition` lets items run out, come back and move. Where an item
+    is expected is therefore itself a belief that follows the detections: an item
+    seen in the dining area is looked for there, and its absence from the kitchen
+    stops counting against it.
+
+    Detection and false-detection rates are estimated from the taught views
+    (Beta priors of :class:`BeliefParams` for few views), unless overridden.
+    Beliefs are kept as normalised log-probabilities: years of visits neither
+    underflow nor drift.
+
+    Parameters
+    ----------
+    params : BeliefParams, optional
+    """
+
+    name = "probabilistic"
+
+    def __init__(self, params: BeliefParams | None = None) -> None:
+        if params is not None and not isinstance(params, BeliefParams):
+            raise ValidationError(
+                must("params", "ProbabilisticReasoner", "a BeliefParams or None", params)
+            )
+        self.params = params if params is not None else BeliefParams()
+        self._ltcm: LongTermMemory | None = None
+
+    # -- learning the model from the LTCM ---------------------------------------------------
+    def bind(self, ltcm: LongTermMemory) -> None:
+        """Estimate locations and detection rates from what ``ltcm`` learned and was taught."""
+        ltcm.check_learned("ProbabilisticReasoner.bind")
+        pr = self.params
+        centroids, lambdas, cluster_ctx = ltcm.patrolled_model()
+        contexts = tuple(dict.fromkeys(ltcm.patrolled_contexts))
+        d = centroids.shape[1]
+        views = [ltcm.examples(c)[:, :d] for c in contexts]
+        there = _expected_presence(views, contexts, centroids, lambdas, cluster_ctx)
+        tracked = there.max(axis=1) > 0
+        there = there / np.where(tracked, there.max(axis=1), 1.0)[:, None]  # 1 where it is most
+        home = (1 - pr.location_floor) * there / np.where(tracked, there.sum(axis=1), 1.0)[
+            :, None
+        ] + pr.location_floor / len(contexts)
+
+        # Rates from the taught views: k detections in n views, weighted by how much each
+        # context holds the item (its own contexts tell p, the others f). Perception's
+        # reliability is shared by all items, so per-item rates shrink toward the pooled
+        # rate, and per-context rates toward the item's: five views per context are few.
+        n_views = np.array([len(v) for v in views], dtype=np.float64)
+        k_det = np.stack([(v > 0).sum(axis=0) for v in views], axis=1).astype(np.float64)
+        own, other = there, 1.0 - there
+        p_all = _shrunk(np.sum(own * k_det), np.sum(own * n_views), *pr.detection_prior)
+        p_item = _shrunk_to(
+            np.sum(own * k_det, axis=1), np.sum(own * n_views, axis=1), p_all, strength=10.0
+        )
+        p_ctx = np.where(
+            there >= 0.5,
+            _shrunk_to(k_det, n_views[None, :], p_item[:, None], strength=5.0),
+            p_item[:, None],
+        )
+        f_all = _shrunk(np.sum(other * k_det), np.sum(other * n_views), *pr.false_detection_prior)
+        p_false = _shrunk_to(
+            np.sum(other * k_det, axis=1), np.sum(other * n_views, axis=1), f_all, strength=20.0
+        )
+        if pr.detection_rate is not None:
+            p_ctx = np.full_like(p_ctx, pr.detection_rate)
+        if pr.false_detection_rate is not None:
+            p_false = np.full_like(p_false, pr.false_detection_rate)
+        p_false = np.clip(p_false, 1e-4, 0.5)
+        p_ctx = np.clip(p_ctx, np.minimum(p_false[:, None] + 1e-3, 0.999), 0.999)
+
+        self._ltcm = ltcm
+        self.contexts_: tuple[str, ...] = contexts
+        self.labels_: tuple[str, ...] = ltcm.vocabulary.labels[:d]
+        self.tracked_: BoolArray = tracked
+        self.home_: FloatArray = home
+        self.p_detect_: FloatArray = p_ctx
+        self.p_false_: FloatArray = p_false
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the prior: every item present (P = prior_missing) where it is expected."""
+        if self._ltcm is None:
+            return
+        pr = self.params
+        self._log_home: FloatArray = np.log(self.home_)
+        self.log_belief_: FloatArray = np.concatenate(
+            [
+                np.full((len(self.labels_), 1), np.log(pr.prior_missing)),
+                np.log1p(-pr.prior_missing) + self._log_home,
+            ],
+            axis=1,
+        )
+        self.day_: int | None = None
+        self._last_seen: dict[int, tuple[int, str]] = {}
+        self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
+
+    # -- evidence -------------------------------------------------------------------------
+    def _require_bound(self, caller: str) -> None:
+        if self._ltcm is None:
+            raise NotFittedError(f"{caller} needs bind(ltcm) after learning first.")
+
+    def _advance(self, day: int) -> None:
+        if self.day_ is not None and day > self.day_:
+            self.log_belief_ = day_transition(
+                self.log_belief_, day - self.day_, self.params, self._log_home
+            )
+        if self.day_ is None or day > self.day_:
+            self.day_ = day
+
+    def observe(self, observation: Observation) -> None:
+        """Bayes' rule for one patrol view. Views of unknown contexts (storage) are skipped."""
+        self._require_bound("ProbabilisticReasoner.observe")
+        if observation.context not in self.contexts_:
+            return
+        if self.day_ is not None and observation.day < self.day_:
+            raise ValidationError(
+                must(
+                    "observation",
+                    "ProbabilisticReasoner.observe",
+                    f"from day {self.day_} or later",
+                    observation.day,
+                )
+            )
+        n = len(self.labels_)
+        lv = observation.lv[:n]
+        detected = np.zeros(n, dtype=bool)
+        detected[: lv.shape[0]] = lv > 0
+        self._advance(observation.day)
+        c = self.contexts_.index(observation.context)
+        expected_here = self.location_probabilities()[:, c] >= 0.2
+        post = self.log_belief_ + observation_log_likelihood(
+            detected, c, self.p_detect_, self.p_false_
+        )
+        self.log_belief_ = post - _logsumexp(post, axis=1)[:, None]
+        self._informative = np.where(detected, 0, self._informative + expected_here)
+        for j in np.flatnonzero(detected):
+            self._last_seen[int(j)] = (observation.day, observation.context)
+
+    def end_day(self, day: int) -> None:
+        """Mark the day; the transition to the next day is applied when it starts."""
+        self._require_bound("ProbabilisticReasoner.end_day")
+        self._advance(check_int(day, "day", "ProbabilisticReasoner.end_day", low=0))
+
+    # -- beliefs --------------------------------------------------------------------------
+    def missing_probabilities(self) -> dict[str, float]:
+        """P(gone from the patrolled contexts) of every tracked item."""
+        self._require_bound("ProbabilisticReasoner.missing_probabilities")
+        p = np.exp(self.log_belief_[:, 0])
+        return {self.labels_[j]: float(p[j]) for j in np.flatnonzero(self.tracked_)}
+
+    def location_probabilities(self) -> FloatArray:
+        """P(in context c | present), shape (n_items, C), columns in ``contexts_`` order."""
+        self._require_bound("ProbabilisticReasoner.location_probabilities")
+        loc = np.exp(self.log_belief_[:, 1:] - _logsumexp(self.log_belief_[:, 1:], axis=1)[:, None])
+        return loc
+
+    def beliefs_on(self, day: int) -> FloatArray:
+        """The log-beliefs (n, 1 + C) as they stand at the start of ``day`` (no state change)."""
+        self._require_bound("ProbabilisticReasoner.beliefs_on")
+        check_int(day, "day", "ProbabilisticReasoner.beliefs_on", low=0)
+        if self.day_ is not None and day > self.day_:
+            return day_transition(self.log_belief_, day - self.day_, self.params, self._log_home)
+        return self.log_belief_.copy()
+
+    def visit_values(
+        self, day: int, *, decision: bool = False, visits: int = 1
+    ) -> dict[str, float]:
+        """What ``visits`` more views of each patrolled context on ``day`` are expected to tell.
+
+        Parameters
+        ----------
+        day : int
+        decision : bool, default False
+            ``False``: expected information about "gone or not", summed over items
+            (bits). ``True``: expected reduction of the risk of the report's decision
+            at ``params.threshold``, ``min((1 − t) P, t (1 − P))`` per item — it counts
+            only views that can flip a decision, so it favours the items closest to the
+            threshold, as the last visits before a report should.
+        visits : int, default 1
+            Look ahead over this many views of the same context (the number of
+            detections among them is binomial in every state). One view rarely flips
+            a decision; the day's remaining visits together may.
+
+        Returns
+        -------
+        dict
+            Context -> value, in ``contexts_`` order.
+        """
+        check_int(visits, "visits", "ProbabilisticReasoner.visit_values", low=1)
+        b = np.exp(self.beliefs_on(day))[self.tracked_]  # (n, S)
+        t = self.params.threshold
+
+        def loss(p: FloatArray) -> FloatArray:
+            if decision:
+                out: FloatArray = np.minimum((1 - t) * p, t * (1 - p))
+                return out
+            return _entropy(p)
+
+        before = loss(b[:, 0])
+        ks = np.arange(visits + 1)
+        binom = np.array([math.comb(visits, int(k)) for k in ks], dtype=np.float64)
+        detected = np.ones(len(self.labels_), dtype=bool)
+        out: dict[str, float] = {}
+        for c, ctx in enumerate(self.contexts_):
+            like = np.exp(observation_log_likelihood(detected, c, self.p_detect_, self.p_false_))[
+                self.tracked_
+            ]  # P(detect | state), (n, S)
+            # P(k detections in `visits` views | state), (n, S, K)
+            pk_s = binom * like[..., None] ** ks * (1 - like[..., None]) ** (visits - ks)
+            joint = b[..., None] * pk_s
+            pk = joint.sum(axis=1)  # (n, K)
+            g_k = joint[:, 0, :] / np.where(pk > 0, pk, 1.0)
+            gain = before - np.sum(pk * loss(g_k), axis=1)
+            out[ctx] = float(np.sum(np.maximum(gain, 0.0)))
+        return out
+
+    def report(self, stcm: ShortTermMemory, day: int) -> MissingReport:
+        """Items whose P(gone) reaches ``params.threshold``, with their explanations.
+
+        The short-term memory is not read: the beliefs already hold every view.
+        """
+        self._require_bound("ProbabilisticReasoner.report")
+        check_int(day, "day", "ProbabilisticReasoner.report", low=0)
+        self._advance(day)
+        p_gone = np.exp(self.log_belief_[:, 0])
+        loc = self.location_probabilities()
+        items = []
+        for j in np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold)):
+            seen = self._last_seen.get(int(j))
+            items.append(
+                MissingItem(
+                    self.labels_[j],
+                    float(p_gone[j]),
+                    probability=float(p_gone[j]),
+                    explanation={
+                        "last_seen": None if seen is None else {"day": seen[0], "context": seen[1]},
+                        "expected_in": self.contexts_[int(np.argmax(loc[j]))],
+                        "informative_visits_since": int(self._informative[j]),
+                        "p_detect": float(self.p_detect_[j].max()),
+                        "p_false": float(self.p_false_[j]),
+                    },
+                )
+            )
+        items.sort(key=lambda i: (-i.strength, i.name))
+        return MissingReport(day, self.name, tuple(items))
+
+
 # -- the registry of reasoners ---------------------------------------------------------------
 
 #: Factories of the reasoners selectable by name (``--reasoner NAME``).
-REASONERS: dict[str, Callable[[], Reasoner]] = {"product": ProductReasoner}
+REASONERS: dict[str, Callable[[], Reasoner]] = {
+    "product": ProductReasoner,
+    "probabilistic": ProbabilisticReasoner,
+}
 
 
 def make_reasoner(reasoner: str | Reasoner) -> Reasoner:
