@@ -22,7 +22,7 @@ Examples
 >>> [p.next_context(Robot(), day=1, visits_left=v, rng=rng) for v in (3, 2, 1)]
 ['kitchen', 'home_office', 'kitchen']
 >>> sorted(PATROL_POLICIES)
-['cyclic', 'random']
+['active', 'cyclic', 'random']
 """
 
 from __future__ import annotations
@@ -37,9 +37,11 @@ from ctxmem.exceptions import ValidationError
 
 if TYPE_CHECKING:  # the runtime imports patrol policies, not the other way round
     from ctxmem.household import GroceryReminder
+    from ctxmem.predict import ProbabilisticReasoner
 
 __all__ = [
     "PATROL_POLICIES",
+    "ActivePatrol",
     "CyclicPatrol",
     "PatrolPolicy",
     "RandomPatrol",
@@ -118,10 +120,83 @@ class CyclicPatrol:
         return c
 
 
+class ActivePatrol:
+    """Spend each visit where it is expected to tell the most about the items.
+
+    The value of a visit is computed by a :class:`~ctxmem.predict.ProbabilisticReasoner`:
+    the robot's own when it uses one, otherwise a shadow one that this policy keeps
+    up to date from the robot's short-term memory (so it sees only what the robot
+    saw). The value of a visit is the expected reduction of the risk of the
+    report's decisions (:meth:`~ctxmem.predict.ProbabilisticReasoner.visit_values`
+    with ``decision=True``): only views that can move an item across the threshold
+    count, so the visits go to the items closest to it. Each visit is valued as if
+    the day's remaining visits all went to that context (a single view rarely flips
+    a decision; several may), and the choice is made again before each visit.
+
+    Two guards keep every context in view: a context not visited for
+    ``max_gap_days`` days is visited next, and with probability ``explore`` a visit
+    goes to a context drawn at random.
+
+    Parameters
+    ----------
+    explore : float, default 0.05
+        Probability that a visit goes to a random patrolled context.
+    max_gap_days : int, default 4
+        A context not visited for this many days is visited next.
+    """
+
+    name = "active"
+
+    def __init__(self, explore: float = 0.05, max_gap_days: int = 4) -> None:
+        from ctxmem._validation import check_int, check_probability
+
+        self.explore = check_probability(explore, "explore", "ActivePatrol")
+        self.max_gap_days = check_int(max_gap_days, "max_gap_days", "ActivePatrol", low=1)
+        self._shadow: ProbabilisticReasoner | None = None
+        self._generation: int | None = None
+        self._shadow_generation: int | None = None
+        self._last_visit: dict[str, int] = {}
+
+    def _beliefs(self, reminder: GroceryReminder) -> ProbabilisticReasoner:
+        from ctxmem.predict import ProbabilisticReasoner
+
+        if isinstance(reminder.reasoner, ProbabilisticReasoner):
+            return reminder.reasoner
+        if self._shadow is None:
+            self._shadow = ProbabilisticReasoner()
+            reminder.add_observer(self._shadow.observe)  # sees each view as it is stored
+        if self._shadow_generation != reminder.generation_:
+            self._shadow.bind(reminder.ltcm)  # after learning or shopping: back to the prior
+            self._shadow_generation = reminder.generation_
+        return self._shadow
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        contexts = reminder.patrolled_contexts
+        for c in contexts:
+            self._last_visit.setdefault(c, day)
+        if self._generation is not None and self._generation != reminder.generation_:
+            self._last_visit = dict.fromkeys(contexts, day)
+        starved = [c for c in contexts if day - self._last_visit[c] >= self.max_gap_days]
+        if starved:
+            choice = min(starved, key=lambda c: (self._last_visit[c], contexts.index(c)))
+        elif rng.random() < self.explore:
+            choice = contexts[int(rng.integers(len(contexts)))]
+        else:
+            beliefs = self._beliefs(reminder)
+            values = beliefs.visit_values(day, decision=True, visits=visits_left)
+            choice = max(contexts, key=lambda c: (values.get(c, 0.0), -contexts.index(c)))
+        self._generation = reminder.generation_
+        self._last_visit[choice] = day
+        return choice
+
+
 #: Policy name -> a factory making a fresh policy (policies may hold state).
 PATROL_POLICIES: dict[str, Callable[[], PatrolPolicy]] = {
     "random": RandomPatrol,
     "cyclic": CyclicPatrol,
+    "active": ActivePatrol,
 }
 
 

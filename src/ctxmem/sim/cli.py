@@ -1,4 +1,4 @@
-"""``ctxmem simulate`` and ``ctxmem sweep``.
+"""``ctxmem simulate``, ``ctxmem sweep`` and ``ctxmem compare``.
 
 Examples
 --------
@@ -8,6 +8,7 @@ Examples
     ctxmem simulate --experiment 1 --seeds 0:100     # mean ± sd over 100 seeds
     ctxmem simulate my-house.json --seed 3 --json    # one JSON document
     ctxmem sweep --experiment 1 --seeds 0:100 --out sweep/   # heat map + CSV
+    ctxmem compare --experiment 2 --seeds 0:100 --reasoners product,probabilistic
 """
 
 from __future__ import annotations
@@ -175,6 +176,46 @@ def register(subparsers: Any) -> None:
     sw.add_argument("--json", action="store_true", help="print the JSON document too")
     sw.set_defaults(func=sweep_command)
 
+    cmp = subparsers.add_parser(
+        "compare",
+        help="reasoners and patrol policies side by side on the same seeds",
+        description="Run every reasoner x patrol combination on the same seeds (same noise; "
+        "same visits where the policy ignores beliefs) and print them side by side with "
+        "paired differences from the first.",
+    )
+    cmp.add_argument("scenario", nargs="?", metavar="SCENARIO.json", help="a scenario file")
+    cmp.add_argument("--experiment", "-e", type=int, choices=(1, 2, 3), help="a paper experiment")
+    cmp.add_argument(
+        "--reasoners",
+        type=_names,
+        default=("product", "probabilistic"),
+        metavar="LIST",
+        help="comma-separated reasoners (default product,probabilistic)",
+    )
+    cmp.add_argument(
+        "--patrols",
+        type=_names,
+        default=("random",),
+        metavar="LIST",
+        help="comma-separated patrol policies (default random)",
+    )
+    cmp.add_argument(
+        "--seeds", type=parse_seeds, default=range(100), metavar="A:B", help="default 0:100"
+    )
+    cmp.add_argument("--noise", choices=tuple(NOISE_PRESETS), help="perception noise preset")
+    cmp.add_argument("--stcm-days", type=_positive, metavar="N", help="STCM size in days")
+    cmp.add_argument("--visits-per-day", type=_positive, metavar="N", help="visits per day")
+    cmp.add_argument("--workers", type=_positive, metavar="N", help="worker processes")
+    cmp.add_argument("--json", action="store_true", help="print one JSON document")
+    cmp.set_defaults(func=compare_command)
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
+    return names
+
 
 def _scenario_arg(args: argparse.Namespace) -> int | Path:
     if (args.scenario is None) == (args.experiment is None):
@@ -258,4 +299,27 @@ def sweep_command(args: argparse.Namespace) -> int:
         )
         for p in written:
             print(f"wrote {p}")
+    return 0
+
+
+def compare_command(args: argparse.Namespace) -> int:
+    """``ctxmem compare``."""
+    from ctxmem.sim.compare import compare, format_comparison
+    from ctxmem.sim.report import ProgressBar, use_color
+
+    arms = [(r, p) for p in args.patrols for r in args.reasoners]
+    result = compare(
+        _scenario_arg(args),
+        args.seeds,
+        arms,
+        workers=args.workers,
+        progress=ProgressBar("compare"),
+        noise=args.noise,
+        stcm_days=args.stcm_days,
+        visits_per_day=args.visits_per_day,
+    )
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=1))
+    else:
+        print(format_comparison(result, color=use_color(sys.stdout)))
     return 0
