@@ -192,3 +192,22 @@ def test_imagenet_preprocess_normalises_and_centre_crops() -> None:
     assert float(squash[0].min()) < 0  # squashing keeps the black sides
     with pytest.raises(ValidationError, match="'mode'"):
         Preprocess(mode="stretch")
+
+
+@pytest.mark.parametrize("model_class", [ResNet18, EfficientNetLite0])
+def test_fused_batchnorm_gives_the_same_features(model_class: type) -> None:
+    torch.manual_seed(1)
+    model = model_class().eval()
+    for m in model.modules():  # non-trivial statistics, so that folding has work to do
+        if isinstance(m, torch.nn.BatchNorm2d):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+            m.weight.data.uniform_(0.5, 1.5)
+            m.bias.data.uniform_(-0.2, 0.2)
+    fused = model.fused()
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fused.modules())
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())  # original kept
+    x = torch.randn(2, 3, 96, 128)
+    with torch.inference_mode():
+        a, b = model.features(x), fused.features(x)
+    torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-4)

@@ -159,6 +159,9 @@ class TorchBackbone:
         Default: CUDA when available, else CPU.
     channels_last : bool, default True
         Run in the channels-last memory format (faster convolutions on CPU).
+    fuse : bool, default True
+        Use ``module.fused()`` when the module has it (batch norm folded into the
+        convolutions: same features, less work).
 
     Notes
     -----
@@ -176,6 +179,7 @@ class TorchBackbone:
         preprocess: Preprocess,
         device: str | torch.device | None = None,
         channels_last: bool = True,
+        fuse: bool = True,
     ) -> None:
         if not callable(getattr(module, "features", None)):
             raise ValidationError(
@@ -187,6 +191,9 @@ class TorchBackbone:
         self.preprocess = preprocess
         self.device = resolve_device(device)
         self.channels_last = bool(channels_last)
+        fused = getattr(module, "fused", None)
+        if fuse and callable(fused):
+            module = fused()
         self.module = module.eval().to(self.device)
         if self.channels_last:
             # nn.Module.to accepts memory_format at run time; torch's stubs omit it.

@@ -24,6 +24,7 @@ References
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import math
 from pathlib import Path
@@ -33,6 +34,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ctxmem.exceptions import MissingDependencyError
+from ctxmem.perception._fusion import fold_batchnorm
 
 __all__ = ["LITE0_BLOCKS", "EfficientNetLite0", "MBConvBlock", "packaged_weights_path"]
 
@@ -63,7 +65,7 @@ def _same_padding(size: int, kernel: int, stride: int) -> tuple[int, int]:
 
 
 class SameConv2d(nn.Conv2d):
-    """A bias-free ``Conv2d`` with TensorFlow "same" padding computed from the input size."""
+    """A ``Conv2d`` (bias-free until batch norm is folded in) with TensorFlow "same" padding."""
 
     def __init__(
         self, in_channels: int, out_channels: int, kernel: int, stride: int = 1, groups: int = 1
@@ -77,7 +79,7 @@ class SameConv2d(nn.Conv2d):
             top, bottom = _same_padding(x.shape[-2], k, s)
             left, right = _same_padding(x.shape[-1], k, s)
             x = F.pad(x, (left, right, top, bottom))
-        return F.conv2d(x, self.weight, None, self.stride, 0, 1, self.groups)
+        return F.conv2d(x, self.weight, self.bias, self.stride, 0, 1, self.groups)
 
 
 def _bn(channels: int) -> nn.BatchNorm2d:
@@ -95,7 +97,7 @@ class MBConvBlock(nn.Module):
         super().__init__()
         mid = cin * expand
         self._expand_conv: SameConv2d | None = None
-        self._bn0: nn.BatchNorm2d | None = None
+        self._bn0: nn.Module | None = None
         if expand != 1:
             self._expand_conv = SameConv2d(cin, mid, 1)
             self._bn0 = _bn(mid)
@@ -163,6 +165,26 @@ class EfficientNetLite0(nn.Module):
         """ImageNet logits: (N, 3, H, W) → (N, num_classes)."""
         out: torch.Tensor = self._fc(self._dropout(self.features(x)))
         return out
+
+    def fused(self) -> EfficientNetLite0:
+        """An inference copy with every batch norm folded into its convolution.
+
+        Same outputs in eval mode (to float rounding); its state dict no longer
+        has the packaged file's layout.
+        """
+        model = copy.deepcopy(self).eval()
+        pairs: list[tuple[nn.Module, str, str]] = [
+            (model, "_conv_stem", "_bn0"),
+            (model, "_conv_head", "_bn1"),
+        ]
+        for block in model._blocks:
+            if block._expand_conv is not None:
+                pairs.append((block, "_expand_conv", "_bn0"))
+            pairs += [(block, "_depthwise_conv", "_bn1"), (block, "_project_conv", "_bn2")]
+        for owner, conv, bn in pairs:
+            fold_batchnorm(getattr(owner, conv), getattr(owner, bn))
+            setattr(owner, bn, nn.Identity())
+        return model
 
 
 def packaged_weights_path() -> Path:

@@ -21,8 +21,12 @@ References
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
+
+from ctxmem.perception._fusion import fold_batchnorm
 
 __all__ = ["BasicBlock", "ResNet18"]
 
@@ -110,3 +114,22 @@ class ResNet18(nn.Module):
         """ImageNet logits: (N, 3, H, W) → (N, num_classes)."""
         out: torch.Tensor = self.fc(self.features(x))
         return out
+
+    def fused(self) -> ResNet18:
+        """An inference copy with every batch norm folded into its convolution.
+
+        Same outputs in eval mode (to float rounding), one pass less per layer;
+        its state dict no longer has torchvision's layout.
+        """
+        model = copy.deepcopy(self).eval()
+        pairs: list[tuple[nn.Module, str, str]] = [(model, "conv1", "bn1")]
+        for layer in (model.layer1, model.layer2, model.layer3, model.layer4):
+            for block in layer:
+                pairs += [(block, "conv1", "bn1"), (block, "conv2", "bn2")]
+                downsample = getattr(block, "downsample", None)
+                if isinstance(downsample, nn.Sequential):
+                    pairs.append((downsample, "0", "1"))
+        for owner, conv, bn in pairs:
+            fold_batchnorm(getattr(owner, conv), getattr(owner, bn))
+            setattr(owner, bn, nn.Identity())
+        return model

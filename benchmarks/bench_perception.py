@@ -1,0 +1,156 @@
+"""Speed of ctxmem's perception on the CPU: backbones, detector, whole pipeline.
+
+Run:  python benchmarks/bench_perception.py [--repeats 11] [--threads 0] [--device cpu]
+
+Prints medians (ms, and crops or frames per second). Each group of
+measurements runs round-robin (A, B, C, A, B, C, ...) so that a noisy machine
+slows all of them alike, and each group holds its own baseline: the bare
+network forward on an already-prepared tensor, so the pipeline's own overhead
+(preprocessing, cropping, NCM, NMS, letterboxing) shows as the difference.
+About two minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+
+from ctxmem.perception.backbone import TorchBackbone, load_backbone
+from ctxmem.perception.darknet import DarknetDetector
+from ctxmem.perception.detector import DetectorParams
+from ctxmem.perception.pipeline import PerceptionPipeline
+from ctxmem.perception.preprocess import IMAGENET_NORMALIZATION, Preprocess
+from ctxmem.perception.resnet import ResNet18
+
+
+def round_robin(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Median seconds of each function, measured interleaved after one warm-up each."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    with torch.inference_mode():
+        for fn in fns.values():
+            fn()
+        for _ in range(repeats):
+            for k, fn in fns.items():
+                t0 = time.perf_counter()
+                fn()
+                times[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def show(name: str, seconds: float, items: int, unit: str) -> None:
+    print(f"| {name} | {seconds * 1e3:.1f} | {items / seconds:.1f} {unit}/s |")
+
+
+def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
+    rng = np.random.default_rng(0)
+    nchw = copy.deepcopy(backbone.module).to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]
+    nhwc = backbone.module  # TorchBackbone keeps its module channels-last
+    for batch in (1, 32):
+        sides = rng.integers(80, 300, (batch, 2))
+        crops = [rng.integers(0, 256, (int(h), int(w), 3), dtype=np.uint8) for h, w in sides]
+        x = torch.randn(batch, 3, 224, 224)
+        x_cl = x.contiguous(memory_format=torch.channels_last)
+        m = round_robin(
+            {
+                "forward NCHW": lambda nchw=nchw, x=x: nchw.features(x),
+                "forward channels-last": lambda nhwc=nhwc, x_cl=x_cl: nhwc.features(x_cl),
+                "embed": lambda crops=crops: backbone.embed(crops),
+            },
+            repeats if batch == 1 else max(3, repeats // 3),
+        )
+        show(f"{name}, batch {batch}: network forward (NCHW)", m["forward NCHW"], batch, "crops")
+        show(
+            f"{name}, batch {batch}: network forward (channels-last)",
+            m["forward channels-last"],
+            batch,
+            "crops",
+        )
+        show(
+            f"{name}, batch {batch}: `embed(crops)` (preprocessing + forward)",
+            m["embed"],
+            batch,
+            "crops",
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=11)
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
+    parser.add_argument("--device", default="cpu")
+    args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    print(
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, "
+        f"{platform.machine()}, device {args.device}\n"
+    )
+    print("| what | median ms | throughput |\n|---|---|---|")
+
+    torch.manual_seed(0)
+    resnet = TorchBackbone(
+        ResNet18(),
+        name="resnet18",
+        identity="resnet18:random",
+        feature_dim=512,
+        preprocess=Preprocess(256, 224, "center", IMAGENET_NORMALIZATION),
+        device=args.device,
+    )  # random weights run at the speed of ImageNet ones
+    lite0 = load_backbone("efficientnet-lite0", device=args.device)
+    assert isinstance(lite0, TorchBackbone)
+    bench_backbone("ResNet-18", resnet, args.repeats)
+    bench_backbone("EfficientNet-Lite0", lite0, args.repeats)
+
+    try:
+        from skimage import data
+
+        frame = np.asarray(data.coffee())
+    except ImportError:
+        frame = np.random.default_rng(1).integers(0, 256, (400, 600, 3), dtype=np.uint8)
+    detector = DarknetDetector.packaged(
+        DetectorParams(class_agnostic=True, conf_threshold=0.05), device=args.device
+    )
+    x416 = torch.rand(1, 3, 416, 416, device=detector.device)
+    fns: dict[str, Callable[[], object]] = {
+        "yolo forward": lambda: detector.model(x416),
+        "detect": lambda: detector.detect(frame),
+    }
+    crops_per_frame = {}
+    for name, backbone in (("ResNet-18", resnet), ("EfficientNet-Lite0", lite0)):
+        pipe = PerceptionPipeline(backbone, detector)
+        pipe.teach([frame[20:310, 150:430], frame[::-1].copy()], "mug")
+        pipe.teach([frame[300:, :200].copy(), frame[:200, 400:].copy()], "table")
+        n = len(pipe.crops(frame)[0])
+        crops_per_frame[name] = n
+        xb = torch.randn(n, 3, 224, 224).contiguous(memory_format=torch.channels_last)
+        fns[f"{name} forward"] = lambda b=backbone, xb=xb: b.module.features(xb)
+        fns[f"{name} pipeline"] = lambda pipe=pipe: pipe.detect(frame)
+    m = round_robin(fns, args.repeats)
+    h, w = frame.shape[:2]
+    show("yolov3-tiny 416×416: network forward", m["yolo forward"], 1, "frames")
+    show(
+        f"yolov3-tiny: `detect(frame)` ({w}×{h}, letterbox + decode + NMS)",
+        m["detect"],
+        1,
+        "frames",
+    )
+    for name, n in crops_per_frame.items():
+        base = m["yolo forward"] + m[f"{name} forward"]
+        show(f"baseline: yolov3-tiny forward + {name} forward on {n} crops", base, 1, "frames")
+        show(
+            f"pipeline `detect(frame)` with {name} ({n} crops/frame)",
+            m[f"{name} pipeline"],
+            1,
+            "frames",
+        )
+
+
+if __name__ == "__main__":
+    main()
