@@ -84,3 +84,47 @@ def labelled_trials(
         )
         for _ in range(n)
     ]
+
+
+# --------------------------------------------------------------------------- the algebra
+
+
+@st.composite
+def missing_models(draw: Any, d: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(centroids (k, d) in [0, 1], lambdas (d,) > 0) for the missing-item algebra."""
+    from hypothesis.extra import numpy as hnp
+
+    d = d if d is not None else draw(st.integers(1, 6))
+    k = draw(st.integers(1, 5))
+    c = draw(hnp.arrays(np.float64, (k, d), elements=st.floats(0.0, 1.0)))
+    lam = draw(hnp.arrays(np.float64, (d,), elements=st.floats(0.01, 50.0)))
+    return c, lam
+
+
+@st.composite
+def missing_problems(draw: Any, presence: bool = False) -> tuple[np.ndarray, ...]:
+    """(window LVs (N, d), centroids, lambdas); presence LVs and 0.1-rounded centroids
+    when ``presence``, so that some centroids are exactly 0."""
+    from hypothesis.extra import numpy as hnp
+
+    c, lam = draw(missing_models())
+    n = draw(st.integers(0, 8))
+    elements = st.sampled_from([0.0, 1.0]) if presence else st.floats(0.0, 5.0)
+    x = draw(hnp.arrays(np.float64, (n, c.shape[1]), elements=elements))
+    if presence:
+        c = np.round(c, 1)
+    return x, c, lam
+
+
+# --------------------------------------------------------------------------- patrol views
+
+
+def patrol_views(
+    n_contexts: int, n_items: int, max_days: int = 4, max_views: int = 4
+) -> st.SearchStrategy[list[list[tuple[int, tuple[bool, ...]]]]]:
+    """Days of patrol views: per day a list of (context index, detected flag per item)."""
+    view = st.tuples(
+        st.integers(0, n_contexts - 1),
+        st.tuples(*[st.booleans() for _ in range(n_items)]),
+    )
+    return st.lists(st.lists(view, max_size=max_views), min_size=1, max_size=max_days)

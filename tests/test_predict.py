@@ -17,30 +17,10 @@ from ctxmem.predict import (
     missing_activation,
     window_missing,
 )
+from strategies import missing_problems
 
 finite = st.floats(0.0, 5.0, allow_nan=False, allow_infinity=False)
-
-
-@st.composite
-def models(draw: st.DrawFn, d: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(centroids (k, d), lambdas (d,)) with non-negative centroids and positive λ."""
-    d = d if d is not None else draw(st.integers(1, 6))
-    k = draw(st.integers(1, 5))
-    c = draw(hnp.arrays(np.float64, (k, d), elements=st.floats(0.0, 1.0)))
-    lam = draw(hnp.arrays(np.float64, (d,), elements=st.floats(0.01, 50.0)))
-    return c, lam
-
-
-@st.composite
-def problems(draw: st.DrawFn, presence: bool = False) -> tuple[np.ndarray, ...]:
-    c, lam = draw(models())
-    d = c.shape[1]
-    n = draw(st.integers(0, 8))
-    elements = st.sampled_from([0.0, 1.0]) if presence else finite
-    x = draw(hnp.arrays(np.float64, (n, d), elements=elements))
-    if presence:
-        c = np.round(c, 1)  # centroids in [0, 1], some exactly 0
-    return x, c, lam
+problems = missing_problems
 
 
 @given(problems())

@@ -708,7 +708,10 @@ class ProbabilisticReasoner:
         detected[: lv.shape[0]] = lv > 0
         self._advance(observation.day)
         c = self.contexts_.index(observation.context)
-        expected_here = self.location_probabilities()[:, c] >= 0.2
+        # Informative: the LTCM expects the item here, or the detections say it may be here.
+        expected_here = (self.home_[:, c] >= 0.5 * self.home_.max(axis=1)) | (
+            self.location_probabilities()[:, c] >= 0.2
+        )
         post = self.log_belief_ + observation_log_likelihood(
             detected, c, self.p_detect_, self.p_false_
         )
@@ -815,7 +818,15 @@ class ProbabilisticReasoner:
                     probability=float(p_gone[j]),
                     explanation={
                         "last_seen": None if seen is None else {"day": seen[0], "context": seen[1]},
-                        "expected_in": self.contexts_[int(np.argmax(loc[j]))],
+                        "expected_in": [
+                            c
+                            for c, h in zip(self.contexts_, self.home_[j], strict=True)
+                            if h >= 0.5 * self.home_[j].max()
+                        ],
+                        "believed_in": {
+                            "context": self.contexts_[int(np.argmax(loc[j]))],
+                            "probability": float(loc[j].max()),
+                        },
                         "informative_visits_since": int(self._informative[j]),
                         "p_detect": float(self.p_detect_[j].max()),
                         "p_false": float(self.p_false_[j]),

@@ -1,0 +1,260 @@
+"""The probabilistic reasoner (DESIGN.md §3): properties, explanations, bad input."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ctxmem.encoding import Detection
+from ctxmem.exceptions import NotFittedError, ValidationError
+from ctxmem.household import GroceryReminder
+from ctxmem.predict import (
+    BeliefParams,
+    ProbabilisticReasoner,
+    day_transition,
+    observation_log_likelihood,
+)
+from ctxmem.stcm import Observation
+from strategies import patrol_views
+
+HOUSE = {
+    "home_office": ["book", "mouse", "keyboard"],
+    "kitchen": ["milk", "apple", "cereal"],
+    "dining_area": [],
+}
+
+
+def learned(params: BeliefParams | None = None, noisy: bool = True) -> GroceryReminder:
+    """A reminder taught 5 views per context; with ``noisy`` one object missed per view."""
+    r = GroceryReminder(reasoner=ProbabilisticReasoner(params), storage=())
+    for v in range(5):
+        for ctx, items in HOUSE.items():
+            seen = [i for k, i in enumerate(items) if not (noisy and k == v % max(len(items), 1))]
+            r.teach(ctx, [Detection(i) for i in seen] or [])
+    r.learn_contexts()
+    return r
+
+
+REMINDER = learned()
+LABELS = REMINDER.vocabulary.labels
+CONTEXTS = REMINDER.patrolled_contexts
+
+
+def fresh() -> ProbabilisticReasoner:
+    p = ProbabilisticReasoner(REMINDER.reasoner.params)  # type: ignore[attr-defined]
+    p.bind(REMINDER.ltcm)
+    return p
+
+
+def view(ctx: int, detected: tuple[bool, ...], day: int) -> Observation:
+    return Observation(np.array(detected, dtype=float), CONTEXTS[ctx], day)
+
+
+def feed(p: ProbabilisticReasoner, days: list[list[tuple[int, tuple[bool, ...]]]]) -> None:
+    for day, views in enumerate(days, start=1):
+        for ctx, det in views:
+            p.observe(view(ctx, det, day))
+        p.end_day(day)
+
+
+def p_missing(p: ProbabilisticReasoner) -> np.ndarray:
+    probs = p.missing_probabilities()
+    return np.array([probs[name] for name in LABELS])
+
+
+def test_rates_are_estimated_from_the_taught_views() -> None:
+    p = fresh()
+    k = CONTEXTS.index("kitchen")
+    milk = LABELS.index("milk")
+    # taught: 4 of 5 kitchen views show milk; shrunk toward the pooled rate, below 1
+    assert 0.6 < p.p_detect_[milk, k] < 0.95
+    assert (p.p_false_ < 0.1).all()
+    assert p.home_[milk].argmax() == k
+    override = ProbabilisticReasoner(BeliefParams(detection_rate=0.5, false_detection_rate=0.01))
+    override.bind(REMINDER.ltcm)
+    assert np.allclose(override.p_detect_, 0.5) and np.allclose(override.p_false_, 0.01)
+
+
+def test_no_evidence_leaves_the_prior() -> None:
+    p = fresh()
+    assert np.allclose(p_missing(p), p.params.prior_missing)
+    still = ProbabilisticReasoner(BeliefParams(run_out=0.0, restock=0.0, move=0.0))
+    still.bind(REMINDER.ltcm)
+    for day in range(1, 30):
+        still.end_day(day)
+    assert np.allclose(p_missing(still), still.params.prior_missing)
+
+
+@given(patrol_views(len(CONTEXTS), len(LABELS)))
+def test_probabilities_are_probabilities(days: list[list[tuple[int, tuple[bool, ...]]]]) -> None:
+    p = fresh()
+    feed(p, days)
+    m = p_missing(p)
+    assert ((m >= 0) & (m <= 1)).all()
+    loc = p.location_probabilities()
+    assert np.allclose(loc.sum(axis=1), 1.0)
+
+
+@given(
+    patrol_views(len(CONTEXTS), len(LABELS)),
+    st.integers(0, len(CONTEXTS) - 1),
+    st.integers(0, len(LABELS) - 1),
+)
+def test_a_detection_never_raises_p_missing(
+    days: list[list[tuple[int, tuple[bool, ...]]]], ctx: int, item: int
+) -> None:
+    p = fresh()
+    feed(p, days)
+    before = p_missing(p)
+    flags = tuple(j == item for j in range(len(LABELS)))
+    p.observe(view(ctx, flags, len(days)))
+    assert p_missing(p)[item] <= before[item] + 1e-12
+
+
+@given(patrol_views(len(CONTEXTS), len(LABELS)), st.integers(1, 6))
+def test_more_misses_where_expected_never_lower_p_missing(
+    days: list[list[tuple[int, tuple[bool, ...]]]], misses: int
+) -> None:
+    p = fresh()
+    feed(p, days)
+    k = CONTEXTS.index("kitchen")
+    milk = LABELS.index("milk")
+    nothing = tuple(False for _ in LABELS)
+    trace = [p_missing(p)[milk]]
+    for _ in range(misses):
+        p.observe(view(k, nothing, len(days)))
+        trace.append(p_missing(p)[milk])
+    assert all(b >= a - 1e-12 for a, b in itertools.pairwise(trace))
+
+
+@given(patrol_views(len(CONTEXTS), len(LABELS), max_days=1, max_views=6), st.randoms())
+def test_order_within_a_day_does_not_matter(
+    days: list[list[tuple[int, tuple[bool, ...]]]], rnd: object
+) -> None:
+    a, b = fresh(), fresh()
+    views = days[0]
+    shuffled = list(views)
+    rnd.shuffle(shuffled)  # type: ignore[attr-defined]
+    feed(a, [views])
+    feed(b, [shuffled])
+    np.testing.assert_allclose(a.log_belief_, b.log_belief_, atol=1e-9)
+
+
+def test_misses_where_expected_make_an_item_missing() -> None:
+    p = fresh()
+    k = CONTEXTS.index("kitchen")
+    all_but_milk = tuple(name != "milk" for name in LABELS)
+    for day in (1, 2):
+        for _ in range(3):
+            p.observe(view(k, all_but_milk, day))
+    report = p.report(REMINDER.stcm, 2)
+    assert report.missing == ("milk",)
+    item = report.items[0]
+    assert item.probability is not None and item.probability >= p.params.threshold
+    assert item.explanation["expected_in"] == ["kitchen"]
+    # were it still here, it would now more likely be elsewhere than in the kitchen
+    assert item.explanation["believed_in"]["context"] != "kitchen"
+    assert item.explanation["informative_visits_since"] == 6
+    assert item.explanation["last_seen"] is None
+
+
+def test_a_moved_item_is_looked_for_where_it_was_seen() -> None:
+    p = fresh()
+    k, dining = CONTEXTS.index("kitchen"), CONTEXTS.index("dining_area")
+    cereal = LABELS.index("cereal")
+    only = tuple(name == "cereal" for name in LABELS)
+    p.observe(view(dining, only, 1))
+    p.observe(view(dining, only, 1))
+    assert p.location_probabilities()[cereal].argmax() == dining
+    for _ in range(4):  # the kitchen no longer counts against it
+        p.observe(view(k, tuple(n in ("milk", "apple") for n in LABELS), 1))
+    assert p.missing_probabilities()["cereal"] < 0.05
+    # ... while the same kitchen misses would make it missing had it not been seen
+    q = fresh()
+    for _ in range(4):
+        q.observe(view(k, tuple(n in ("milk", "apple") for n in LABELS), 1))
+    assert q.missing_probabilities()["cereal"] > 0.5
+
+
+def test_old_evidence_fades_between_days() -> None:
+    p = fresh()
+    k = CONTEXTS.index("kitchen")
+    every = tuple(True for _ in LABELS)
+    p.observe(view(k, every, 1))
+    seen = p.missing_probabilities()["milk"]
+    p.end_day(1)
+    later = p.beliefs_on(10)
+    assert np.exp(later[LABELS.index("milk"), 0]) > seen  # may have run out since
+
+
+def test_years_of_visits_stay_finite() -> None:
+    p = fresh()
+    rng = np.random.default_rng(0)
+    for day in range(1, 1001):
+        for _ in range(3):
+            det = tuple(bool(x) for x in rng.random(len(LABELS)) < 0.3)
+            p.observe(view(int(rng.integers(len(CONTEXTS))), det, day))
+    assert np.isfinite(p.log_belief_).all()
+    np.testing.assert_allclose(np.exp(p.log_belief_).sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_transition_and_likelihood_are_proper() -> None:
+    p = fresh()
+    b = day_transition(p.log_belief_, 3, p.params, np.log(p.home_))
+    np.testing.assert_allclose(np.exp(b).sum(axis=1), 1.0)
+    ll = observation_log_likelihood(np.zeros(len(LABELS), bool), 0, p.p_detect_, p.p_false_)
+    assert ll.shape == (len(LABELS), 1 + len(CONTEXTS)) and (ll <= 0).all()
+
+
+def test_visit_values_prefer_the_uncertain_context() -> None:
+    p = fresh()
+    k = CONTEXTS.index("kitchen")
+    all_but_milk = tuple(name != "milk" for name in LABELS)
+    for _ in range(2):
+        p.observe(view(k, all_but_milk, 1))
+    values = p.visit_values(1, decision=True, visits=3)
+    assert max(values, key=values.__getitem__) == "kitchen"
+    info = p.visit_values(1)
+    assert set(info) == set(CONTEXTS) and all(v >= 0 for v in info.values())
+
+
+def test_end_to_end_with_the_runtime() -> None:
+    r = learned()
+    r.observe([Detection("book"), Detection("mouse"), Detection("keyboard")], "home_office", 1)
+    for _ in range(3):
+        r.observe([Detection("apple"), Detection("cereal")], "kitchen", 1)
+    r.end_day(1)
+    for _ in range(3):
+        r.observe([Detection("apple"), Detection("cereal")], "kitchen", 2)
+    report = r.end_day(2)
+    assert report is not None and report.reasoner == "probabilistic"
+    assert report.missing == ("milk",)
+    r.reset()
+    assert np.allclose(p_missing(r.reasoner), r.reasoner.params.prior_missing)  # type: ignore[arg-type]
+
+
+def test_bad_input() -> None:
+    with pytest.raises(NotFittedError):
+        ProbabilisticReasoner().observe(view(0, (True,) * len(LABELS), 1))
+    with pytest.raises(ValidationError, match="'threshold' parameter of BeliefParams"):
+        BeliefParams(threshold=1.0)
+    with pytest.raises(ValidationError, match="'run_out'"):
+        BeliefParams(run_out=-0.1)
+    with pytest.raises(ValidationError, match="'detection_prior'"):
+        BeliefParams(detection_prior=(1.0,))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="above false_detection_rate"):
+        BeliefParams(detection_rate=0.1, false_detection_rate=0.2)
+    with pytest.raises(ValidationError, match="'params'"):
+        ProbabilisticReasoner(params={"threshold": 0.5})  # type: ignore[arg-type]
+    p = fresh()
+    p.observe(view(0, (False,) * len(LABELS), 3))
+    before = p.log_belief_.copy()
+    with pytest.raises(ValidationError, match="day 3 or later"):
+        p.observe(view(0, (True,) * len(LABELS), 2))
+    np.testing.assert_array_equal(p.log_belief_, before)
+    with pytest.raises(ValidationError, match="'visits'"):
+        p.visit_values(3, visits=0)
