@@ -19,7 +19,12 @@ from ctxmem.exceptions import CtxmemError
 __all__ = ["build_parser", "main"]
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = ("ctxmem.bench", "ctxmem.sim.cli", "ctxmem.perception.cli")
+COMMAND_MODULES: tuple[str, ...] = (
+    "ctxmem.demo",
+    "ctxmem.sim.cli",
+    "ctxmem.perception.cli",
+    "ctxmem.bench",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

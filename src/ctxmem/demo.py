@@ -1,0 +1,98 @@
+"""``ctxmem demo``: the paper's three experiments, and what ctxmem adds, in a few seconds.
+
+It runs each experiment once with a fixed seed through the paper's system (SUSTAIN
+long-term memory, a two-day short-term memory, the product rule, three random visits
+a day) and prints the tables the paper prints; then a summary beside the paper's own
+figures, with the mean over many seeds of the paper's system and of ctxmem's
+probabilistic reasoner with the active patrol, on the same seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+__all__ = ["demo_command", "register"]
+
+ARMS: tuple[tuple[str, str, str], ...] = (
+    ("paper's rule, random patrol", "product", "random"),
+    ("ctxmem: probabilistic, active", "probabilistic", "active"),
+)
+
+
+def register(subparsers: Any) -> None:
+    """Add ``demo`` to the ``ctxmem`` command."""
+    p = subparsers.add_parser(
+        "demo",
+        help="run the paper's three experiments and compare with the paper's figures",
+        description="Teach the simulated household, patrol it for the paper's three "
+        "experiments, print the paper's tables for one seed and a summary over many seeds.",
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="the seed of the tables")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=50,
+        metavar="N",
+        help="seeds 0..N-1 for the summary's means (default 50; 0 skips them)",
+    )
+    p.add_argument("--workers", type=int, default=None, metavar="N", help="default: all cores")
+    p.set_defaults(func=demo_command)
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    """``ctxmem demo``."""
+    from ctxmem.sim import run_experiment
+    from ctxmem.sim.compare import compare
+    from ctxmem.sim.report import PAPER_RESULTS, ProgressBar, format_run, use_color
+
+    if args.seed < 0 or args.seeds < 0:
+        print("ctxmem demo: --seed and --seeds must be >= 0", file=sys.stderr)
+        return 2
+    color = use_color(sys.stdout)
+    runs = {}
+    for exp in (1, 2, 3):
+        result = run_experiment(exp, seed=args.seed)
+        runs[exp] = result
+        print(format_run(result, color=color))
+        print()
+    comparisons = {}
+    if args.seeds:
+        for exp in (1, 2, 3):
+            comparisons[exp] = compare(
+                exp,
+                range(args.seeds),
+                [(r, p) for _, r, p in ARMS],
+                workers=args.workers,
+                progress=ProgressBar(f"experiment {exp}, {args.seeds} seeds"),
+            )
+
+    print("Summary: F1 and false alarms per week (the list handed over after day 6 of each week)")
+    head = ["experiment", "paper (one run)", f"paper's rule, seed {args.seed}"]
+    if comparisons:
+        head += [f"{label}, mean of {args.seeds} seeds" for label, _, _ in ARMS]
+    rows = []
+    for exp, result in runs.items():
+        paper = PAPER_RESULTS[result.scenario.name]
+        tp, fp, fn = paper["tp"], paper["fp"], paper["fn"]
+        f1 = 2 * tp / (2 * tp + fp + fn)
+        row = [
+            f"Exp. {exp}",
+            f"F1 {f1:.2f}, {fp / paper['weeks']:.2f}/week",
+            f"F1 {result.totals.f1:.2f}, {result.totals.false_alarms_per_week:.2f}/week",
+        ]
+        if comparisons:
+            for arm in comparisons[exp].arms:
+                t = arm.summary.total
+                row.append(f"F1 {t['f1'].mean:.2f}, {t['false_alarms_per_week'].mean:.2f}/week")
+        rows.append(row)
+    widths = [max(len(r[k]) for r in [head, *rows]) for k in range(len(head))]
+    for r in [head, ["-" * w for w in widths], *rows]:
+        print(" | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+    print()
+    print(
+        "More: ctxmem simulate --experiment 1 --seeds 0:100; ctxmem compare --experiment 2 "
+        "--patrols random,active; docs/ in the repository."
+    )
+    return 0
