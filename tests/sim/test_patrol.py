@@ -39,8 +39,8 @@ def test_cyclic_patrol_takes_turns() -> None:
 
 
 def test_unknown_policy_names_the_options() -> None:
-    with pytest.raises(ValidationError, match=r"'patrol'.*'cyclic', 'random'.*'active'"):
-        make_patrol("active")
+    with pytest.raises(ValidationError, match=r"'patrol'.*'active', 'cyclic', 'random'.*'greedy'"):
+        make_patrol("greedy")
 
 
 def test_register_a_policy() -> None:

@@ -104,8 +104,8 @@ def test_overrides() -> None:
         run_experiment(1, noise="loud")
     with pytest.raises(ValidationError, match="'reasoner'.*'oracle'"):
         run_experiment(1, reasoner="oracle")
-    with pytest.raises(ValidationError, match="'patrol'.*'active'"):
-        run_experiment(1, patrol="active")
+    with pytest.raises(ValidationError, match="'patrol'.*'greedy'"):
+        run_experiment(1, patrol="greedy")
     with pytest.raises(ScenarioError, match="'stcm_days'"):
         run_experiment(1, stcm_days=0)
     with pytest.raises(ValidationError, match="'seed'"):
