@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 import platform
 import statistics
 import time
@@ -48,6 +49,14 @@ def show(name: str, seconds: float, items: int, unit: str) -> None:
     print(f"| {name} | {seconds * 1e3:.1f} | {items / seconds:.1f} {unit}/s |")
 
 
+def embed_in_fours(backbone: TorchBackbone, crops: list[np.ndarray]) -> object:
+    backbone.max_batch = 4
+    try:
+        return backbone.embed(crops)
+    finally:
+        backbone.max_batch = None
+
+
 def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
     rng = np.random.default_rng(0)
     nchw = copy.deepcopy(backbone.module).to(memory_format=torch.contiguous_format)  # type: ignore[call-overload]
@@ -57,14 +66,14 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
         crops = [rng.integers(0, 256, (int(h), int(w), 3), dtype=np.uint8) for h, w in sides]
         x = torch.randn(batch, 3, 224, 224)
         x_cl = x.contiguous(memory_format=torch.channels_last)
-        m = round_robin(
-            {
-                "forward NCHW": lambda nchw=nchw, x=x: nchw.features(x),
-                "forward channels-last": lambda nhwc=nhwc, x_cl=x_cl: nhwc.features(x_cl),
-                "embed": lambda crops=crops: backbone.embed(crops),
-            },
-            repeats if batch == 1 else max(3, repeats // 3),
-        )
+        fns: dict[str, Callable[[], object]] = {
+            "forward NCHW": lambda nchw=nchw, x=x: nchw.features(x),
+            "forward channels-last": lambda nhwc=nhwc, x_cl=x_cl: nhwc.features(x_cl),
+            "embed": lambda crops=crops: backbone.embed(crops),
+        }
+        if batch > 4:
+            fns["embed max_batch=4"] = lambda crops=crops: embed_in_fours(backbone, crops)
+        m = round_robin(fns, repeats if batch == 1 else max(3, repeats // 3))
         show(f"{name}, batch {batch}: network forward (NCHW)", m["forward NCHW"], batch, "crops")
         show(
             f"{name}, batch {batch}: network forward (channels-last)",
@@ -78,6 +87,13 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
             batch,
             "crops",
         )
+        if "embed max_batch=4" in m:
+            show(
+                f"{name}, batch {batch}: `embed(crops)` with `max_batch=4`",
+                m["embed max_batch=4"],
+                batch,
+                "crops",
+            )
 
 
 def main() -> None:
@@ -92,6 +108,7 @@ def main() -> None:
         f"torch {torch.__version__}, {torch.get_num_threads()} threads, "
         f"{platform.machine()}, device {args.device}\n"
     )
+    print(f"load average before: {os.getloadavg()[0]:.2f}\n")
     print("| what | median ms | throughput |\n|---|---|---|")
 
     torch.manual_seed(0)
@@ -150,6 +167,8 @@ def main() -> None:
             1,
             "frames",
         )
+
+    print(f"\nload average after: {os.getloadavg()[0]:.2f} (2 cores: above ~0.5 means contention)")
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ import torch
 from torch import nn
 
 from ctxmem._typing import FloatArray
-from ctxmem._validation import must
+from ctxmem._validation import check_int, must
 from ctxmem.exceptions import UnknownLabelError, ValidationError, WeightsError
 from ctxmem.perception.preprocess import (
     IMAGENET_NORMALIZATION,
@@ -162,6 +162,10 @@ class TorchBackbone:
     fuse : bool, default True
         Use ``module.fused()`` when the module has it (batch norm folded into the
         convolutions: same features, less work).
+    max_batch : int, optional
+        Split :meth:`embed` calls with more images into forward passes of at most
+        this many (large batches of a small network can be memory-bound on a CPU);
+        ``None``: always one pass.
 
     Notes
     -----
@@ -180,6 +184,7 @@ class TorchBackbone:
         device: str | torch.device | None = None,
         channels_last: bool = True,
         fuse: bool = True,
+        max_batch: int | None = None,
     ) -> None:
         if not callable(getattr(module, "features", None)):
             raise ValidationError(
@@ -191,6 +196,9 @@ class TorchBackbone:
         self.preprocess = preprocess
         self.device = resolve_device(device)
         self.channels_last = bool(channels_last)
+        self.max_batch = (
+            None if max_batch is None else check_int(max_batch, "max_batch", "TorchBackbone", low=1)
+        )
         fused = getattr(module, "fused", None)
         if fuse and callable(fused):
             module = fused()
@@ -241,10 +249,13 @@ class TorchBackbone:
             )
         if len(images) == 0:
             return np.empty((0, self._feature_dim), dtype=np.float64)
+        step = len(images) if self.max_batch is None else self.max_batch
+        parts = []
         with torch.inference_mode():
-            batch = self.preprocess.batch(images, self.device)
-            feats = self.features(batch)
-        return feats.float().cpu().numpy().astype(np.float64)
+            for start in range(0, len(images), step):
+                batch = self.preprocess.batch(images[start : start + step], self.device)
+                parts.append(self.features(batch).float().cpu().numpy())
+        return np.concatenate(parts).astype(np.float64)
 
     def __repr__(self) -> str:
         return f"TorchBackbone(identity={self._identity!r}, device={str(self.device)!r})"
