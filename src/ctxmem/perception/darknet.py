@@ -41,7 +41,6 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ctxmem._typing import FloatArray
 from ctxmem.exceptions import MissingDependencyError, WeightsError
 from ctxmem.perception.backbone import resolve_device
 from ctxmem.perception.detector import (
@@ -171,6 +170,17 @@ class _MaxPool(nn.Module):
 
 
 @dataclass(frozen=True)
+class _Wiring:
+    """What a layer without weights needs at run time: earlier layers it reads, strides."""
+
+    refs: tuple[int, ...] = ()
+    groups: int = 1
+    group_id: int = 0
+    activation: str = "linear"
+    stride: int = 1
+
+
+@dataclass(frozen=True)
 class HeadSpec:
     """One detection head: which layer, its anchors in network-input pixels, its kind."""
 
@@ -214,7 +224,7 @@ class DarknetModel(nn.Module):
         self.height = _int(net, "height", 416, source)
         self.channels = _int(net, "channels", 3, source)
         self.kinds: list[str] = []
-        self.params_of: list[dict[str, object]] = []
+        self.params_of: list[_Wiring] = []
         self.heads: list[HeadSpec] = []
         layers: list[nn.Module] = []
         out_c: list[int] = []
@@ -222,7 +232,7 @@ class DarknetModel(nn.Module):
         c, h, w = self.channels, self.height, self.width
         for idx, (kind, opts) in enumerate(sections[1:]):
             where = f"{source}: layer {idx} [{kind}]"
-            p: dict[str, object] = {}
+            p = _Wiring()
             module: nn.Module = nn.Identity()
             if kind in ("convolutional", "conv"):
                 kind = "convolutional"
@@ -256,7 +266,7 @@ class DarknetModel(nn.Module):
                     raise WeightsError(f"{where}: layers={opts.get('layers')!r} out of range")
                 groups = _int(opts, "groups", 1, where)
                 group_id = _int(opts, "group_id", 0, where)
-                p = {"refs": refs, "groups": groups, "group_id": group_id}
+                p = _Wiring(refs=tuple(refs), groups=groups, group_id=group_id)
                 c = sum(out_c[r] // groups for r in refs)
                 h, w = out_hw[refs[0]]
                 if any(out_hw[r] != (h, w) for r in refs):
@@ -269,16 +279,16 @@ class DarknetModel(nn.Module):
                 act = opts.get("activation", "linear")
                 if act not in ("linear", "leaky"):
                     raise WeightsError(f"{where}: activation {act!r} is not supported")
-                p = {"ref": ref, "activation": act}
+                p = _Wiring(refs=(ref,), activation=act)
             elif kind == "upsample":
                 stride = _int(opts, "stride", 2, where)
-                p = {"stride": stride}
+                p = _Wiring(stride=stride)
                 h, w = h * stride, w * stride
             elif kind == "reorg":
                 stride = _int(opts, "stride", 2, where)
                 if h % stride or w % stride or c % (stride * stride):
                     raise WeightsError(f"{where}: {c}×{h}×{w} does not divide by stride {stride}")
-                p = {"stride": stride}
+                p = _Wiring(stride=stride)
                 c, h, w = c * stride * stride, h // stride, w // stride
             elif kind in ("region", "yolo"):
                 classes = _int(opts, "classes", 20, where)
@@ -321,8 +331,7 @@ class DarknetModel(nn.Module):
             raise WeightsError(f"{source}: the detection heads disagree on the class count")
         self.num_classes = self.heads[0].num_classes
         self.layers = nn.ModuleList(layers)
-        self._needed = {int(r) for p in self.params_of for r in p.get("refs", [])}  # type: ignore[attr-defined]
-        self._needed |= {int(p["ref"]) for p in self.params_of if "ref" in p}  # type: ignore[call-overload]
+        self._needed = {r for p in self.params_of for r in p.refs}
 
     @classmethod
     def from_files(cls, cfg: str | Path, weights: str | Path | None = None) -> DarknetModel:
@@ -424,22 +433,21 @@ class DarknetModel(nn.Module):
             if kind in ("convolutional", "maxpool"):
                 x = module(x)
             elif kind == "route":
-                groups, gid = int(p["groups"]), int(p["group_id"])  # type: ignore[call-overload]
                 parts = []
-                for r in p["refs"]:  # type: ignore[attr-defined]
+                for r in p.refs:
                     t = outputs[r]
-                    if groups > 1:
-                        t = t.chunk(groups, dim=1)[gid]
+                    if p.groups > 1:
+                        t = t.chunk(p.groups, dim=1)[p.group_id]
                     parts.append(t)
                 x = parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
             elif kind == "shortcut":
-                x = x + outputs[int(p["ref"])]  # type: ignore[call-overload]
-                if p["activation"] == "leaky":
+                x = x + outputs[p.refs[0]]
+                if p.activation == "leaky":
                     x = F.leaky_relu(x, 0.1)
             elif kind == "upsample":
-                x = F.interpolate(x, scale_factor=int(p["stride"]), mode="nearest")  # type: ignore[call-overload]
+                x = F.interpolate(x, scale_factor=p.stride, mode="nearest")
             elif kind == "reorg":
-                x = reorg(x, int(p["stride"]))  # type: ignore[call-overload]
+                x = reorg(x, p.stride)
             if idx in head_layers:
                 heads.append(x)
             if idx in self._needed:
@@ -565,20 +573,6 @@ class DarknetDetector:
     def class_names(self) -> tuple[str, ...]:
         """The detector's class names (COCO's 80 for the standard weights)."""
         return self._class_names
-
-    def raw(self, image: Image) -> tuple[FloatArray, tuple[int, int]]:
-        """Decoded rows (M, 5 + C) in network pixels, and the network (h, w)."""
-        check_image(image, "image", "DarknetDetector.detect")
-        x, _ = letterbox(
-            image,
-            self.model.height,
-            self.model.width,
-            keep_aspect=self.params.letterbox,
-            device=self.device,
-        )
-        with torch.inference_mode():
-            pred = self.model.predict(x)[0]
-        return pred.float().cpu().numpy().astype(np.float64), (self.model.height, self.model.width)
 
     def detect(self, image: Image) -> Detections:
         """Objects in an RGB ``uint8`` image (H, W, 3), boxes in its pixels.
