@@ -258,3 +258,41 @@ def test_bad_input() -> None:
     np.testing.assert_array_equal(p.log_belief_, before)
     with pytest.raises(ValidationError, match="'visits'"):
         p.visit_values(3, visits=0)
+
+
+def stored_reminder(reasoner: str) -> GroceryReminder:
+    """Taught through a detector that finds each object in 3 views of 5."""
+    r = GroceryReminder(reasoner=reasoner)
+    for v in range(5):
+        r.teach("kitchen", [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3])
+        r.teach("home_office", [Detection("book")] if v % 5 < 3 else [])
+        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [])
+    r.learn_contexts()
+    return r
+
+
+def test_one_missed_look_at_a_taught_spare_keeps_it_in_storage() -> None:
+    prob, prod = stored_reminder("probabilistic"), stored_reminder("product")
+    for r in (prob, prod):
+        for _ in range(3):
+            r.observe([Detection("book")], "home_office", 1)
+            r.observe([], "kitchen", 1)
+        r.end_day(1)
+    blind = prob.end_day(2, look=lambda ctx: [])
+    assert blind is not None and blind.in_storage == ("cereal",) and blind.missing == ("milk",)
+    paper = prod.end_day(2, look=lambda ctx: [])  # the paper's check needs a detection
+    assert paper is not None and set(paper.missing) == {"milk", "cereal"}
+    # looks that keep missing it accumulate: the spare is believed used up
+    spare_odds = prob.reasoner.spare_log_odds_.copy()  # type: ignore[attr-defined]
+    views = {"storage_space": np.zeros(len(prob.vocabulary))}
+    for _ in range(5):
+        found = prob.reasoner.spares(views, ["cereal", "milk"])
+    assert found == {}
+    assert (prob.reasoner.spare_log_odds_ < spare_odds).all()  # type: ignore[attr-defined]
+
+
+def test_a_seen_spare_is_in_storage_for_both_reasoners() -> None:
+    for reasoner in ("probabilistic", "product"):
+        r = stored_reminder(reasoner)
+        views = {"storage_space": np.array([float(x == "cereal") for x in r.vocabulary])}
+        assert r.reasoner.spares(views, ["cereal", "milk", "bread"]) == {"cereal": "storage_space"}

@@ -219,14 +219,11 @@ class GroceryReminder:
         return report
 
     def _check_storage(self, report: MissingReport, look: Look) -> MissingReport:
-        wanted = {i.name for i in report.items}
-        found: dict[str, str] = {}
-        for context in self.storage_contexts:
-            lv = self.encoder.encode(look(context), ignore_unknown=True)
-            labels = self.vocabulary.labels
-            for j in lv.nonzero()[0]:
-                if labels[j] in wanted:
-                    found.setdefault(labels[j], context)
+        views = {
+            context: self.encoder.pad(self.encoder.encode(look(context), ignore_unknown=True))
+            for context in self.storage_contexts
+        }
+        found = self.reasoner.spares(views, [i.name for i in report.items])
         return report.with_storage(found)
 
     # -- the list --------------------------------------------------------------------------

@@ -184,6 +184,20 @@ def window_missing(lvs: Any, centroids: Any, lambdas: Any) -> tuple[BoolArray, F
     return missing, strength
 
 
+def _seen_in(
+    views: Mapping[str, FloatArray], items: Sequence[str], labels: Sequence[str]
+) -> dict[str, str]:
+    """Items of ``items`` detected in some view: name -> the first context that shows it."""
+    index = {name: j for j, name in enumerate(labels)}
+    found: dict[str, str] = {}
+    for context, lv in views.items():
+        for name in items:
+            j = index.get(name)
+            if j is not None and j < len(lv) and lv[j] > 0:
+                found.setdefault(name, context)
+    return found
+
+
 # -- reports -------------------------------------------------------------------------------
 
 
@@ -283,7 +297,9 @@ class Reasoner(Protocol):
 
     The runtime calls :meth:`bind` after the long-term memory learned,
     :meth:`observe` after every patrol view, :meth:`end_day` at every day
-    boundary, :meth:`report` when the short-term memory is due, and
+    boundary, :meth:`report` when the short-term memory is due, :meth:`spares`
+    with one view (LV) of each storage context when a report has items — it
+    returns which of ``items`` have a spare there (name -> storage context) — and
     :meth:`reset` after shopping.
     """
 
@@ -296,6 +312,8 @@ class Reasoner(Protocol):
     def end_day(self, day: int) -> None: ...
 
     def report(self, stcm: ShortTermMemory, day: int) -> MissingReport: ...
+
+    def spares(self, views: Mapping[str, FloatArray], items: Sequence[str]) -> dict[str, str]: ...
 
     def reset(self) -> None: ...
 
@@ -335,6 +353,15 @@ class ProductReasoner:
 
     def reset(self) -> None:
         """Nothing is kept between reports."""
+
+    def spares(self, views: Mapping[str, FloatArray], items: Sequence[str]) -> dict[str, str]:
+        """The paper's storage check: an item is in storage if a storage view detects it."""
+        return _seen_in(views, items, self._labels())
+
+    def _labels(self) -> tuple[str, ...]:
+        if self._ltcm is None:
+            raise NotFittedError("ProductReasoner needs bind(ltcm) after learning first.")
+        return self._ltcm.vocabulary.labels
 
     def report(self, stcm: ShortTermMemory, day: int) -> MissingReport:
         """Apply the product rule to the window that ends on ``day``."""
@@ -395,6 +422,9 @@ class BeliefParams:
     threshold : float, default 0.5
         An item is reported missing when P(gone) reaches it. Lower values favour
         recall, higher ones fewer false alarms.
+    spare_prior : float, default 0.9
+        P(a spare is in a storage context) for an item taught there (0.02 for any
+        other item), before the storage views of the reports since the last reset.
     detection_rate, false_detection_rate : float, optional
         Override the rates estimated from the taught views for every item.
     """
@@ -407,6 +437,7 @@ class BeliefParams:
     detection_prior: tuple[float, float] = (2.0, 1.0)
     false_detection_prior: tuple[float, float] = (0.5, 10.0)
     threshold: float = 0.5
+    spare_prior: float = 0.9
     detection_rate: float | None = None
     false_detection_rate: float | None = None
 
@@ -649,6 +680,16 @@ class ProbabilisticReasoner:
         p_false = np.clip(p_false, 1e-4, 0.5)
         p_ctx = np.clip(p_ctx, np.minimum(p_false[:, None] + 1e-3, 0.999), 0.999)
 
+        # Storage: an item taught there (seen in at least half as many views as it is
+        # detected where it lives) is believed to have a spare there.
+        storage = ltcm.storage_contexts
+        stored = np.zeros((d, len(storage)), dtype=bool)
+        for k, ctx in enumerate(storage):
+            x = ltcm.examples(ctx)[:, :d]
+            stored[:, k] = (x > 0).mean(axis=0) >= 0.5 * p_item if len(x) else False
+        self.storage_contexts_: tuple[str, ...] = storage
+        self.spare_prior_: FloatArray = np.where(stored, pr.spare_prior, 0.02)
+
         self._ltcm = ltcm
         self.contexts_: tuple[str, ...] = contexts
         self.labels_: tuple[str, ...] = ltcm.vocabulary.labels[:d]
@@ -656,6 +697,7 @@ class ProbabilisticReasoner:
         self.home_: FloatArray = home
         self.p_detect_: FloatArray = p_ctx
         self.p_false_: FloatArray = p_false
+        self.p_item_: FloatArray = np.clip(p_item, p_false + 1e-3, 0.999)
         self.reset()
 
     def reset(self) -> None:
@@ -672,6 +714,7 @@ class ProbabilisticReasoner:
             axis=1,
         )
         self.day_: int | None = None
+        self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
 
@@ -797,6 +840,37 @@ class ProbabilisticReasoner:
             gain = before - np.sum(pk * loss(g_k), axis=1)
             out[ctx] = float(np.sum(np.maximum(gain, 0.0)))
         return out
+
+    def spares(self, views: Mapping[str, FloatArray], items: Sequence[str]) -> dict[str, str]:
+        """Which of ``items`` have a spare in storage, from one view of each storage context.
+
+        Each view updates, by Bayes' rule, the belief that a spare is there (prior
+        ``params.spare_prior`` for items taught there); the beliefs accumulate over the
+        reports until :meth:`reset`. One missed detection of a taught spare therefore
+        does not send the user shopping for what is in the cupboard; a few do.
+        """
+        self._require_bound("ProbabilisticReasoner.spares")
+        n = len(self.labels_)
+        p, f = self.p_item_, self.p_false_
+        for k, ctx in enumerate(self.storage_contexts_):
+            if ctx not in views:
+                continue
+            lv = np.asarray(views[ctx], dtype=np.float64)[:n]
+            seen = np.zeros(n, dtype=bool)
+            seen[: lv.shape[0]] = lv > 0
+            self.spare_log_odds_[:, k] += np.where(
+                seen, np.log(p) - np.log(f), np.log1p(-p) - np.log1p(-f)
+            )
+        found: dict[str, str] = {}
+        index = {name: j for j, name in enumerate(self.labels_)}
+        for name in items:
+            j = index.get(name)
+            if j is None or not self.storage_contexts_:
+                continue
+            k = int(np.argmax(self.spare_log_odds_[j]))
+            if self.spare_log_odds_[j, k] >= 0.0:
+                found[name] = self.storage_contexts_[k]
+        return found
 
     def report(self, stcm: ShortTermMemory, day: int) -> MissingReport:
         """Items whose P(gone) reaches ``params.threshold``, with their explanations.
