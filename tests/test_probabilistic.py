@@ -296,3 +296,20 @@ def test_a_seen_spare_is_in_storage_for_both_reasoners() -> None:
         r = stored_reminder(reasoner)
         views = {"storage_space": np.array([float(x == "cereal") for x in r.vocabulary])}
         assert r.reasoner.spares(views, ["cereal", "milk", "bread"]) == {"cereal": "storage_space"}
+
+
+def test_patrol_views_refine_the_detection_rate() -> None:
+    """Taught views say 4/5; a detector that finds milk in 1 view of 2 on patrol is learned."""
+    learning, fixed = fresh(), ProbabilisticReasoner(BeliefParams(learn_rates=False))
+    fixed.bind(REMINDER.ltcm)
+    k, milk = CONTEXTS.index("kitchen"), LABELS.index("milk")
+    for day in range(1, 41):
+        for v in range(2):
+            flags = tuple(name != "milk" or v == 0 for name in LABELS)
+            for p in (learning, fixed):
+                p.observe(view(k, flags, day))
+        for p in (learning, fixed):
+            p.end_day(day)
+    learning.observe(view(k, (True,) * len(LABELS), 41))  # the day boundary applies them
+    assert abs(learning.p_detect_[milk, k] - 0.5) < abs(fixed.p_detect_[milk, k] - 0.5)
+    assert abs(learning.p_detect_[milk, k] - 0.5) < 0.1

@@ -419,9 +419,21 @@ class BeliefParams:
         Beta prior (a, b) of an item's detection rate where it is (mean 2/3).
     false_detection_prior : tuple of 2 floats, default (0.5, 10.0)
         Beta prior (a, b) of an item's false-detection rate where it is not (mean ≈ 0.05).
-    threshold : float, default 0.5
+    threshold : float, default 0.45
         An item is reported missing when P(gone) reaches it. Lower values favour
-        recall, higher ones fewer false alarms.
+        recall, higher ones fewer false alarms. The default maximised F1 (mean over
+        the paper's three experiments, random and active patrol) on tuning seeds
+        1000-1199, disjoint from the seeds 0-99 the docs report on;
+        ``benchmarks/threshold_sweep.py`` prints the whole trade-off.
+    learn_rates : bool, default True
+        Refine the rates with every patrol view (soft counts weighted by the belief
+        that the item was there), not only the few taught views. Shopping (reset)
+        keeps what was learned about perception; a new bind starts again.
+    item_pooling, context_pooling, false_pooling : float, default 30, 30 and 20
+        Pseudo-views that pull each item's detection rate toward the rate pooled over
+        all items, each item's rate in a context toward the item's, and each item's
+        false-detection rate toward the pooled one: perception's reliability is mostly
+        shared, and five taught views per context say little about one item.
     spare_prior : float, default 0.9
         P(a spare is in a storage context) for an item taught there (0.02 for any
         other item), before the storage views of the reports since the last reset.
@@ -436,7 +448,11 @@ class BeliefParams:
     location_floor: float = 0.05
     detection_prior: tuple[float, float] = (2.0, 1.0)
     false_detection_prior: tuple[float, float] = (0.5, 10.0)
-    threshold: float = 0.5
+    threshold: float = 0.45
+    learn_rates: bool = True
+    item_pooling: float = 30.0
+    context_pooling: float = 30.0
+    false_pooling: float = 20.0
     spare_prior: float = 0.9
     detection_rate: float | None = None
     false_detection_rate: float | None = None
@@ -466,6 +482,8 @@ class BeliefParams:
             low_inclusive=False,
             high_inclusive=False,
         )
+        for name in ("item_pooling", "context_pooling", "false_pooling"):
+            check_number(getattr(self, name), name, owner, low=0.0)
         for name in ("detection_prior", "false_detection_prior"):
             pair = getattr(self, name)
             if not (isinstance(pair, tuple) and len(pair) == 2):
@@ -478,6 +496,8 @@ class BeliefParams:
                 check_number(
                     value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
                 )
+        if not isinstance(self.learn_rates, bool):
+            raise ValidationError(must("learn_rates", owner, "a bool", self.learn_rates))
         if (
             self.detection_rate is not None
             and self.false_detection_rate is not None
@@ -653,32 +673,11 @@ class ProbabilisticReasoner:
             :, None
         ] + pr.location_floor / len(contexts)
 
-        # Rates from the taught views: k detections in n views, weighted by how much each
-        # context holds the item (its own contexts tell p, the others f). Perception's
-        # reliability is shared by all items, so per-item rates shrink toward the pooled
-        # rate, and per-context rates toward the item's: five views per context are few.
         n_views = np.array([len(v) for v in views], dtype=np.float64)
         k_det = np.stack([(v > 0).sum(axis=0) for v in views], axis=1).astype(np.float64)
-        own, other = there, 1.0 - there
-        p_all = _shrunk(np.sum(own * k_det), np.sum(own * n_views), *pr.detection_prior)
-        p_item = _shrunk_to(
-            np.sum(own * k_det, axis=1), np.sum(own * n_views, axis=1), p_all, strength=10.0
-        )
-        p_ctx = np.where(
-            there >= 0.5,
-            _shrunk_to(k_det, n_views[None, :], p_item[:, None], strength=5.0),
-            p_item[:, None],
-        )
-        f_all = _shrunk(np.sum(other * k_det), np.sum(other * n_views), *pr.false_detection_prior)
-        p_false = _shrunk_to(
-            np.sum(other * k_det, axis=1), np.sum(other * n_views, axis=1), f_all, strength=20.0
-        )
-        if pr.detection_rate is not None:
-            p_ctx = np.full_like(p_ctx, pr.detection_rate)
-        if pr.false_detection_rate is not None:
-            p_false = np.full_like(p_false, pr.false_detection_rate)
-        p_false = np.clip(p_false, 1e-4, 0.5)
-        p_ctx = np.clip(p_ctx, np.minimum(p_false[:, None] + 1e-3, 0.999), 0.999)
+        self._taught = (k_det, np.broadcast_to(n_views, k_det.shape).copy(), there)
+        self._online = np.zeros((2, *k_det.shape))  # soft counts of detections, views
+        p_ctx, p_false, p_item = self._rates()
 
         # Storage: an item taught there (seen in at least half as many views as it is
         # detected where it lives) is believed to have a spare there.
@@ -697,8 +696,49 @@ class ProbabilisticReasoner:
         self.home_: FloatArray = home
         self.p_detect_: FloatArray = p_ctx
         self.p_false_: FloatArray = p_false
-        self.p_item_: FloatArray = np.clip(p_item, p_false + 1e-3, 0.999)
+        self.p_item_: FloatArray = p_item
         self.reset()
+
+    def _rates(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Detection rates (d, C), false-detection rates (d,) and item rates (d,).
+
+        From the taught views (k detections in n views of each context, weighted by
+        how much the context holds the item: its own contexts tell the detection
+        rate, the others the false-detection rate) plus, with ``learn_rates``, the
+        patrol views' soft counts (each view weighted by the belief, before it, that
+        the item was there). Perception's reliability is mostly shared, so per-item
+        rates shrink toward the pooled rate and per-context rates toward the item's.
+        """
+        pr = self.params
+        k_det, n_views, there = self._taught
+        on_k, on_n = self._online
+        own, other = there, 1.0 - there
+        k_own = own * k_det + on_k
+        n_own = own * n_views + on_n
+        p_all = _shrunk(np.sum(k_own), np.sum(n_own), *pr.detection_prior)
+        p_item = _shrunk_to(
+            np.sum(k_own, axis=1), np.sum(n_own, axis=1), p_all, strength=pr.item_pooling
+        )
+        p_ctx = np.where(
+            there >= 0.5,
+            _shrunk_to(k_det + on_k, n_views + on_n, p_item[:, None], strength=pr.context_pooling),
+            p_item[:, None],
+        )
+        k_off = other * k_det
+        n_off = other * n_views
+        f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
+        p_false = _shrunk_to(
+            np.sum(k_off, axis=1), np.sum(n_off, axis=1), f_all, strength=pr.false_pooling
+        )
+        if pr.detection_rate is not None:
+            p_ctx = np.full_like(p_ctx, pr.detection_rate)
+            p_item = np.full_like(p_item, pr.detection_rate)
+        if pr.false_detection_rate is not None:
+            p_false = np.full_like(p_false, pr.false_detection_rate)
+        p_false = np.clip(p_false, 1e-4, 0.5)
+        p_ctx = np.clip(p_ctx, np.minimum(p_false[:, None] + 1e-3, 0.999), 0.999)
+        p_item = np.clip(p_item, p_false + 1e-3, 0.999)
+        return p_ctx, p_false, p_item
 
     def reset(self) -> None:
         """Back to the prior: every item present (P = prior_missing) where it is expected."""
@@ -714,6 +754,7 @@ class ProbabilisticReasoner:
             axis=1,
         )
         self.day_: int | None = None
+        self._day_start: FloatArray = self.log_belief_.copy()
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
@@ -725,11 +766,14 @@ class ProbabilisticReasoner:
 
     def _advance(self, day: int) -> None:
         if self.day_ is not None and day > self.day_:
+            if self.params.learn_rates:  # what the last day's views taught about perception
+                self.p_detect_, self.p_false_, self.p_item_ = self._rates()
             self.log_belief_ = day_transition(
                 self.log_belief_, day - self.day_, self.params, self._log_home
             )
         if self.day_ is None or day > self.day_:
             self.day_ = day
+            self._day_start = self.log_belief_.copy()
 
     def observe(self, observation: Observation) -> None:
         """Bayes' rule for one patrol view. Views of unknown contexts (storage) are skipped."""
@@ -755,6 +799,16 @@ class ProbabilisticReasoner:
         expected_here = (self.home_[:, c] >= 0.5 * self.home_.max(axis=1)) | (
             self.location_probabilities()[:, c] >= 0.2
         )
+        if self.params.learn_rates:
+            # Soft counts with the belief before the view: P(the item is here) weighs it
+            # toward the detection rate. The false-detection rate is left to the taught
+            # views: a moved item's first detections elsewhere would inflate it, and
+            # then its later detections there would not count.
+            # Weights and rates stay those of the start of the day, so that the order of
+            # a day's views does not matter.
+            here = np.exp(self._day_start[:, 1 + c])
+            self._online[0, :, c] += here * detected
+            self._online[1, :, c] += here
         post = self.log_belief_ + observation_log_likelihood(
             detected, c, self.p_detect_, self.p_false_
         )

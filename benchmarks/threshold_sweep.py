@@ -1,0 +1,52 @@
+"""How the probabilistic reasoner's decision threshold trades recall against false alarms.
+
+The default threshold (0.45) was chosen for F1 on *tuning* seeds 1000..1199, disjoint from
+the seeds 0..99 the docs report results on. This script prints, for each of the paper's
+experiments and each threshold, the mean over seeds of recall, precision, F1 and false
+alarms per week (random patrol, default noise), so a user can pick their own trade-off:
+
+    python benchmarks/threshold_sweep.py [--seeds A:B] [--patrol random|active]
+
+A threshold is set with ``ProbabilisticReasoner(BeliefParams(threshold=t))``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+
+from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.sim.runner import run_seeds
+
+THRESHOLDS = (0.2, 0.3, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8)
+
+
+def make(threshold: float) -> ProbabilisticReasoner:
+    return ProbabilisticReasoner(BeliefParams(threshold=threshold))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1000:1100")
+    ap.add_argument("--patrol", default="random")
+    args = ap.parse_args()
+    lo, hi = (int(v) for v in args.seeds.split(":"))
+    print(f"seeds {lo}..{hi - 1}, patrol {args.patrol}; means over seeds")
+    print("exp | threshold | recall | precision | F1    | false alarms/week")
+    for exp in (1, 2, 3):
+        for t in THRESHOLDS:
+            name = f"probabilistic@{t}"
+            REASONERS[name] = lambda t=t: make(t)  # type: ignore[misc]
+            res = run_seeds(exp, range(lo, hi), reasoner=name, patrol=args.patrol, workers=None)
+            fig = {
+                k: statistics.fmean(getattr(r.totals, k) for r in res)
+                for k in ("recall", "precision", "f1", "false_alarms_per_week")
+            }
+            print(
+                f"{exp}   | {t:<9} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
+                f"{fig['f1']:.3f} | {fig['false_alarms_per_week']:.2f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
