@@ -49,12 +49,14 @@ def show(name: str, seconds: float, items: int, unit: str) -> None:
     print(f"| {name} | {seconds * 1e3:.1f} | {items / seconds:.1f} {unit}/s |")
 
 
-def embed_in_fours(backbone: TorchBackbone, crops: list[np.ndarray]) -> object:
-    backbone.max_batch = 4
+def embed_chunked(
+    backbone: TorchBackbone, crops: list[np.ndarray], max_batch: int | None
+) -> object:
+    saved, backbone.max_batch = backbone.max_batch, max_batch
     try:
         return backbone.embed(crops)
     finally:
-        backbone.max_batch = None
+        backbone.max_batch = saved
 
 
 def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
@@ -69,10 +71,13 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
         fns: dict[str, Callable[[], object]] = {
             "forward NCHW": lambda nchw=nchw, x=x: nchw.features(x),
             "forward channels-last": lambda nhwc=nhwc, x_cl=x_cl: nhwc.features(x_cl),
-            "embed": lambda crops=crops: backbone.embed(crops),
+            "embed": lambda crops=crops: embed_chunked(backbone, crops, None),  # one pass
         }
-        if batch > 4:
-            fns["embed max_batch=4"] = lambda crops=crops: embed_in_fours(backbone, crops)
+        if batch > 8:
+            for k in (4, 8):
+                fns[f"embed max_batch={k}"] = lambda crops=crops, k=k: embed_chunked(
+                    backbone, crops, k
+                )
         m = round_robin(fns, repeats if batch == 1 else max(3, repeats // 3))
         show(f"{name}, batch {batch}: network forward (NCHW)", m["forward NCHW"], batch, "crops")
         show(
@@ -82,18 +87,19 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
             "crops",
         )
         show(
-            f"{name}, batch {batch}: `embed(crops)` (preprocessing + forward)",
+            f"{name}, batch {batch}: `embed(crops)` in one pass (preprocessing + forward)",
             m["embed"],
             batch,
             "crops",
         )
-        if "embed max_batch=4" in m:
-            show(
-                f"{name}, batch {batch}: `embed(crops)` with `max_batch=4`",
-                m["embed max_batch=4"],
-                batch,
-                "crops",
-            )
+        for k in (4, 8):
+            if f"embed max_batch={k}" in m:
+                show(
+                    f"{name}, batch {batch}: `embed(crops)` in passes of {k} (`max_batch={k}`)",
+                    m[f"embed max_batch={k}"],
+                    batch,
+                    "crops",
+                )
 
 
 def main() -> None:
