@@ -214,7 +214,7 @@ def letterbox_geometry(
     """Darknet's ``letterbox_image`` geometry (integer sizes, image centred).
 
     >>> letterbox_geometry(480, 640, 416, 416)
-    LetterboxGeometry(scale_x=0.65, scale_y=0.65, pad_x=52.0, pad_y=52.0, new_w=416, new_h=312)
+    LetterboxGeometry(scale_x=0.65, scale_y=0.65, pad_x=0.0, pad_y=52.0, new_w=416, new_h=312)
     """
     if not keep_aspect:
         return LetterboxGeometry(net_w / w, net_h / h, 0.0, 0.0, net_w, net_h)
