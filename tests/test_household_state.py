@@ -1,0 +1,97 @@
+"""A rule-based state machine over GroceryReminder: valid calls keep its invariants, and
+every call that raises leaves its state exactly as it was."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from hypothesis import settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
+
+from ctxmem.encoding import Detection
+from ctxmem.exceptions import CtxmemError
+from ctxmem.household import GroceryReminder
+
+CONTEXTS = {"kitchen": ["milk", "apple"], "office": ["book"], "storage_space": ["milk"]}
+ITEMS = ["milk", "apple", "book", "unicorn"]
+
+
+def snapshot(r: GroceryReminder) -> tuple[object, ...]:
+    reasoner_state = copy.deepcopy(
+        {k: v for k, v in vars(r.reasoner).items() if k not in ("_ltcm",)}
+    )
+    return (
+        r.vocabulary.labels,
+        tuple((o.context, o.day, o.lv.tobytes()) for o in r.stcm.observations),
+        r.grocery_list.items,
+        r.grocery_list.in_storage,
+        len(r.grocery_list.history),
+        r._last_day,
+        r.generation_,
+        repr(reasoner_state),
+    )
+
+
+class ReminderMachine(RuleBasedStateMachine):
+    @initialize(reasoner=st.sampled_from(["product", "probabilistic"]))
+    def setup(self, reasoner: str) -> None:
+        self.r = GroceryReminder(reasoner=reasoner)
+        for _ in range(3):
+            for ctx, items in CONTEXTS.items():
+                self.r.teach(ctx, [Detection(i) for i in items])
+        self.r.learn_contexts()
+        self.day = 1
+
+    def attempt(self, call: object) -> None:
+        before = snapshot(self.r)
+        try:
+            call()  # type: ignore[operator]
+        except CtxmemError:
+            assert snapshot(self.r) == before
+
+    @rule(
+        context=st.sampled_from([*CONTEXTS, "garage", ""]),
+        seen=st.lists(st.sampled_from(ITEMS), max_size=4),
+        offset=st.integers(-1, 1),
+    )
+    def observe(self, context: str, seen: list[str], offset: int) -> None:
+        self.attempt(
+            lambda: self.r.observe([Detection(i) for i in seen], context, self.day + offset)
+        )
+
+    @rule(offset=st.integers(-1, 1), storage=st.lists(st.sampled_from(ITEMS), max_size=2))
+    def end_day(self, offset: int, storage: list[str]) -> None:
+        day = self.day + offset
+        self.attempt(lambda: self.r.end_day(day, look=lambda ctx: [Detection(i) for i in storage]))
+        if self.r._last_day is not None:
+            self.day = self.r._last_day + 1
+
+    @rule()
+    def shop(self) -> None:
+        self.r.reset()
+        assert self.r.grocery_list.items == () and len(self.r.stcm) == 0
+
+    @rule(user=st.lists(st.sampled_from(ITEMS), max_size=3))
+    def compare(self, user: list[str]) -> None:
+        out = self.r.compare(user)
+        assert set(out) <= set(self.r.grocery_list.items) - set(user)
+
+    @invariant()
+    def list_is_consistent(self) -> None:
+        if not hasattr(self, "r"):
+            return
+        assert not set(self.r.grocery_list.items) & set(self.r.grocery_list.in_storage)
+        assert set(self.r.grocery_list.items) <= set(self.r.vocabulary)
+        assert "unicorn" not in self.r.vocabulary
+        days = [o.day for o in self.r.stcm.observations]
+        assert days == sorted(days)
+        probs = getattr(self.r.reasoner, "missing_probabilities", None)
+        if probs is not None:
+            p = np.array(list(probs().values()))
+            assert ((p >= 0) & (p <= 1)).all()
+
+
+ReminderMachine.TestCase.settings = settings(max_examples=40, stateful_step_count=25, deadline=None)
+TestReminderMachine = ReminderMachine.TestCase
