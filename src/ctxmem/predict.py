@@ -459,28 +459,20 @@ class BeliefParams:
 
     def __post_init__(self) -> None:
         owner = "BeliefParams"
-        check_number(
-            self.prior_missing,
-            "prior_missing",
-            owner,
-            low=0.0,
-            high=1.0,
-            low_inclusive=False,
-            high_inclusive=False,
-        )
+        for name in ("prior_missing", "threshold", "spare_prior"):  # open interval (0, 1)
+            check_number(
+                getattr(self, name),
+                name,
+                owner,
+                low=0.0,
+                high=1.0,
+                low_inclusive=False,
+                high_inclusive=False,
+            )
         for name in ("run_out", "restock", "move"):
             check_number(getattr(self, name), name, owner, low=0.0, high=1.0, high_inclusive=False)
         check_number(
             self.location_floor, "location_floor", owner, low=0.0, high=1.0, low_inclusive=False
-        )
-        check_number(
-            self.threshold,
-            "threshold",
-            owner,
-            low=0.0,
-            high=1.0,
-            low_inclusive=False,
-            high_inclusive=False,
         )
         for name in ("item_pooling", "context_pooling", "false_pooling"):
             check_number(getattr(self, name), name, owner, low=0.0)
