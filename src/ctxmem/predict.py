@@ -426,8 +426,9 @@ class BeliefParams:
         1000-1199, disjoint from the seeds 0-99 the docs report on;
         ``benchmarks/threshold_sweep.py`` prints the whole trade-off.
     learn_rates : bool, default True
-        Refine the rates with every patrol view (soft counts weighted by the belief
-        that the item was there), not only the few taught views. Shopping (reset)
+        Refine the detection rates with the patrol views, not only the few taught
+        views: at the end of each day, each view counts with the weight
+        P(the item was there | all seen that day). Shopping (reset)
         keeps what was learned about perception; a new bind starts again.
     item_pooling, context_pooling, false_pooling : float, default 30, 30 and 20
         Pseudo-views that pull each item's detection rate toward the rate pooled over
@@ -733,9 +734,14 @@ class ProbabilisticReasoner:
         return p_ctx, p_false, p_item
 
     def reset(self) -> None:
-        """Back to the prior: every item present (P = prior_missing) where it is expected."""
+        """Back to the prior: every item present (P = prior_missing) where it is expected.
+
+        What the views taught about perception (``learn_rates``) is kept.
+        """
         if self._ltcm is None:
             return
+        if self.params.learn_rates and getattr(self, "_day_views", None):
+            self._learn_from_day()  # the last day before shopping teaches too
         pr = self.params
         self._log_home: FloatArray = np.log(self.home_)
         self.log_belief_: FloatArray = np.concatenate(
@@ -746,7 +752,7 @@ class ProbabilisticReasoner:
             axis=1,
         )
         self.day_: int | None = None
-        self._day_start: FloatArray = self.log_belief_.copy()
+        self._day_views: list[tuple[int, BoolArray]] = []
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
@@ -758,14 +764,30 @@ class ProbabilisticReasoner:
 
     def _advance(self, day: int) -> None:
         if self.day_ is not None and day > self.day_:
-            if self.params.learn_rates:  # what the last day's views taught about perception
-                self.p_detect_, self.p_false_, self.p_item_ = self._rates()
+            if self.params.learn_rates and self._day_views:
+                self._learn_from_day()
             self.log_belief_ = day_transition(
                 self.log_belief_, day - self.day_, self.params, self._log_home
             )
         if self.day_ is None or day > self.day_:
             self.day_ = day
-            self._day_start = self.log_belief_.copy()
+
+    def _learn_from_day(self) -> None:
+        """What the day's views taught about perception (the M-step of an online EM).
+
+        Each view counts toward the detection rate of an item in the viewed context
+        with the weight P(the item was there | everything seen up to the end of the
+        day). The end-of-day belief, not the belief before each view: an item that
+        ran out is then no longer taken for present, and its misses do not drag the
+        detection rate down. Being computed once per day, it does not depend on the
+        order of the day's views.
+        """
+        here = np.exp(self.log_belief_[:, 1:])  # P(in context c), (n, C)
+        for c, detected in self._day_views:
+            self._online[0, :, c] += here[:, c] * detected
+            self._online[1, :, c] += here[:, c]
+        self._day_views = []
+        self.p_detect_, self.p_false_, self.p_item_ = self._rates()
 
     def observe(self, observation: Observation) -> None:
         """Bayes' rule for one patrol view. Views of unknown contexts (storage) are skipped."""
@@ -792,15 +814,7 @@ class ProbabilisticReasoner:
             self.location_probabilities()[:, c] >= 0.2
         )
         if self.params.learn_rates:
-            # Soft counts with the belief before the view: P(the item is here) weighs it
-            # toward the detection rate. The false-detection rate is left to the taught
-            # views: a moved item's first detections elsewhere would inflate it, and
-            # then its later detections there would not count.
-            # Weights and rates stay those of the start of the day, so that the order of
-            # a day's views does not matter.
-            here = np.exp(self._day_start[:, 1 + c])
-            self._online[0, :, c] += here * detected
-            self._online[1, :, c] += here
+            self._day_views.append((c, detected))
         post = self.log_belief_ + observation_log_likelihood(
             detected, c, self.p_detect_, self.p_false_
         )
