@@ -137,11 +137,12 @@ def test_default_backbone_embeds_a_batch(lite0: TorchBackbone, coffee: np.ndarra
     assert np.isfinite(feats).all()
     one = lite0.embed([coffee[100:300, 150:400]])
     np.testing.assert_allclose(one[0], feats[1], rtol=1e-4, atol=1e-4)  # batching changes nothing
-    lite0.max_batch = 2
+    assert lite0.max_batch == 8
+    lite0.max_batch = 2  # passes of 2 give the same features as one pass
     try:
         np.testing.assert_allclose(lite0.embed(crops), feats, rtol=1e-4, atol=1e-4)
     finally:
-        lite0.max_batch = None
+        lite0.max_batch = 8
     assert lite0.embed([]).shape == (0, 1280)
 
 

@@ -355,6 +355,9 @@ def _efficientnet_lite0(weights: Path | None, device: str | torch.device | None)
         feature_dim=EfficientNetLite0.feature_dim,
         preprocess=Preprocess(256, 224, "center", INCEPTION_NORMALIZATION),
         device=device,
+        # Its wide depthwise activations outgrow the CPU cache in big batches: passes of 8
+        # ran twice as fast per crop as one pass of 32 (docs/perception.md, Speed).
+        max_batch=8,
     )
 
 
