@@ -313,3 +313,13 @@ def test_patrol_views_refine_the_detection_rate() -> None:
     learning.observe(view(k, (True,) * len(LABELS), 41))  # the day boundary applies them
     assert abs(learning.p_detect_[milk, k] - 0.5) < abs(fixed.p_detect_[milk, k] - 0.5)
     assert abs(learning.p_detect_[milk, k] - 0.5) < 0.1
+
+
+def test_binding_again_starts_from_the_taught_views() -> None:
+    p = fresh()
+    k = CONTEXTS.index("kitchen")
+    for day in (1, 2, 3):
+        p.observe(view(k, (False,) * len(LABELS), day))
+    p.end_day(3)
+    p.bind(REMINDER.ltcm)
+    np.testing.assert_array_equal(p.p_detect_, fresh().p_detect_)

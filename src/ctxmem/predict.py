@@ -631,7 +631,9 @@ class ProbabilisticReasoner:
     stops counting against it.
 
     Detection and false-detection rates are estimated from the taught views
-    (Beta priors of :class:`BeliefParams` for few views), unless overridden.
+    (Beta priors of :class:`BeliefParams` for few views) and, with
+    ``params.learn_rates``, refined from the patrol views at the end of each day,
+    unless overridden.
     Beliefs are kept as normalised log-probabilities: years of visits neither
     underflow nor drift.
 
@@ -690,6 +692,7 @@ class ProbabilisticReasoner:
         self.p_detect_: FloatArray = p_ctx
         self.p_false_: FloatArray = p_false
         self.p_item_: FloatArray = p_item
+        self._day_views: list[tuple[int, BoolArray]] = []  # nothing from an earlier binding
         self.reset()
 
     def _rates(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -698,9 +701,9 @@ class ProbabilisticReasoner:
         From the taught views (k detections in n views of each context, weighted by
         how much the context holds the item: its own contexts tell the detection
         rate, the others the false-detection rate) plus, with ``learn_rates``, the
-        patrol views' soft counts (each view weighted by the belief, before it, that
-        the item was there). Perception's reliability is mostly shared, so per-item
-        rates shrink toward the pooled rate and per-context rates toward the item's.
+        patrol views' soft counts (see :meth:`_learn_from_day`). Perception's
+        reliability is mostly shared, so per-item rates shrink toward the pooled rate
+        and per-context rates toward the item's.
         """
         pr = self.params
         k_det, n_views, there = self._taught
