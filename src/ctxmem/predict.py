@@ -755,7 +755,7 @@ class ProbabilisticReasoner:
             axis=1,
         )
         self.day_: int | None = None
-        self._day_views: list[tuple[int, BoolArray]] = []
+        self._day_views = []
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
