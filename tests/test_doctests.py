@@ -1,0 +1,29 @@
+"""The examples in the core's docstrings run and print what they say."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = [
+    "ctxmem._optional",
+    "ctxmem.encoding",
+    "ctxmem.stcm",
+    "ctxmem.ltcm",
+    "ctxmem.predict",
+    "ctxmem.grocery",
+    "ctxmem.household",
+    "ctxmem.sustain",
+    "ctxmem.patrol",
+    "ctxmem.sim.compare",
+]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name: str) -> None:
+    module = importlib.import_module(name)
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0, f"{name} has no docstring example"
+    assert result.failed == 0
