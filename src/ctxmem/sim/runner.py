@@ -103,6 +103,9 @@ class ReportRecord:
         ``in_storage`` against ``truth_in_storage``.
     visits : tuple of str
         The contexts visited in the days this report covers.
+    items : tuple of dict
+        The reasoner's full records (:meth:`~ctxmem.predict.MissingItem.to_dict`):
+        strength or probability, and the explanation of each reported item.
     """
 
     week: int
@@ -115,6 +118,7 @@ class ReportRecord:
     score: Score
     storage_score: Score
     visits: tuple[str, ...]
+    items: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form."""
@@ -130,6 +134,7 @@ class ReportRecord:
             "fp": list(self.score.fp),
             "fn": list(self.score.fn),
             "visits": list(self.visits),
+            "items": list(self.items),
         }
 
 
@@ -423,6 +428,7 @@ def run_scenario(
                     score=score(report.missing, truth.missing),
                     storage_score=score(report.in_storage, truth.in_storage),
                     visits=tuple(since),
+                    items=tuple(i.to_dict() for i in report.items),
                 )
                 reports.append(latest)
                 since = []
