@@ -51,3 +51,17 @@ def test_compare_command_json(capsys: pytest.CaptureFixture[str]) -> None:
         assert len(arm["per_seed"]["f1"]) == 2
         assert arm["difference"]["f1"]["n"] == 2
     assert doc["arms"][0]["difference"]["f1"]["mean"] == 0.0
+
+
+def test_reports_carry_the_reasoners_records() -> None:
+    from ctxmem.sim.runner import run_experiment
+
+    r = run_experiment(1, seed=2, reasoner="probabilistic")
+    last = r.reports[-1]
+    assert [i["name"] for i in last.items if not i["in_storage"]] == sorted(
+        last.missing, key=lambda n: [i["name"] for i in last.items].index(n)
+    )
+    for item in last.items:
+        assert 0.0 <= item["probability"] <= 1.0
+        assert {"last_seen", "expected_in", "informative_visits_since"} <= set(item["explanation"])
+    assert r.to_dict()["reports"][-1]["items"] == list(last.items)
