@@ -58,9 +58,7 @@ def test_reports_carry_the_reasoners_records() -> None:
 
     r = run_experiment(1, seed=2, reasoner="probabilistic")
     last = r.reports[-1]
-    assert [i["name"] for i in last.items if not i["in_storage"]] == sorted(
-        last.missing, key=lambda n: [i["name"] for i in last.items].index(n)
-    )
+    assert {i["name"] for i in last.items if not i["in_storage"]} == set(last.missing)
     for item in last.items:
         assert 0.0 <= item["probability"] <= 1.0
         assert {"last_seen", "expected_in", "informative_visits_since"} <= set(item["explanation"])
