@@ -178,10 +178,7 @@ class LongTermMemory:
         X = np.stack([pad_lv(x, d) for xs in self._examples.values() for x in xs])
         y = [c for c, xs in self._examples.items() for _ in xs]
         model = Sustain(self.params, dims=["continuous"] * d)
-        rng = np.random.default_rng(self.seed)
-        for _ in range(self.epochs):
-            for t in rng.permutation(len(y)):
-                model.learn_one(X[t], y[t])
+        model.learn_many(X, y, epochs=self.epochs, rng=np.random.default_rng(self.seed))
         self.model_ = model
         self.size_ = d
         self.centroids_: FloatArray = np.array(model.centroids_, dtype=np.float64)

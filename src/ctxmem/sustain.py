@@ -674,6 +674,10 @@ class Sustain:
         owner = "Sustain.learn_one"
         xa, known = self._check_x(x, owner)
         self._check_y(y, owner)
+        return self._learn(xa, known, y)
+
+    def _learn(self, xa: FloatArray, known: BoolArray, y: Label | None) -> LearnResult:
+        """One trial on a checked stimulus (``known``: its known dimensions)."""
         p = self.params
         xf = np.nan_to_num(xa, nan=0.0)
         known_units = known[self._layout.unit_dim]
@@ -765,8 +769,9 @@ class Sustain:
         ys: list[Label | None] = [None] * n if y is None else list(y)
         if len(ys) != n:
             raise ShapeError(must("y", owner, f"of length {n} (the rows of X)", y))
+        checked: list[tuple[FloatArray, BoolArray]] = []
         for i in range(n):
-            self._check_x(arr[i], owner, f"X[{i}]")
+            checked.append(self._check_x(arr[i], owner, f"X[{i}]"))
             self._check_y(ys[i], owner, f"y[{i}]")
         epochs = check_int(epochs, "epochs", owner, low=1)
         shuffle = check_bool(shuffle, "shuffle", owner)
@@ -780,7 +785,8 @@ class Sustain:
         for _ in range(epochs):
             order = gen.permutation(n) if shuffle else np.arange(n)
             for i in order:
-                results.append(self.learn_one(arr[i], ys[i]))
+                xa, known = checked[i]
+                results.append(self._learn(xa, known, ys[i]))
         return results
 
     # ------------------------------------------------------------------ persistence
