@@ -85,3 +85,17 @@ def test_bad_calls_raise_and_change_nothing() -> None:
         r.observe(dets(["milk"]), "kitchen", 4)
     with pytest.raises(ValidationError, match="'look'"):
         r.end_day(6, look="storage")  # type: ignore[arg-type]
+
+
+def test_a_failing_storage_visit_can_be_retried() -> None:
+    r = taught_reminder()
+    r.observe(dets(HOUSE["home_office"]), "home_office", 2)
+
+    def broken(context: str) -> list[Detection]:
+        raise RuntimeError("navigation failed")
+
+    with pytest.raises(RuntimeError):
+        r.end_day(2, look=broken)
+    assert r.grocery_list.report is None and len(r.stcm) == 1  # nothing half-done
+    report = r.end_day(2, look=lambda ctx: dets(STORAGE[ctx]))
+    assert report is not None and "cereal" in report.in_storage

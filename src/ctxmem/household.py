@@ -207,13 +207,15 @@ class GroceryReminder:
             )
         if look is not None and not callable(look):
             raise ValidationError(must("look", "GroceryReminder.end_day", "callable", look))
-        self.reasoner.end_day(day)
-        self._last_day = day
+        self.reasoner.end_day(day)  # idempotent for one day: a failed call can be retried
         if not self.stcm.due(day):
+            self._last_day = day
             return None
         report = self.reasoner.report(self.stcm, day)
         if look is not None and report.items:
-            report = self._check_storage(report, look)
+            report = self._check_storage(report, look)  # the robot may fail here
+        # Only now is the day closed: if look() raised, end_day(day) may be called again.
+        self._last_day = day
         self.grocery_list.update(report)
         self.stcm.flush(day)
         return report
