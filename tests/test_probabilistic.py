@@ -323,3 +323,23 @@ def test_binding_again_starts_from_the_taught_views() -> None:
     p.end_day(3)
     p.bind(REMINDER.ltcm)
     np.testing.assert_array_equal(p.p_detect_, fresh().p_detect_)
+
+
+def test_where_moved_items_turn_up_is_learned() -> None:
+    p, fixed = fresh(), ProbabilisticReasoner(BeliefParams(learn_moves=False))
+    fixed.bind(REMINDER.ltcm)
+    dining = CONTEXTS.index("dining_area")
+    uniform = np.full(len(CONTEXTS), -np.log(len(CONTEXTS)))
+    np.testing.assert_allclose(p._log_dest(), uniform)  # nothing seen yet
+    only_cereal = tuple(name == "cereal" for name in LABELS)
+    for day in range(1, 6):  # cereal keeps turning up in the dining area
+        for q in (p, fixed):
+            q.observe(view(dining, only_cereal, day))
+    for q in (p, fixed):
+        q.end_day(6)
+        q.observe(view(0, (False,) * len(LABELS), 7))
+    dest = np.exp(p._log_dest())
+    assert dest.argmax() == dining and dest[dining] > 0.5
+    np.testing.assert_allclose(fixed._log_dest(), uniform)
+    b = day_transition(p.log_belief_, 1, p.params, np.log(p.home_), p._log_dest())
+    np.testing.assert_allclose(np.exp(b).sum(axis=1), 1.0)

@@ -430,6 +430,10 @@ class BeliefParams:
         views: at the end of each day, each view counts with the weight
         P(the item was there | all seen that day). Shopping (reset)
         keeps what was learned about perception; a new bind starts again.
+    learn_moves : bool, default True
+        Learn where moved items go (with ``learn_rates``): detections of items away from
+        their home contexts, weighed by the belief, turn the uniform move destination
+        into the household's own.
     item_pooling, context_pooling, false_pooling : float, default 30, 30 and 20
         Pseudo-views that pull each item's detection rate toward the rate pooled over
         all items, each item's rate in a context toward the item's, and each item's
@@ -451,6 +455,7 @@ class BeliefParams:
     false_detection_prior: tuple[float, float] = (0.5, 10.0)
     threshold: float = 0.45
     learn_rates: bool = True
+    learn_moves: bool = True
     item_pooling: float = 30.0
     context_pooling: float = 30.0
     false_pooling: float = 20.0
@@ -489,8 +494,9 @@ class BeliefParams:
                 check_number(
                     value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
                 )
-        if not isinstance(self.learn_rates, bool):
-            raise ValidationError(must("learn_rates", owner, "a bool", self.learn_rates))
+        for name in ("learn_rates", "learn_moves"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValidationError(must(name, owner, "a bool", getattr(self, name)))
         if (
             self.detection_rate is not None
             and self.false_detection_rate is not None
@@ -586,14 +592,21 @@ def observation_log_likelihood(
 
 
 def day_transition(
-    log_belief: FloatArray, days: int, params: BeliefParams, log_home: FloatArray
+    log_belief: FloatArray,
+    days: int,
+    params: BeliefParams,
+    log_home: FloatArray,
+    log_destination: FloatArray | None = None,
 ) -> FloatArray:
     """Advance beliefs (n, 1 + C) by ``days`` days of running out, restocking and moving.
 
     With P(gone) = g, P(in c) = b_c and ``home`` the initial location belief::
 
         g'   = g (1 − restock) + (1 − g) run_out
-        b_c' = (1 − run_out) [(1 − move) b_c + move (1 − g) / C] + g restock home_c
+        b_c' = (1 − run_out) [(1 − move) b_c + move (1 − g) dest_c] + g restock home_c
+
+    with ``dest`` where moved items go (``log_destination``, shape (C,); uniform
+    ``1 / C`` by default).
 
     P(gone) evolves on its own, whatever the locations: without evidence it drifts
     from the prior toward ``run_out / (run_out + restock)``, which is how old
@@ -604,13 +617,14 @@ def day_transition(
         l_ro, l_keep = np.log(params.run_out), np.log1p(-params.run_out)
         l_rs, l_stay_gone = np.log(params.restock), np.log1p(-params.restock)
         l_mv, l_stay = np.log(params.move), np.log1p(-params.move)
+    l_dest = np.full(n_ctx, -np.log(n_ctx)) if log_destination is None else log_destination
     b = log_belief
     for _ in range(days):
         g, loc = b[:, :1], b[:, 1:]
         present = _logsumexp(loc, axis=1)[:, None]
         g_new = np.logaddexp(g + l_stay_gone, present + l_ro)
         loc_new = np.logaddexp(
-            l_keep + np.logaddexp(loc + l_stay, present + l_mv - np.log(n_ctx)),
+            l_keep + np.logaddexp(loc + l_stay, present + l_mv + l_dest),
             g + l_rs + log_home,
         )
         b = np.concatenate([g_new, loc_new], axis=1)
@@ -672,6 +686,7 @@ class ProbabilisticReasoner:
         k_det = np.stack([(v > 0).sum(axis=0) for v in views], axis=1).astype(np.float64)
         self._taught = (k_det, np.broadcast_to(n_views, k_det.shape).copy(), there)
         self._online = np.zeros((2, *k_det.shape))  # soft counts of detections, views
+        self._moved_to = np.ones(len(contexts))  # pseudo-counts of move destinations
         p_ctx, p_false, p_item = self._rates()
 
         # Storage: an item taught there (seen in at least half as many views as it is
@@ -770,10 +785,17 @@ class ProbabilisticReasoner:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
             self.log_belief_ = day_transition(
-                self.log_belief_, day - self.day_, self.params, self._log_home
+                self.log_belief_, day - self.day_, self.params, self._log_home, self._log_dest()
             )
         if self.day_ is None or day > self.day_:
             self.day_ = day
+
+    def _log_dest(self) -> FloatArray:
+        """Where moved items go: uniform at first, then where items turned up away from home."""
+        if not self.params.learn_moves:
+            return np.full(len(self.contexts_), -np.log(len(self.contexts_)))
+        out: FloatArray = np.log(self._moved_to / self._moved_to.sum())
+        return out
 
     def _learn_from_day(self) -> None:
         """What the day's views taught about perception (the M-step of an online EM).
@@ -786,9 +808,12 @@ class ProbabilisticReasoner:
         order of the day's views.
         """
         here = np.exp(self.log_belief_[:, 1:])  # P(in context c), (n, C)
+        away = self.home_ < 0.5 * self.home_.max(axis=1, keepdims=True)  # not a home context
         for c, detected in self._day_views:
             self._online[0, :, c] += here[:, c] * detected
             self._online[1, :, c] += here[:, c]
+            # where moved items turn up: detections away from home, weighed by belief
+            self._moved_to[c] += float(np.sum((here[:, c] * detected * away[:, c])[self.tracked_]))
         self._day_views = []
         self.p_detect_, self.p_false_, self.p_item_ = self._rates()
 
@@ -849,7 +874,9 @@ class ProbabilisticReasoner:
         self._require_bound("ProbabilisticReasoner.beliefs_on")
         check_int(day, "day", "ProbabilisticReasoner.beliefs_on", low=0)
         if self.day_ is not None and day > self.day_:
-            return day_transition(self.log_belief_, day - self.day_, self.params, self._log_home)
+            return day_transition(
+                self.log_belief_, day - self.day_, self.params, self._log_home, self._log_dest()
+            )
         return self.log_belief_.copy()
 
     def visit_values(
