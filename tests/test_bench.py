@@ -137,7 +137,8 @@ def test_command_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
     data = json.loads(capsys.readouterr().out)
     assert data["subjects_per_type"] == 3 and data["seed"] == 9
     assert np.array(data["error_curves"]).shape == (6, 16)
-    assert set(data) >= {"rmse", "clusters_mode", "clusters_mean", "seconds"}
+    reported = {"rmse", "clusters_mode", "clusters_mean", "seconds"}  # keys, not a timing check
+    assert set(data) >= reported
 
 
 def test_command_prints_a_table(capsys: pytest.CaptureFixture[str]) -> None:
