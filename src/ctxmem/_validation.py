@@ -59,12 +59,8 @@ def check_number(
     lo_ok = low is None or (f >= low if low_inclusive else f > low)
     hi_ok = high is None or (f <= high if high_inclusive else f < high)
     if not (lo_ok and hi_ok):
-        lb = "-inf" if low is None else f"{'[' if low_inclusive else '('}{low:g}"
-        hb = "inf" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
-        if low is None:
-            lb = "(-inf"
-        if high is None:
-            hb = "inf)"
+        lb = "(-inf" if low is None else f"{'[' if low_inclusive else '('}{low:g}"
+        hb = "inf)" if high is None else f"{high:g}{']' if high_inclusive else ')'}"
         raise ValidationError(must(name, owner, f"a number in {lb}, {hb}", value))
     return f
 
