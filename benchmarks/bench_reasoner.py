@@ -12,13 +12,12 @@ Prints medians over repeats of:
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import time
 from collections.abc import Callable
 
 import numpy as np
+from _machine import machine
 
 from ctxmem.household import GroceryReminder
 from ctxmem.predict import ProbabilisticReasoner, ProductReasoner
@@ -47,7 +46,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    print(f"{platform.machine()}, {os.cpu_count()} cores; medians of {args.repeats} repeats")
+    print(f"{machine()}; medians of {args.repeats} repeats")
 
     reminder = GroceryReminder(reasoner="probabilistic")
     run_scenario(resolve_scenario(1), 0, reminder=reminder)  # a learned household

@@ -13,25 +13,13 @@ full count (its cost is linear in subjects). Prints medians over ``--repeats``.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import time
 
 import numpy as np
+from _machine import machine
 
 from ctxmem.bench import make_shj_plan, simulate_shj_batch, simulate_shj_loop
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _median_seconds(fn: object, repeats: int) -> float:
@@ -64,7 +52,7 @@ def main() -> None:
     # same responses on the subjects both engines ran
     same = np.array_equal(simulate_shj_batch(small).errors, simulate_shj_loop(small).errors)
 
-    print(f"machine: {_cpu_name()}, {os.cpu_count()} cores, python {platform.python_version()}")
+    print(f"machine: {machine()}")
     print(f"plan: {args.subjects} subjects x 6 types = {n_total} subjects, seed {args.seed}")
     print(f"batch engine, {n_total} subjects: median {batch_s:.3f} s over {args.repeats} runs")
     print(

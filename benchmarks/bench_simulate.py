@@ -17,29 +17,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import time
 from collections.abc import Callable
 
 import numpy as np
+from _machine import machine
 
 from ctxmem.household import GroceryReminder
 from ctxmem.sim import builtin_scenario, run_scenario, run_seeds
 from ctxmem.sim.noise import NoiseModel
 from ctxmem.sim.scenario import Scenario
 from ctxmem.sim.world import World
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _median(fn: Callable[[int], object], repeats: int) -> float:
@@ -105,7 +94,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--seeds", type=int, default=100)
     args = ap.parse_args()
-    print(f"CPU: {_cpu_name()} ({os.cpu_count()} cores), Python {platform.python_version()}")
+    print(f"CPU: {machine()}")
     print(f"medians over {args.repeats} repeats (a different seed each repeat)\n")
     print(
         f"{'experiment':<12} {'weeks':>5} {'baseline: world+noise':>22} {'full run':>10} "
