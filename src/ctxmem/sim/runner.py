@@ -83,6 +83,25 @@ PerceiverFactory = Callable[[Perception, Sequence[str], np.random.Generator], Pe
 # -- records -------------------------------------------------------------------------------
 
 
+def _scored(
+    missing: tuple[str, ...],
+    in_storage: tuple[str, ...],
+    truth_missing: tuple[str, ...],
+    truth_in_storage: tuple[str, ...],
+    score: Score,
+) -> dict[str, Any]:
+    """The JSON fields a report and a week share: the lists, the truth and the score."""
+    return {
+        "missing": list(missing),
+        "in_storage": list(in_storage),
+        "truth_missing": list(truth_missing),
+        "truth_in_storage": list(truth_in_storage),
+        "tp": list(score.tp),
+        "fp": list(score.fp),
+        "fn": list(score.fn),
+    }
+
+
 @dataclass(frozen=True, slots=True)
 class ReportRecord:
     """One report of the robot, with the truth at that moment and its score.
@@ -126,13 +145,9 @@ class ReportRecord:
             "week": self.week,
             "day": self.day,
             "logical_day": self.logical_day,
-            "missing": list(self.missing),
-            "in_storage": list(self.in_storage),
-            "truth_missing": list(self.truth_missing),
-            "truth_in_storage": list(self.truth_in_storage),
-            "tp": list(self.score.tp),
-            "fp": list(self.score.fp),
-            "fn": list(self.score.fn),
+            **_scored(
+                self.missing, self.in_storage, self.truth_missing, self.truth_in_storage, self.score
+            ),
             "visits": list(self.visits),
             "items": list(self.items),
         }
@@ -177,13 +192,9 @@ class WeekRecord:
         return {
             "week": self.week,
             "day": self.day,
-            "missing": list(self.missing),
-            "in_storage": list(self.in_storage),
-            "truth_missing": list(self.truth_missing),
-            "truth_in_storage": list(self.truth_in_storage),
-            "tp": list(self.score.tp),
-            "fp": list(self.score.fp),
-            "fn": list(self.score.fn),
+            **_scored(
+                self.missing, self.in_storage, self.truth_missing, self.truth_in_storage, self.score
+            ),
             "storage": {
                 "tp": list(self.storage_score.tp),
                 "fp": list(self.storage_score.fp),
