@@ -15,6 +15,9 @@ Every error ctxmem raises on purpose derives from :class:`CtxmemError`, so
     ├── StoreError (also RuntimeError)         the durable store cannot be read or written
     └── MissingDependencyError (also ImportError) an optional extra is not installed
 
+    CtxmemWarning (also UserWarning)           something works but probably not as meant
+    └── NearDuplicateViewsWarning               a category taught from near-identical views
+
 A call that raises leaves the object it was called on unchanged.
 """
 
@@ -22,8 +25,10 @@ from __future__ import annotations
 
 __all__ = [
     "CtxmemError",
+    "CtxmemWarning",
     "EmptyMemoryError",
     "MissingDependencyError",
+    "NearDuplicateViewsWarning",
     "NotFittedError",
     "ScenarioError",
     "ShapeError",
@@ -83,3 +88,11 @@ class StoreError(CtxmemError, RuntimeError):
 
 class MissingDependencyError(CtxmemError, ImportError):
     """An optional dependency is needed; the message names the extra to install."""
+
+
+class CtxmemWarning(UserWarning):
+    """Base class of every warning ctxmem issues (``warnings.simplefilter`` on it)."""
+
+
+class NearDuplicateViewsWarning(CtxmemWarning):
+    """A category was taught from views so alike that they say nothing about its spread."""
