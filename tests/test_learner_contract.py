@@ -20,6 +20,9 @@ from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 from ctxmem.perception.ncm import NearestClassMean
 from ctxmem.sustain import Sustain, SustainParams
 
+# Random streams repeat trials; the NCM's near-duplicate warning is tested in its own suite.
+pytestmark = pytest.mark.filterwarnings("ignore::ctxmem.exceptions.NearDuplicateViewsWarning")
+
 D = 4
 LABELS = ("kitchen", "office", "dining")
 

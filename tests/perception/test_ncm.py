@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,13 +11,26 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError, WeightsError
+from ctxmem.exceptions import (
+    CtxmemWarning,
+    NearDuplicateViewsWarning,
+    NotFittedError,
+    ShapeError,
+    ValidationError,
+    WeightsError,
+)
 from ctxmem.perception.ncm import (
     NearestClassMean,
     class_distances,
+    gap_floors,
     load_classifier,
+    nearest_other_gaps,
     save_classifier,
 )
+
+# Random and repeated training sets are near-duplicates by design here; the tests of that
+# warning catch it explicitly.
+pytestmark = pytest.mark.filterwarnings("ignore::ctxmem.exceptions.NearDuplicateViewsWarning")
 
 
 def _blobs(seed: int, n: int = 6, d: int = 8, spread: float = 0.3) -> tuple[np.ndarray, list[str]]:
@@ -114,11 +128,11 @@ def test_euclidean_ncm_is_translation_invariant(case: tuple) -> None:
     np.testing.assert_allclose(da, db, atol=1e-6)
     # compare decisions only where no tie or threshold is within rounding error
     pa, pb = a.predict(Xt), b.predict(Xt + shift)
-    theta = a.threshold_
+    thetas = a.thresholds_
     for i in range(Xt.shape[0]):
         gaps = np.abs(da[i][:, None] - da[i][None, :])[~np.eye(da.shape[1], dtype=bool)]
         near_tie = gaps.size and gaps.min() < 1e-6
-        near_theta = theta is not None and abs(da[i].min() - theta) < 1e-6
+        near_theta = thetas is not None and abs(da[i].min() - thetas[da[i].argmin()]) < 1e-6
         if not (near_tie or near_theta):
             assert pa[i] == pb[i]
 
@@ -194,3 +208,169 @@ def test_save_load_refuses_other_backbone_and_bad_files(tmp_path: Path) -> None:
     broken.write_bytes(path.read_bytes()[:100])
     with pytest.raises(WeightsError, match="broken.npz"):
         load_classifier(broken)
+
+
+# -- the threshold's floor and near-duplicate views --------------------------------------
+def _static_camera(seed: int = 0, noise: float = 1e-3) -> tuple[np.ndarray, list[str]]:
+    """Five near-identical views each of two objects, as a fixed camera gives them."""
+    rng = np.random.default_rng(seed)
+    cup, milk = np.eye(8)[0] * 5 + 1, np.eye(8)[1] * 5 + 1
+    X = np.array([c + rng.normal(0, noise, 8) for c in (cup,) * 5 + (milk,) * 5])
+    return X, ["cup"] * 5 + ["milk"] * 5
+
+
+def _quiet(ncm: NearestClassMean, X: np.ndarray, y: list[str]) -> NearestClassMean:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NearDuplicateViewsWarning)
+        ncm.learn_many(X, y)
+    return ncm
+
+
+@pytest.mark.parametrize("metric", ["euclidean", "cosine"])
+def test_near_duplicate_views_keep_a_threshold_from_the_class_means(metric: str) -> None:
+    X, y = _static_camera()
+    ncm = _quiet(NearestClassMean(metric=metric), X, y)
+    assert ncm.threshold_ is not None and ncm.threshold_ < 0.02  # calibration collapsed
+    thetas = ncm.thresholds_
+    assert thetas is not None
+    np.testing.assert_allclose(thetas, gap_floors(ncm.means_, metric, 0.5))
+    moved = X[0] + np.random.default_rng(1).normal(0, 0.3, 8)  # the cup, seen from elsewhere
+    assert ncm.predict_one(moved) == "cup"
+    assert max(ncm.predict_proba_one(moved).items(), key=lambda kv: kv[1])[0] == "cup"
+    assert ncm.predict_one(np.eye(8)[5] * 5) == "unknown"  # an object nobody taught
+    bare = _quiet(NearestClassMean(metric=metric, gap_floor=0.0), X, y)
+    assert bare.predict_one(moved) == "unknown"  # what the floor prevents
+
+
+def test_floors_for_ratio_rejection_and_fixed_thresholds() -> None:
+    X, y = _static_camera()
+    ratio = _quiet(NearestClassMean(metric="euclidean", rejection="ratio"), X, y)
+    assert ratio.thresholds_ is not None and ratio.thresholds_.tolist() == [0.5, 0.5]
+    assert ratio.predict_one(X[0] + np.eye(8)[1] * 1.5) == "cup"  # d₁ < d₂ / 2
+    assert ratio.predict_one((X[0] + X[5]) / 2) == "unknown"  # halfway: ambiguous
+    fixed = _quiet(NearestClassMean(metric="euclidean", threshold=0.01), X, y)
+    assert fixed.thresholds_ is not None and fixed.thresholds_.tolist() == [0.01, 0.01]
+    one = _quiet(NearestClassMean(metric="euclidean"), X[:5], y[:5])
+    assert one.thresholds_ is not None and one.thresholds_[0] == one.threshold_  # no other mean
+
+
+def test_gap_floors_are_half_the_gap_and_half_the_angle() -> None:
+    means = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 10.0]])
+    np.testing.assert_allclose(nearest_other_gaps(means, "euclidean"), [4.0, 4.0, 10.0])
+    np.testing.assert_allclose(gap_floors(means, "euclidean", 0.5), [2.0, 2.0, 5.0])
+    orthogonal = np.eye(2)
+    np.testing.assert_allclose(gap_floors(orthogonal, "cosine", 0.5), 1 - np.cos(np.pi / 4))
+    assert gap_floors(means[:1], "euclidean", 0.5).tolist() == [0.0]
+
+
+@given(
+    arrays(np.float64, (4, 3), elements=st.floats(-10, 10)),
+    arrays(np.float64, 3, elements=st.floats(-1, 1)),
+    st.integers(0, 3),
+)
+def test_the_euclidean_floor_ball_is_won_by_its_own_mean(
+    means: np.ndarray, direction: np.ndarray, k: int
+) -> None:
+    """Any point within the floor of mean k is at least as close to k as to any other mean."""
+    floor = gap_floors(means, "euclidean", 0.5)[k]
+    norm = np.linalg.norm(direction)
+    if norm == 0 or floor == 0:
+        return
+    x = means[k] + direction / norm * floor * 0.999
+    d = class_distances(x[None, :], means, "euclidean")[0]
+    assert d[k] <= d.min() + 1e-9
+
+
+@given(
+    arrays(np.float64, (2, 3), elements=st.floats(0.1, 10)),
+    arrays(np.float64, 3, elements=st.floats(-1, 1)),
+)
+def test_the_cosine_floor_is_inside_the_angle_bisector(
+    means: np.ndarray, direction: np.ndarray
+) -> None:
+    floor = gap_floors(means, "cosine", 0.5)[0]
+    u = means[0] / np.linalg.norm(means[0])
+    side = direction - (direction @ u) * u  # a direction away from mean 0 on the sphere
+    if np.linalg.norm(side) < 1e-6 or floor < 1e-9:
+        return
+    side /= np.linalg.norm(side)
+    angle = np.arccos(1 - floor) * 0.999
+    x = np.cos(angle) * u + np.sin(angle) * side
+    d = class_distances(x[None, :], means, "cosine")[0]
+    assert d[0] <= d[1] + 1e-9
+
+
+def test_spread_is_welford_of_the_taught_examples() -> None:
+    X, y = _blobs(4)
+    ncm = NearestClassMean(metric="euclidean", rejection="none")
+    ncm.learn_many(X[:9], y[:9])
+    for row, label in zip(X[9:], y[9:], strict=True):
+        ncm.learn_one(row, label)
+    for k, label in enumerate(ncm.classes_):
+        rows = X[[i for i, t in enumerate(y) if t == label]]
+        rms = np.sqrt(((rows - rows.mean(axis=0)) ** 2).sum(axis=1).mean())
+        assert ncm.spreads_[k] == pytest.approx(rms)
+
+
+def test_near_duplicate_views_warn_once_per_class_and_only_then() -> None:
+    assert issubclass(NearDuplicateViewsWarning, CtxmemWarning)
+    assert issubclass(NearDuplicateViewsWarning, UserWarning)
+    X, y = _static_camera()
+    ncm = NearestClassMean(metric="euclidean")
+    with pytest.warns(NearDuplicateViewsWarning, match="'cup' are near-duplicates") as caught:
+        ncm.learn_many(X, y)
+    assert len(caught) == 2  # cup and milk, once each
+    assert "nearest other category" in str(caught[0].message)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ncm.learn_many(X, y)  # warned already
+        varied, labels = _blobs(0)
+        NearestClassMean(metric="euclidean").learn_many(varied, labels)  # no warning
+    lonely = NearestClassMean(metric="cosine")
+    with pytest.warns(NearDuplicateViewsWarning, match="teach a second category"):
+        for row in X[:5]:
+            lonely.learn_one(row, "cup")
+
+
+def test_a_warning_turned_error_learns_nothing() -> None:
+    X, y = _static_camera()
+    ncm = NearestClassMean(metric="euclidean")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NearDuplicateViewsWarning)
+        with pytest.raises(NearDuplicateViewsWarning):
+            ncm.learn_many(X, y)
+    assert ncm.classes_ == [] and ncm.distance_scores_ == []
+
+
+def test_state_keeps_spreads_and_reads_version_one(tmp_path: Path) -> None:
+    X, y = _blobs(0)
+    ncm = NearestClassMean()
+    ncm.learn_many(X, y)
+    clone = NearestClassMean.from_state(ncm.get_state())
+    np.testing.assert_allclose(clone.spreads_, ncm.spreads_)
+    np.testing.assert_allclose(clone.thresholds_, ncm.thresholds_)  # type: ignore[arg-type]
+    old = ncm.get_state()
+    old["version"] = 1
+    del old["sq_dev"]
+    legacy = NearestClassMean.from_state(old)
+    assert np.isnan(legacy.spreads_).all()
+    assert legacy.predict(X) == ncm.predict(X)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        legacy.learn_many(X[:3], y[:3])  # an unknown spread never warns
+    bad = ncm.get_state()
+    bad["sq_dev"] = -bad["sq_dev"]
+    with pytest.raises(WeightsError, match="negative spreads"):
+        NearestClassMean.from_state(bad)
+    loaded, _ = load_classifier(save_classifier(tmp_path / "o.npz", ncm, "b"))
+    np.testing.assert_allclose(loaded.spreads_, ncm.spreads_)
+
+
+def test_learn_many_refuses_a_single_string_of_labels() -> None:
+    ncm = NearestClassMean()
+    with pytest.raises(ValidationError, match="not one str"):
+        ncm.learn_many(np.ones((3, 2)), "cup")
+    with pytest.raises(ValidationError, match="'gap_floor'"):
+        NearestClassMean(gap_floor=1.5)
+    ncm.learn_many(np.ones((0, 2)), [])
+    assert ncm.classes_ == []

@@ -16,6 +16,28 @@ example is scored against the means *before* it is added (so its own
 distance is an honest held-out distance), and θ (or r) is the ``quantile`` of
 those scores times ``margin``. An explicit ``threshold`` overrides it.
 
+The calibrated value has a floor from the geometry of the class means
+(``gap_floor``), so that views taught from a static camera — near-identical,
+with held-out distances of almost 0 — do not make every later view "unknown".
+Let g_k be the distance from mean m_k to the nearest other mean. Under the
+nearest-mean rule, the ball of radius g_k / 2 about m_k lies inside the region
+that m_k wins (for any point x in it, d(x, m_j) ≥ g_k − d(x, m_k) ≥ g_k / 2 ≥
+d(x, m_k)): a view in that ball is closer to m_k than to any other mean, so the
+means themselves already vouch for it. Hence the threshold of class k is
+
+    θ_k = max(θ, gap_floor · g_k)         (``gap_floor`` = 0.5: that inscribed ball)
+
+under the Euclidean metric. The cosine distance 1 − cos φ is not a metric, but the
+angle φ is (on the sphere of directions), so there the ball is taken in angle:
+with α_k = arccos(1 − g_k), θ_k = max(θ, 1 − cos(gap_floor · α_k)) — for two
+orthogonal means (g = 1) the floor is 1 − cos 45° ≈ 0.29, not 0.5. For the ratio
+rule r_k = max(r, gap_floor): a view at least twice as close to its nearest mean
+as to the second is never rejected. The floor needs two classes; it does not
+shrink with more examples, because near-duplicate examples carry no evidence
+that the class is tight. Classes whose views are near-duplicates (a
+root-mean-square distance to their mean under ``NEAR_DUPLICATE_SPREAD`` of the
+mean's norm) raise a :class:`~ctxmem.exceptions.NearDuplicateViewsWarning`.
+
 The learner has river's shape: ``learn_one(x, y)``, ``predict_one(x)``,
 ``predict_proba_one(x) -> dict``; learned state ends in ``_``;
 :meth:`~NearestClassMean.get_state` / :meth:`~NearestClassMean.from_state` save it.
@@ -37,6 +59,7 @@ References
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -46,17 +69,32 @@ import numpy as np
 
 from ctxmem._typing import FloatArray
 from ctxmem._validation import as_float_array, check_in, check_number, check_probability, must
-from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError, WeightsError
+from ctxmem.exceptions import (
+    NearDuplicateViewsWarning,
+    NotFittedError,
+    ShapeError,
+    ValidationError,
+    WeightsError,
+)
 
 __all__ = [
+    "NEAR_DUPLICATE_SPREAD",
     "NCMParams",
     "NearestClassMean",
     "class_distances",
+    "gap_floors",
     "load_classifier",
+    "nearest_other_gaps",
     "save_classifier",
 ]
 
-_STATE_VERSION = 1
+_STATE_VERSION = 2
+
+#: A class whose examples lie, root-mean-square, closer to their mean than this fraction of
+#: the mean's norm is "taught from near-duplicate views". Measured with EfficientNet-Lite0 on
+#: a 290 × 280 photo: five copies with pixel noise of σ = 2 spread 0.03–0.06; the same photo
+#: shifted by 2 px, enlarged by 10% or flipped lies 0.2–0.36 from that mean.
+NEAR_DUPLICATE_SPREAD = 0.08
 
 
 @dataclass(frozen=True)
@@ -83,6 +121,11 @@ class NCMParams:
         Fewer calibration scores than this and no ``threshold``: nothing is rejected.
     unknown_label : str
         The label of rejected inputs.
+    gap_floor : float in [0, 1], default 0.5
+        The calibrated θ of a class is at least this fraction of the distance from
+        its mean to the nearest other class mean (the calibrated r at least this
+        value); 0 turns the floor off. An explicit ``threshold`` has no floor.
+        See the module docstring for the derivation.
     """
 
     metric: str = "cosine"
@@ -92,6 +135,7 @@ class NCMParams:
     threshold: float | None = None
     min_calibration: int = 3
     unknown_label: str = "unknown"
+    gap_floor: float = 0.5
 
     def __post_init__(self) -> None:
         owner = "NearestClassMean"
@@ -113,6 +157,7 @@ class NCMParams:
             raise ValidationError(
                 must("unknown_label", owner, "a non-empty str", self.unknown_label)
             )
+        check_number(self.gap_floor, "gap_floor", owner, low=0.0, high=1.0)
 
 
 def class_distances(x: FloatArray, means: FloatArray, metric: str) -> FloatArray:
@@ -136,12 +181,41 @@ def class_distances(x: FloatArray, means: FloatArray, metric: str) -> FloatArray
     return out
 
 
+def gap_floors(means: FloatArray, metric: str, fraction: float) -> FloatArray:
+    """The floor of each class's distance threshold θ_k (K,); 0 when K < 2.
+
+    Euclidean: ``fraction · g_k``; cosine: ``1 − cos(fraction · arccos(1 − g_k))``
+    (the same fraction of the angle), with g_k from :func:`nearest_other_gaps`.
+    ``fraction = 0.5`` is the largest ball about m_k that m_k wins under the
+    nearest-mean rule (module docstring).
+    """
+    gaps = nearest_other_gaps(means, metric)
+    if gaps.size < 2:
+        return np.zeros(gaps.size)
+    if metric == "cosine":
+        out: FloatArray = 1.0 - np.cos(fraction * np.arccos(np.clip(1.0 - gaps, -1.0, 1.0)))
+        return out
+    out = fraction * gaps
+    return out
+
+
+def nearest_other_gaps(means: FloatArray, metric: str) -> FloatArray:
+    """Distance from each class mean (K, D) to the nearest other one → (K,); ``inf`` if K < 2."""
+    k = means.shape[0]
+    if k < 2:
+        return np.full(k, np.inf)
+    d = class_distances(means, means, metric)
+    d[np.arange(k), np.arange(k)] = np.inf
+    out: FloatArray = d.min(axis=1)
+    return out
+
+
 class NearestClassMean:
     """Incremental nearest-class-mean classifier with open-set rejection.
 
     Parameters
     ----------
-    metric, rejection, quantile, margin, threshold, min_calibration, unknown_label
+    metric, rejection, quantile, margin, threshold, min_calibration, unknown_label, gap_floor
         See :class:`NCMParams`; stored unchanged in ``params``.
 
     Attributes
@@ -154,6 +228,13 @@ class NearestClassMean:
         Examples per class.
     means_ : ndarray of shape (K, D)
         ``sums_ / counts_``.
+    sq_dev_ : ndarray of shape (K,)
+        Per-class sums of squared distances of the examples to their mean
+        (Welford's update; NaN for classes loaded from a version-1 state).
+    spreads_ : ndarray of shape (K,)
+        Root-mean-square distance of each class's examples to its mean.
+    thresholds_ : ndarray of shape (K,) or None
+        θ_k (or r_k) in force for each class, floors included.
     distance_scores_ : list of float
         Prequential distances of each example to its class mean before it was added.
     ratio_scores_ : list of float
@@ -162,11 +243,29 @@ class NearestClassMean:
     Notes
     -----
     :meth:`predict_proba_one` is a softmax over ``−d / T`` with ``T`` the median
-    calibration distance (1 when there is none), so the output does not change
-    when every feature is shifted (Euclidean) or scaled. With rejection on, an
-    ``unknown_label`` entry competes with pseudo-distance θ (``"distance"``) or
-    ``r·d₂`` (``"ratio"``): the argmax of the probabilities is exactly
-    :meth:`predict_one`.
+    calibration distance (see :attr:`temperature_` for its floor), so the output
+    does not change when every feature is shifted (Euclidean) or scaled. With
+    rejection on, an ``unknown_label`` entry competes with pseudo-distance θ_k
+    of the nearest class k (``"distance"``) or ``r·d₂`` (``"ratio"``): the argmax
+    of the probabilities is exactly :meth:`predict_one`.
+
+    Examples
+    --------
+    Near-identical views calibrate θ to almost 0; the floor keeps it at half the
+    distance between the two means:
+
+    >>> import warnings
+    >>> import numpy as np
+    >>> X = np.array([[0, 0], [0, 1e-3], [1e-3, 0], [4, 0], [4, 1e-3], [4.001, 0]])
+    >>> ncm = NearestClassMean(metric="euclidean")
+    >>> with warnings.catch_warnings(record=True):   # "milk": near-duplicate views
+    ...     ncm.learn_many(X, ["cup"] * 3 + ["milk"] * 3)
+    >>> ncm.threshold_ < 0.01
+    True
+    >>> ncm.thresholds_.round(3).tolist()
+    [2.0, 2.0]
+    >>> ncm.predict_one(np.array([1.0, 0.5])), ncm.predict_one(np.array([2.0, 9.0]))
+    ('cup', 'unknown')
     """
 
     def __init__(
@@ -178,15 +277,26 @@ class NearestClassMean:
         threshold: float | None = None,
         min_calibration: int = 3,
         unknown_label: str = "unknown",
+        gap_floor: float = 0.5,
     ) -> None:
         self.params = NCMParams(
-            metric, rejection, quantile, margin, threshold, min_calibration, unknown_label
+            metric,
+            rejection,
+            quantile,
+            margin,
+            threshold,
+            min_calibration,
+            unknown_label,
+            gap_floor,
         )
         self.classes_: list[str] = []
         self.sums_: FloatArray = np.empty((0, 0))
         self.counts_: FloatArray = np.empty(0)
+        self.sq_dev_: FloatArray = np.empty(0)
         self.distance_scores_: list[float] = []
         self.ratio_scores_: list[float] = []
+        # Classes already warned about near-duplicate views (not learned state).
+        self._warned: set[str] = set()
 
     # -- learned state -----------------------------------------------------------------
     @property
@@ -200,8 +310,15 @@ class NearestClassMean:
         return self.sums_ / self.counts_[:, None]
 
     @property
+    def spreads_(self) -> FloatArray:
+        """Root-mean-square distance of each class's examples to its mean (K,)."""
+        out: FloatArray = np.sqrt(self.sq_dev_ / self.counts_)
+        return out
+
+    @property
     def threshold_(self) -> float | None:
-        """θ (``"distance"``) or r (``"ratio"``) now in force; ``None``: nothing is rejected."""
+        """The calibrated θ (``"distance"``) or r (``"ratio"``) before the floor, or the
+        explicit ``threshold``; ``None``: nothing is rejected (see :attr:`thresholds_`)."""
         p = self.params
         if p.rejection == "none":
             return None
@@ -212,12 +329,41 @@ class NearestClassMean:
             return None
         return float(np.quantile(np.asarray(scores), p.quantile)) * p.margin
 
+    def _floors(self) -> FloatArray:
+        """The per-class floor of θ_k (``"distance"``) or r_k (``"ratio"``); 0 where none."""
+        p = self.params
+        k = len(self.classes_)
+        if p.threshold is not None or p.gap_floor == 0.0 or k < 2:
+            return np.zeros(k)
+        if p.rejection == "ratio":
+            return np.full(k, p.gap_floor)
+        return gap_floors(self.means_, p.metric, p.gap_floor)
+
+    @property
+    def thresholds_(self) -> FloatArray | None:
+        """θ_k (``"distance"``) or r_k (``"ratio"``) in force for each class (K,), aligned
+        with ``classes_``: ``max(threshold_, floor)``. ``None``: nothing is rejected."""
+        theta = self.threshold_
+        if theta is None:
+            return None
+        out: FloatArray = np.maximum(theta, self._floors())
+        return out
+
     @property
     def temperature_(self) -> float:
-        """Softmax temperature: the median calibration distance (1 when there is none)."""
-        if not self.distance_scores_:
-            return 1.0
-        t = float(np.median(self.distance_scores_))
+        """Softmax temperature T: the median calibration distance, with a floor (1 when none).
+
+        With near-duplicate views the median collapses and so would every
+        probability to 0 or 1. For the usual distance distributions the 95%
+        quantile is about twice the median, so a calibrated θ = margin · q₀.₉₅ goes
+        with T ≈ θ / (2 · margin); the floor is that T for θ = the median of the
+        classes' distance floors (:func:`gap_floors`).
+        """
+        t = float(np.median(self.distance_scores_)) if self.distance_scores_ else 0.0
+        p = self.params
+        if p.gap_floor > 0.0 and len(self.classes_) >= 2:
+            floors = gap_floors(self.means_, p.metric, p.gap_floor)
+            t = max(t, float(np.median(floors)) / (2.0 * p.margin))
         return t if t > 0 else 1.0
 
     # -- checks ------------------------------------------------------------------------
@@ -242,6 +388,94 @@ class NearestClassMean:
             raise NotFittedError(f"{owner}: nothing learned yet; call learn_one(x, y) first")
 
     # -- learning ----------------------------------------------------------------------
+    def _check_label(self, y: Any, owner: str) -> str:
+        if not isinstance(y, str) or not y:
+            raise ValidationError(must("y", owner, "a non-empty str", y))
+        if y == self.params.unknown_label:
+            raise ValidationError(
+                must("y", owner, f"a class other than the unknown label {y!r}", y)
+            )
+        return y
+
+    def _learn(self, rows: FloatArray, labels: list[str]) -> None:
+        """Learn checked, prepared ``rows`` (N, D); warn, then commit (a raise changes nothing)."""
+        classes = list(self.classes_)
+        sums = self.sums_.copy() if classes else np.empty((0, rows.shape[1]))
+        counts = self.counts_.copy()
+        sq_dev = self.sq_dev_.copy()
+        distance_scores = list(self.distance_scores_)
+        ratio_scores = list(self.ratio_scores_)
+        metric = self.params.metric
+        for x, y in zip(rows, labels, strict=True):
+            # Prequential calibration: score x against the means before it joins them.
+            if y in classes:
+                k = classes.index(y)
+                d = class_distances(x[None, :], sums / counts[:, None], metric)[0]
+                own = float(d[k])
+                distance_scores.append(own)
+                others = np.delete(d, k)
+                if others.size:
+                    nearest_other = float(others.min())
+                    ratio_scores.append(own / nearest_other if nearest_other > 0 else 1.0)
+                # Welford: sq_dev += (x − mean_before) · (x − mean_after)
+                before = sums[k] / counts[k]
+                sums[k] += x
+                counts[k] += 1.0
+                sq_dev[k] += float((x - before) @ (x - sums[k] / counts[k]))
+            else:
+                classes.append(y)
+                sums = np.vstack([sums, x[None, :]])
+                counts = np.append(counts, 1.0)
+                sq_dev = np.append(sq_dev, 0.0)
+        self._warn_near_duplicates(classes, sums, counts, sq_dev, set(labels))
+        self.classes_, self.sums_, self.counts_, self.sq_dev_ = classes, sums, counts, sq_dev
+        self.distance_scores_, self.ratio_scores_ = distance_scores, ratio_scores
+
+    def _warn_near_duplicates(
+        self,
+        classes: list[str],
+        sums: FloatArray,
+        counts: FloatArray,
+        sq_dev: FloatArray,
+        touched: set[str],
+    ) -> None:
+        """Warn (once per class) about classes whose examples are near-duplicates."""
+        p = self.params
+        floors = gap_floors(sums / counts[:, None], p.metric, p.gap_floor)
+        means = sums / counts[:, None]
+        for k, label in enumerate(classes):
+            if label not in touched or label in self._warned or counts[k] < 3:
+                continue
+            spread = float(np.sqrt(sq_dev[k] / counts[k]))
+            norm = float(np.linalg.norm(means[k]))
+            relative = spread / norm if norm > 0 else (0.0 if spread == 0 else np.inf)
+            if not relative < NEAR_DUPLICATE_SPREAD:  # NaN (unknown spread): no warning
+                continue
+            if p.rejection == "none":
+                held = "nothing is rejected (rejection='none')"
+            elif p.threshold is not None:
+                held = f"the fixed threshold {p.threshold:g} applies"
+            elif floors[k] > 0:
+                held = (
+                    "its rejection threshold is held up by the distance to the nearest other "
+                    f"category (at least {floors[k]:.3g})"
+                )
+            else:
+                held = (
+                    "no other category holds its rejection threshold up, so most new views "
+                    "will come out unknown; teach a second category or pass threshold="
+                )
+            warnings.warn(
+                f"The {int(counts[k])} views taught for {label!r} are near-duplicates (they "
+                f"lie {100 * relative:.2g}% of the feature size from their mean, under "
+                f"{100 * NEAR_DUPLICATE_SPREAD:g}%): later views from another angle or distance "
+                f"will look farther away than any taught one. Teach views from a few positions; "
+                f"until then {held}.",
+                NearDuplicateViewsWarning,
+                stacklevel=4,
+            )
+            self._warned.add(label)
+
     def learn_one(self, x: Any, y: str) -> None:
         """Add one example ``x`` (D,) of class ``y``; a new ``y`` adds a class.
 
@@ -252,47 +486,42 @@ class NearestClassMean:
         ValidationError
             If ``x`` holds NaN/inf (or is zero under cosine), or ``y`` is not a
             non-empty str or is the ``unknown_label``.
+
+        Warns
+        -----
+        NearDuplicateViewsWarning
+            Once per class, when its examples are near-duplicates (see the module docstring).
         """
         owner = "NearestClassMean.learn_one"
         arr = self._prepare(self._check_x(x, "x", owner), "x", owner)
-        if not isinstance(y, str) or not y:
-            raise ValidationError(must("y", owner, "a non-empty str", y))
-        if y == self.params.unknown_label:
-            raise ValidationError(
-                must("y", owner, f"a class other than the unknown label {y!r}", y)
-            )
-        # Prequential calibration: score x against the means before it joins them.
-        if self.classes_:
-            d = class_distances(arr[None, :], self.means_, self.params.metric)[0]
-            if y in self.classes_:
-                k = self.classes_.index(y)
-                own = float(d[k])
-                self.distance_scores_.append(own)
-                others = np.delete(d, k)
-                if others.size:
-                    nearest_other = float(others.min())
-                    self.ratio_scores_.append(own / nearest_other if nearest_other > 0 else 1.0)
-        if y in self.classes_:
-            k = self.classes_.index(y)
-            self.sums_[k] += arr
-            self.counts_[k] += 1.0
-        else:
-            if not self.classes_:
-                self.sums_ = np.empty((0, arr.shape[0]))
-            self.classes_.append(y)
-            self.sums_ = np.vstack([self.sums_, arr[None, :]])
-            self.counts_ = np.append(self.counts_, 1.0)
+        self._learn(arr[None, :], [self._check_label(y, owner)])
 
     def learn_many(self, X: Any, y: Sequence[str]) -> None:
         """``learn_one`` for each row of ``X`` (N, D) and label of ``y`` (N), in order.
 
         Everything is checked before anything is learned.
+
+        Raises
+        ------
+        ShapeError
+            If ``X`` is not (N, D) with the learned D, or ``y`` does not hold N labels.
+        ValidationError
+            If ``X`` holds NaN/inf (or a zero row under cosine), or a label is invalid.
+
+        Warns
+        -----
+        NearDuplicateViewsWarning
+            Once per class, when its examples are near-duplicates (see the module docstring).
         """
         owner = "NearestClassMean.learn_many"
         arr = as_float_array(X, "X", owner, ndim=2)
+        if isinstance(y, str):
+            raise ValidationError(must("y", owner, "a sequence of labels, not one str", y))
         labels = list(y)
         if len(labels) != arr.shape[0]:
             raise ShapeError(must("y", owner, f"{arr.shape[0]} labels (one per row of X)", y))
+        if arr.shape[1] == 0:
+            raise ShapeError(must("X", owner, "an array of shape (N, D) with D ≥ 1", arr))
         if self.classes_ and arr.shape[1] != self.feature_dim_:
             raise ShapeError(must("X", owner, f"an array of shape (N, {self.feature_dim_})", arr))
         for label in labels:
@@ -300,24 +529,29 @@ class NearestClassMean:
                 raise ValidationError(
                     must("y", owner, "non-empty str labels other than the unknown label", label)
                 )
-        if self.params.metric == "cosine" and (np.linalg.norm(arr, axis=1) == 0).any():
-            raise ValidationError(must("X", owner, "free of zero rows (cosine metric)", arr))
-        for row, label in zip(arr, labels, strict=True):
-            self.learn_one(row, label)
+        if arr.shape[0] == 0:
+            return
+        if self.params.metric == "cosine":
+            norms = np.linalg.norm(arr, axis=1, keepdims=True)
+            if (norms == 0).any():
+                raise ValidationError(must("X", owner, "free of zero rows (cosine metric)", arr))
+            arr = arr / norms
+        self._learn(arr, labels)
 
     # -- prediction --------------------------------------------------------------------
     def _scores(self, X: FloatArray) -> tuple[FloatArray, FloatArray | None]:
         """Distances (N, K) and, with rejection on, the unknown pseudo-distance (N,)."""
         d = class_distances(X, self.means_, self.params.metric)
-        theta = self.threshold_
-        if theta is None:
+        thetas = self.thresholds_
+        if thetas is None:
             return d, None
+        nearest = thetas[d.argmin(axis=1)]
         if self.params.rejection == "distance":
-            return d, np.full(X.shape[0], theta)
+            return d, nearest
         if d.shape[1] < 2:
             return d, None
         second = np.partition(d, 1, axis=1)[:, 1]
-        return d, theta * second
+        return d, nearest * second
 
     def _proba(self, X: FloatArray) -> tuple[list[str], FloatArray]:
         d, unknown = self._scores(X)
@@ -383,6 +617,7 @@ class NearestClassMean:
             "classes": list(self.classes_),
             "sums": self.sums_.copy(),
             "counts": self.counts_.copy(),
+            "sq_dev": self.sq_dev_.copy(),
             "distance_scores": np.asarray(self.distance_scores_, dtype=np.float64),
             "ratio_scores": np.asarray(self.ratio_scores_, dtype=np.float64),
         }
@@ -394,26 +629,41 @@ class NearestClassMean:
         Raises
         ------
         WeightsError
-            If the state is malformed or of another version.
+            If the state is malformed or of another version. A version-1 state
+            (before ``sq_dev``) loads with unknown spreads (NaN).
         """
         try:
-            if int(state["version"]) != _STATE_VERSION:
+            version = int(state["version"])
+            if version not in (1, _STATE_VERSION):
                 raise WeightsError(f"NCM state version {state['version']} is not {_STATE_VERSION}")
             model = cls(**dict(state["params"]))
             classes = [str(c) for c in state["classes"]]
             sums = np.asarray(state["sums"], dtype=np.float64)
             counts = np.asarray(state["counts"], dtype=np.float64)
+            if version == 1 or state.get("sq_dev") is None:
+                sq_dev = np.full(len(classes), np.nan)
+            else:
+                sq_dev = np.asarray(state["sq_dev"], dtype=np.float64).reshape(-1)
             if classes:
-                if sums.shape != (len(classes), sums.shape[1]) or counts.shape != (len(classes),):
+                if (
+                    sums.ndim != 2
+                    or sums.shape[0] != len(classes)
+                    or counts.shape != (len(classes),)
+                    or sq_dev.shape != (len(classes),)
+                ):
                     raise WeightsError(
                         f"NCM state holds {len(classes)} classes but sums of shape "
-                        f"{sums.shape} and counts of shape {counts.shape}"
+                        f"{sums.shape}, counts of shape {counts.shape} and spreads of shape "
+                        f"{sq_dev.shape}"
                     )
-                if (counts < 1).any() or not np.isfinite(sums).all():
-                    raise WeightsError("NCM state holds non-positive counts or non-finite sums")
+                if (counts < 1).any() or not np.isfinite(sums).all() or (sq_dev < 0).any():
+                    raise WeightsError(
+                        "NCM state holds non-positive counts, non-finite sums or negative spreads"
+                    )
                 model.classes_ = classes
                 model.sums_ = sums
                 model.counts_ = counts
+                model.sq_dev_ = sq_dev
             model.distance_scores_ = [float(v) for v in np.asarray(state["distance_scores"])]
             model.ratio_scores_ = [float(v) for v in np.asarray(state["ratio_scores"])]
         except (KeyError, TypeError, ValueError) as e:
@@ -446,6 +696,7 @@ def save_classifier(path: str | Path, model: NearestClassMean, backbone_identity
             meta=np.asarray(json.dumps(meta)),
             sums=state["sums"],
             counts=state["counts"],
+            sq_dev=state["sq_dev"],
             distance_scores=state["distance_scores"],
             ratio_scores=state["ratio_scores"],
         )
@@ -473,6 +724,7 @@ def load_classifier(
                 "classes": meta["classes"],
                 "sums": data["sums"],
                 "counts": data["counts"],
+                "sq_dev": data["sq_dev"] if "sq_dev" in data.files else None,
                 "distance_scores": data["distance_scores"],
                 "ratio_scores": data["ratio_scores"],
             }
