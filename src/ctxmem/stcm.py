@@ -1,8 +1,11 @@
 """Short-term contextual memory (paper §II-D): what the robot saw in the last days.
 
 Observations are kept with the logical day they were made on. The paper's
-STCM is a *tumbling* window: every ``days`` days the reasoner processes what
-it holds and the memory is emptied. A *sliding* window keeps the last ``days``
+STCM is a *tumbling* window: once ``days`` days have passed since the last
+processing, the reasoner processes what the memory holds and the memory is
+emptied. With a day closed every day that is every ``days`` days; when days
+are skipped, the window simply spans every day since the last processing, so
+no view is dropped unprocessed. A *sliding* window keeps the last ``days``
 days at every processing instead and drops only what has grown older.
 
 Examples
@@ -14,6 +17,9 @@ Examples
 (False, True)
 >>> m.lvs(2).shape
 (1, 2)
+>>> m.flush(2)
+>>> m.due(3), m.due(5)  # day 4 was skipped: at least two days have passed by day 5
+(False, True)
 """
 
 from __future__ import annotations
@@ -72,11 +78,19 @@ class ShortTermMemory:
     days : int, default 2
         Size of the window in days (the paper uses 2).
     window : {"tumbling", "sliding"}, default "tumbling"
-        ``tumbling``: processed every ``days`` days (days ``days``, ``2*days``,
-        … counted from ``start_day``) and emptied after; ``sliding``:
-        processed at the end of every day over the last ``days`` days.
+        ``tumbling``: processed at the end of a day once ``days`` days have
+        passed since the last processing (or since ``start_day - 1``), over
+        everything held, and emptied after; ``sliding``: processed at the end of
+        every day over the last ``days`` days.
     start_day : int, default 1
-        The first logical day; tumbling windows are counted from it.
+        The first logical day; the first tumbling window ends on
+        ``start_day + days - 1``.
+
+    Attributes
+    ----------
+    processed_day_ : int or None
+        The last day the memory was processed (:meth:`flush`), ``None`` before
+        the first processing and after :meth:`clear`.
     """
 
     def __init__(self, days: int = 2, window: WindowKind = "tumbling", start_day: int = 1) -> None:
@@ -86,6 +100,7 @@ class ShortTermMemory:
         self.days = days
         self.window = window
         self.start_day = start_day
+        self.processed_day_: int | None = None
         self._obs: list[Observation] = []
 
     # -- filling -------------------------------------------------------------------------
@@ -107,17 +122,38 @@ class ShortTermMemory:
         self._obs.append(observation)
 
     # -- windows -------------------------------------------------------------------------
+    def _anchor(self) -> int:
+        """The day a tumbling window's count starts after (the last processing)."""
+        return self.start_day - 1 if self.processed_day_ is None else self.processed_day_
+
     def due(self, day: int) -> bool:
-        """Whether the memory is to be processed at the end of ``day``."""
+        """Whether the memory is to be processed at the end of ``day``.
+
+        Sliding: every day. Tumbling: when at least ``days`` days have passed
+        since the last processing (for the first window, since ``start_day - 1``).
+        """
         check_int(day, "day", "ShortTermMemory.due", low=0)
         if self.window == "sliding":
             return True
-        return day >= self.start_day and (day - self.start_day + 1) % self.days == 0
+        return day - self._anchor() >= self.days
+
+    def window_start(self, day: int) -> int:
+        """The first day of the window processed at the end of ``day``.
+
+        Sliding: ``day - days + 1``. Tumbling: the day after the last processing
+        (or the first day held, if earlier): the window holds every view since,
+        so it is longer than ``days`` days when days were skipped.
+        """
+        check_int(day, "day", "ShortTermMemory.window_start", low=0)
+        if self.window == "sliding":
+            return day - self.days + 1
+        first_held = self._obs[0].day if self._obs else day
+        return min(self._anchor() + 1, first_held)
 
     def window_of(self, day: int) -> list[Observation]:
-        """The observations processed at the end of ``day``: those of its last ``days`` days."""
+        """The observations processed at the end of ``day``, from :meth:`window_start` on."""
         check_int(day, "day", "ShortTermMemory.window_of", low=0)
-        first = day - self.days + 1
+        first = self.window_start(day)
         return [o for o in self._obs if first <= o.day <= day]
 
     def lvs(self, day: int, size: int | None = None) -> FloatArray:
@@ -132,17 +168,28 @@ class ShortTermMemory:
         return np.stack([pad_lv(o.lv, width) for o in obs])
 
     def flush(self, day: int) -> None:
-        """Forget after processing at the end of ``day``.
+        """Forget after processing at the end of ``day``, and remember ``day`` as processed.
 
         Tumbling: everything up to ``day``; sliding: what falls out of the next window.
         """
         check_int(day, "day", "ShortTermMemory.flush", low=0)
         keep_from = day + 1 if self.window == "tumbling" else day - self.days + 2
         self._obs = [o for o in self._obs if o.day >= keep_from]
+        self.processed_day_ = day
 
-    def clear(self) -> None:
-        """Forget everything (after shopping)."""
+    def clear(self, start_day: int | None = None) -> None:
+        """Forget everything, processing history included (after shopping).
+
+        Parameters
+        ----------
+        start_day : int, optional
+            The first day of what comes next: the first tumbling window ends on
+            ``start_day + days - 1``. Default: keep :attr:`start_day`.
+        """
+        if start_day is not None:
+            self.start_day = check_int(start_day, "start_day", "ShortTermMemory.clear", low=0)
         self._obs.clear()
+        self.processed_day_ = None
 
     # -- reading -------------------------------------------------------------------------
     @property
