@@ -336,7 +336,7 @@ def test_parse_cfg_and_malformed_cfg() -> None:
     with pytest.raises(WeightsError, match="line|:2"):
         parse_cfg("[net]\nwhat is this\n")
     with pytest.raises(WeightsError, match="not supported"):
-        DarknetModel(parse_cfg("[net]\n[lstm]\n"))
+        DarknetModel(parse_cfg("[net]\nwidth=8\nheight=8\n[lstm]\n"))
     with pytest.raises(WeightsError, match="no \\[region\\] or \\[yolo\\]"):
         DarknetModel(parse_cfg("[net]\nwidth=8\nheight=8\n[maxpool]\n"))
 
