@@ -201,14 +201,14 @@ def test_events_out_of_calendar_order_are_rejected() -> None:
 
 
 def test_unreadable_and_invalid_json_files(tmp_path: Path) -> None:
-    with pytest.raises(ScenarioError, match="Cannot read"):
+    with pytest.raises(ScenarioError, match="nope.json' must be an existing file"):
         load_scenario(tmp_path / "nope.json")
     p = tmp_path / "bad.json"
     p.write_text('{"name": ')
-    with pytest.raises(ScenarioError, match="not valid JSON.*line 1"):
+    with pytest.raises(ScenarioError, match="bad.json' is not valid JSON.*line 1"):
         load_scenario(p)
     p.write_text("[1, 2]")
-    with pytest.raises(ScenarioError, match="JSON object"):
+    with pytest.raises(ScenarioError, match=r"JSON object \(file '.*bad.json'\)"):
         load_scenario(p)
 
 
@@ -217,10 +217,20 @@ def test_unknown_builtin_experiment() -> None:
         builtin_scenario(4)
 
 
-def test_extra_keys_are_fine() -> None:
+def test_description_is_allowed_and_does_not_change_meaning() -> None:
     d = base()
-    d["comment"] = "more keys are fine"
-    assert scenario_from_dict(d).name == "t"
+    d["description"] = "a note for people"
+    s = scenario_from_dict(d)
+    assert s.description == "a note for people"
+    assert s == scenario_from_dict(base())  # free text: equal scenarios
+    assert scenario_from_dict(s.to_dict()).description == "a note for people"
+
+
+def test_any_other_key_is_refused() -> None:
+    d = base()
+    d["comment"] = "unknown keys are typos as far as the loader knows"
+    with pytest.raises(ScenarioError, match="'comment' key of scenario 't' must be a key"):
+        scenario_from_dict(d)
 
 
 def test_replace_checks_again() -> None:

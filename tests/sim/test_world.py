@@ -61,9 +61,7 @@ def test_remove_from_one_context_only() -> None:
         ]
     )
     assert w.truth() == Truth(missing=("cereal",), in_storage=())
-    # removing from a context that does not hold it changes nothing
-    w = world_after([{"week": 1, "day": 1, "remove": "milk", "from": "office"}])
-    assert w.truth() == Truth((), ())
+    # removing from a context that does not hold it is refused (tests/sim/test_scenario.py)
 
 
 def test_move_is_not_missing() -> None:
@@ -176,8 +174,12 @@ def test_truth_is_the_set_computation(events: list[Event]) -> None:
     kept = []
     for e in events:
         patrolled_copies = [x for x in copies if x[1] == e.item and x[0] in PATROLLED]
-        if e.kind == "move" and not patrolled_copies:
-            continue  # the scenario would reject it; skip it in both models
+        if e.kind == "move" and {c for c, _ in patrolled_copies} <= {e.to}:
+            continue  # nothing to move, or nothing would change: the scenario rejects it
+        if e.kind == "remove" and not [
+            x for x in copies if x[1] == e.item and x[0] in ((e.source,) if e.source else PATROLLED)
+        ]:
+            continue  # nothing to remove: the scenario rejects it
         kept.append(e)
         if e.kind == "remove":
             where = (e.source,) if e.source else PATROLLED

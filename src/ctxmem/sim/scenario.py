@@ -1,12 +1,24 @@
-"""Scenario files: a household, its week of events, and how the robot is run.
+"""Scenario files: a household, its weeks of events, and how the robot is run.
 
-A scenario is a JSON document (shape in ``PROTOCOL.md`` and ``docs/simulator.md``)
+A scenario is a JSON document (every key is listed in ``docs/simulator.md``)
 loaded into a frozen, self-checking :class:`Scenario`. Everything that can be
-wrong with a scenario is found here, before a run starts: an unknown context
-in an event, an item the household does not hold, a day outside the week, a
-``move`` of an item that is no longer anywhere to move, a wrong type. Each
-error is a :class:`~ctxmem.exceptions.ScenarioError` whose message names the
-key and the value.
+wrong with a scenario is found here, before a run starts, and reported as a
+:class:`~ctxmem.exceptions.ScenarioError` whose message names the file, the key
+path and the value:
+
+* the file itself: missing, a folder, too big (:data:`MAX_FILE_BYTES`), empty,
+  not UTF-8, not JSON, nested too deep, a number too long to be a count, a
+  ``NaN`` or ``Infinity``, a key given twice in one object;
+* the shape: an unknown or misspelt key anywhere (with the nearest valid key
+  suggested), a wrong type (a string, a bool or a float for a count), a size
+  above its documented limit (the ``MAX_*`` constants), a run whose
+  :func:`estimate_work` exceeds :data:`MAX_WORK_PER_RUN`;
+* the meaning: an unknown context or item in an event, a day outside the week,
+  an STCM longer than the week, patrolled contexts that hold no item, events
+  out of calendar order, and an event that cannot apply to the household as
+  the earlier events left it (a ``remove … from`` a context that does not hold
+  the item, a ``move`` of an item no patrolled context holds, a ``move`` to
+  where every copy already is).
 
 Examples
 --------
@@ -15,40 +27,75 @@ Examples
 ('paper-exp1', 3, 6, 3)
 >>> s.patrolled
 ('home_office', 'kitchen', 'dining_area')
+>>> estimate_work(s)
+219
 >>> scenario_from_dict({"name": "x", "contexts": {"kitchen": ["milk"]},
 ...                     "events": [{"week": 1, "day": 9, "remove": "milk"}]})
 ... # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
 ctxmem.exceptions.ScenarioError: The 'events[0].day' key of scenario 'x' must be ... Got 9 instead.
+>>> scenario_from_dict({"name": "x", "contexts": {"kitchen": ["milk"]}, "visits_perday": 4})
+... # doctest: +ELLIPSIS
+Traceback (most recent call last):
+...
+ctxmem.exceptions.ScenarioError: The 'visits_perday' key ... did you mean 'visits_per_day'?
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import json
 import math
-from collections.abc import Mapping
+import os
+import re
+import reprlib
+import stat
+import unicodedata
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from ctxmem._validation import describe
-from ctxmem.exceptions import ScenarioError
+from ctxmem.exceptions import ScenarioError, ValidationError
 
 __all__ = [
     "BUILTIN_SCENARIOS",
     "EVENT_KINDS",
+    "EXAMPLE_SCENARIO",
+    "LIMITS",
+    "MAX_CONTEXTS",
+    "MAX_DAYS_PER_WEEK",
+    "MAX_DESCRIPTION_LENGTH",
+    "MAX_EVENTS",
+    "MAX_FILE_BYTES",
+    "MAX_JSON_DEPTH",
+    "MAX_NAME_LENGTH",
+    "MAX_NUMBER_DIGITS",
+    "MAX_OBJECTS",
+    "MAX_SPURIOUS_PER_VISIT",
+    "MAX_USER_LIST_ITEMS",
+    "MAX_VIEWS_PER_CONTEXT",
+    "MAX_VISITS_PER_DAY",
+    "MAX_WEEKS",
+    "MAX_WORK_PER_RUN",
     "NOISE_PRESETS",
+    "SCENARIO_KEYS",
+    "SUSTAIN_EPOCHS",
     "Event",
     "Perception",
     "Scenario",
     "UserList",
     "builtin_scenario",
+    "estimate_work",
     "load_scenario",
     "resolve_scenario",
     "scenario_from_dict",
+    "scenario_to_dict",
 ]
 
 EventKind = Literal["remove", "move", "restock"]
@@ -58,14 +105,173 @@ EVENT_KINDS: tuple[str, ...] = ("remove", "move", "restock")
 #: Experiment number -> the scenario file shipped in ``ctxmem/sim/scenarios``.
 BUILTIN_SCENARIOS: dict[int, str] = {1: "paper-exp1", 2: "paper-exp2", 3: "paper-exp3"}
 
+#: The example household shipped next to the paper's experiments (a flat with a
+#: storage cupboard and a few events); ``load_scenario(EXAMPLE_SCENARIO)`` reads it.
+EXAMPLE_SCENARIO: Path = Path(__file__).parent / "scenarios" / "example-house.json"
+
+# -- limits ------------------------------------------------------------------------
+# Generous for a real household, small enough that one run stays bounded (seconds
+# to a couple of minutes on one core). docs/simulator.md lists the same values;
+# a test holds the two together.
+
+#: Largest scenario file read, in bytes (1 MiB; the paper's files are about 2 KB).
+MAX_FILE_BYTES = 1_048_576
+#: Deepest JSON nesting read (a valid scenario nests 3 levels).
+MAX_JSON_DEPTH = 20
+#: Most digits in one JSON integer (every count of a valid scenario has far fewer).
+MAX_NUMBER_DIGITS = 20
+#: Most weeks in one run (ten years).
+MAX_WEEKS = 520
+#: Most days in a week (the time between two shopping trips).
+MAX_DAYS_PER_WEEK = 31
+#: Most patrol visits a day.
+MAX_VISITS_PER_DAY = 200
+#: Most teaching views per context.
+MAX_VIEWS_PER_CONTEXT = 200
+#: Most contexts, patrolled and storage together.
+MAX_CONTEXTS = 100
+#: Most objects (copies) in the initial layout, all contexts together.
+MAX_OBJECTS = 2_000
+#: Most events in one scenario.
+MAX_EVENTS = 10_000
+#: Most items on the user's list.
+MAX_USER_LIST_ITEMS = 1_000
+#: Longest name (scenario, context, object, patrol, reasoner), in characters.
+MAX_NAME_LENGTH = 100
+#: Longest ``description``, in characters.
+MAX_DESCRIPTION_LENGTH = 10_000
+#: Largest mean number of clutter detections per view.
+MAX_SPURIOUS_PER_VISIT = 50.0
+#: Largest :func:`estimate_work` of one run (one seed) a scenario may need.
+MAX_WORK_PER_RUN = 1_000_000
+#: SUSTAIN epochs over the taught views in one run (``GroceryReminder``'s default,
+#: which the runner uses); :func:`estimate_work` counts them.
+SUSTAIN_EPOCHS = 10
+
+#: Every limit by name, as documented in ``docs/simulator.md``.
+LIMITS: dict[str, float] = {
+    "MAX_FILE_BYTES": MAX_FILE_BYTES,
+    "MAX_JSON_DEPTH": MAX_JSON_DEPTH,
+    "MAX_NUMBER_DIGITS": MAX_NUMBER_DIGITS,
+    "MAX_WEEKS": MAX_WEEKS,
+    "MAX_DAYS_PER_WEEK": MAX_DAYS_PER_WEEK,
+    "MAX_VISITS_PER_DAY": MAX_VISITS_PER_DAY,
+    "MAX_VIEWS_PER_CONTEXT": MAX_VIEWS_PER_CONTEXT,
+    "MAX_CONTEXTS": MAX_CONTEXTS,
+    "MAX_OBJECTS": MAX_OBJECTS,
+    "MAX_EVENTS": MAX_EVENTS,
+    "MAX_USER_LIST_ITEMS": MAX_USER_LIST_ITEMS,
+    "MAX_NAME_LENGTH": MAX_NAME_LENGTH,
+    "MAX_DESCRIPTION_LENGTH": MAX_DESCRIPTION_LENGTH,
+    "MAX_SPURIOUS_PER_VISIT": MAX_SPURIOUS_PER_VISIT,
+    "MAX_WORK_PER_RUN": MAX_WORK_PER_RUN,
+}
+
+#: The keys a scenario object may hold, in documentation order.
+SCENARIO_KEYS: tuple[str, ...] = (
+    "name",
+    "description",
+    "contexts",
+    "storage",
+    "weeks",
+    "days_per_week",
+    "visits_per_day",
+    "stcm_days",
+    "views_per_context",
+    "perception",
+    "events",
+    "user_list",
+    "patrol",
+    "reasoner",
+    "window",
+)
+_EVENT_KEYS = ("week", "day", "remove", "move", "restock", "to", "from")
+_PERCEPTION_KEYS = ("miss", "confuse", "spurious_per_visit")
+_USER_LIST_KEYS = ("week", "items")
+_COUNTS = ("weeks", "days_per_week", "visits_per_day", "stcm_days", "views_per_context")
+_WINDOWS = ("tumbling", "sliding")
+
 _OWNER = "Perception"
+
+# The file being loaded, named in every message raised while it is checked.
+_SOURCE: ContextVar[str | None] = ContextVar("ctxmem_scenario_source", default=None)
+
+
+@contextmanager
+def _source(name: str) -> Iterator[None]:
+    token = _SOURCE.set(name)
+    try:
+        yield
+    finally:
+        _SOURCE.reset(token)
+
+
+# -- messages ----------------------------------------------------------------------
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxstring = 60
+_REPR.maxother = 60
+_REPR.maxlist = 6
+_REPR.maxtuple = 6
+_REPR.maxdict = 6
+_REPR.maxlong = 40
+
+
+def _show(value: Any) -> str:
+    """A short description of ``value``, safe for huge ints and deep nesting."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        digits = math.floor(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits} digits"
+    try:
+        return _REPR.repr(value)
+    except Exception:  # a value whose repr fails (a huge int in a list, a broken __repr__)
+        return f"a value of type {type(value).__name__}"
+
+
+def _who(name: str) -> str:
+    src = _SOURCE.get()
+    return f"scenario {name!r}" + ("" if src is None else f" (file {src!r})")
 
 
 def _fail(key: str, scenario: str, constraint: str, value: Any) -> ScenarioError:
+    return _fail_text(key, scenario, constraint, _show(value))
+
+
+def _fail_text(key: str, scenario: str, constraint: str, got: str) -> ScenarioError:
     return ScenarioError(
-        f"The {key!r} key of scenario {scenario!r} must be {constraint}. "
-        f"Got {describe(value)} instead."
+        f"The {key!r} key of {_who(scenario)} must be {constraint}. Got {got} instead."
     )
+
+
+def _nearest(word: Any, options: tuple[str, ...] | list[str]) -> str:
+    """``"; did you mean 'x'?"`` for the closest of ``options``, or ``""``."""
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    if not close:  # a case slip ("Milk" for "milk") is below difflib's cutoff
+        folded = {o.casefold(): o for o in options}
+        close = [folded[word.casefold()]] if word.casefold() in folded else []
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _check_keys(
+    name: str, where: str, value: Mapping[Any, Any], known: tuple[str, ...], what: str
+) -> None:
+    """Refuse a key of ``value`` (at key path ``where``) not in ``known``, naming the nearest."""
+    for k in value:
+        if k not in known:
+            path = f"{where}.{k}" if where else str(k)
+            msg = (
+                f"The {path!r} key of {_who(name)} must be {what} "
+                f"({', '.join(known)}). Got {_show(k)} instead"
+            )
+            raise ScenarioError(msg + (_nearest(k, known) or "."))
+
+
+def _fold(name: str) -> str:
+    """The form two names must not share: Unicode NFC, case-folded."""
+    return unicodedata.normalize("NFC", name).casefold()
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,12 +287,17 @@ class Perception:
         label (drawn uniformly among the other labels). ``miss + confuse``
         must not exceed 1: the two are exclusive outcomes.
     spurious_per_visit : float, default 0.2
-        Mean of the Poisson number of clutter detections per view; each gets
-        a known label drawn uniformly.
+        Mean of the Poisson number of clutter detections per view, in
+        ``[0, MAX_SPURIOUS_PER_VISIT]``; each gets a known label drawn uniformly.
+
+    Raises
+    ------
+    ScenarioError
+        A rate outside its range, or of the wrong type.
 
     Notes
     -----
-    The defaults are PROTOCOL.md's preset calibrated to the paper's results;
+    The defaults are the preset calibrated to the paper's results;
     :data:`NOISE_PRESETS` holds it and the paper's raw counted rates.
     """
 
@@ -100,7 +311,7 @@ class Perception:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
                 raise ScenarioError(
                     f"The {name!r} parameter of {_OWNER} must be a probability in [0, 1]. "
-                    f"Got {describe(v)} instead."
+                    f"Got {_show(v)} instead."
                 )
             object.__setattr__(self, name, float(v))
         if self.miss + self.confuse > 1.0 + 1e-12:
@@ -109,10 +320,14 @@ class Perception:
                 f"Got {self.miss:g} + {self.confuse:g} instead."
             )
         s = self.spurious_per_visit
-        if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or s < 0:
+        if (
+            isinstance(s, bool)
+            or not isinstance(s, (int, float))
+            or not 0 <= s <= MAX_SPURIOUS_PER_VISIT
+        ):
             raise ScenarioError(
-                f"The 'spurious_per_visit' parameter of {_OWNER} must be a finite number "
-                f">= 0. Got {describe(s)} instead."
+                f"The 'spurious_per_visit' parameter of {_OWNER} must be a number in "
+                f"[0, {MAX_SPURIOUS_PER_VISIT:g}]. Got {_show(s)} instead."
             )
         object.__setattr__(self, "spurious_per_visit", float(s))
 
@@ -125,9 +340,9 @@ class Perception:
         }
 
 
-#: The two noise presets of PROTOCOL.md: ``default`` (calibrated so that the
-#: paper's rule lands near the paper's results) and ``counted`` (the paper's
-#: raw error rates, every error a random known label).
+#: The two noise presets: ``default`` (calibrated so that the paper's rule lands
+#: near the paper's results) and ``counted`` (the paper's raw error rates, every
+#: error a random known label).
 NOISE_PRESETS: dict[str, Perception] = {
     "default": Perception(miss=0.40, confuse=0.04, spurious_per_visit=0.2),
     "counted": Perception(miss=0.25, confuse=0.19, spurious_per_visit=0.65),
@@ -194,16 +409,18 @@ class Scenario:
         Shown in tables and JSON.
     contexts : tuple of (context, objects) pairs
         The patrolled contexts and the objects each holds in the initial
-        layout (a name listed twice is two copies).
+        layout (a name listed twice is two copies). At least one object.
     storage : tuple of (context, objects) pairs
         Storage contexts: taught, not patrolled, looked into at report time.
     weeks, days_per_week, visits_per_day, stcm_days, views_per_context : int
-        The calendar, the daily patrol budget, the STCM size in days and the
-        number of teaching views per context.
+        The calendar, the daily patrol budget, the STCM size in days (at most
+        the week) and the number of teaching views per context; each at most
+        its ``MAX_*`` limit.
     perception : Perception
         The noise model's rates.
     events : tuple of Event
         In application order (file order; events of a day apply at its start).
+        Each must apply to the layout the earlier events of its week left.
     user_list : UserList or None
         The list the user uploads, if any.
     patrol : str
@@ -212,6 +429,14 @@ class Scenario:
         Name of the reasoner the robot's :class:`~ctxmem.household.GroceryReminder` uses.
     window : {"tumbling", "sliding"}
         The STCM window kind.
+    description : str
+        Free text for people; not part of what the scenario means, so two
+        scenarios that differ only in it compare equal.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key and the value at fault.
     """
 
     name: str
@@ -228,9 +453,15 @@ class Scenario:
     patrol: str = "random"
     reasoner: str = "product"
     window: str = "tumbling"
+    description: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         _check(self)
+        by_day: dict[tuple[int, int], list[Event]] = {}
+        for e in self.events:
+            by_day.setdefault((e.week, e.day), []).append(e)
+        index = {k: tuple(v) for k, v in by_day.items()}
+        object.__setattr__(self, "_events_by_day", index)
 
     # -- views -----------------------------------------------------------------
     @property
@@ -266,147 +497,336 @@ class Scenario:
 
     def events_on(self, week: int, day: int) -> tuple[Event, ...]:
         """The events applied at the start of ``day`` of ``week``, in order."""
-        return tuple(e for e in self.events if e.week == week and e.day == day)
+        index: dict[tuple[int, int], tuple[Event, ...]] = self.__dict__["_events_by_day"]
+        return index.get((week, day), ())
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied and checked again."""
+        unknown = [k for k in changes if k not in _FIELDS]
+        if unknown:
+            raise ScenarioError(
+                f"The {unknown[0]!r} field of {_who(self.name)} must be one of "
+                f"{', '.join(_FIELDS)}. Got {unknown[0]!r} instead"
+                + (_nearest(unknown[0], _FIELDS) or ".")
+            )
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a JSON document that :func:`scenario_from_dict` reads back."""
-        d: dict[str, Any] = {
-            "name": self.name,
-            "contexts": {c: list(o) for c, o in self.contexts},
-            "storage": {c: list(o) for c, o in self.storage},
-            "weeks": self.weeks,
-            "days_per_week": self.days_per_week,
-            "visits_per_day": self.visits_per_day,
-            "stcm_days": self.stcm_days,
-            "views_per_context": self.views_per_context,
-            "perception": self.perception.to_dict(),
-            "events": [e.to_dict() for e in self.events],
-            "patrol": self.patrol,
-            "reasoner": self.reasoner,
-            "window": self.window,
-        }
+        d: dict[str, Any] = {"name": self.name}
+        if self.description:
+            d["description"] = self.description
+        d.update(
+            {
+                "contexts": {c: list(o) for c, o in self.contexts},
+                "storage": {c: list(o) for c, o in self.storage},
+                "weeks": self.weeks,
+                "days_per_week": self.days_per_week,
+                "visits_per_day": self.visits_per_day,
+                "stcm_days": self.stcm_days,
+                "views_per_context": self.views_per_context,
+                "perception": self.perception.to_dict(),
+                "events": [e.to_dict() for e in self.events],
+                "patrol": self.patrol,
+                "reasoner": self.reasoner,
+                "window": self.window,
+            }
+        )
         if self.user_list is not None:
             d["user_list"] = {"week": self.user_list.week, "items": list(self.user_list.items)}
         return d
 
 
+_FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Scenario))
+
+
+def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
+    """The work of running ``scenario`` over ``seeds`` seeds, in views and trials.
+
+    One unit is one view the robot takes or one SUSTAIN learning trial; a unit
+    costs roughly 0.1 ms on one core. Per seed the count is
+
+    * teaching: ``views_per_context`` views of every context, patrolled and
+      storage;
+    * learning: each teaching view is one SUSTAIN trial per epoch
+      (:data:`SUSTAIN_EPOCHS`);
+    * patrol: ``weeks × days_per_week × visits_per_day`` views;
+    * storage looks: one view of every storage context at each report, counted
+      as if a report were made every day (an upper bound).
+
+    A scenario refuses to need more than :data:`MAX_WORK_PER_RUN` per seed;
+    callers running many seeds can use the estimate to refuse or warn before
+    starting.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seeds : int, default 1
+        Number of seeds (runs), at least 0.
+
+    Returns
+    -------
+    int
+        The estimated units of work of all the runs.
+
+    Raises
+    ------
+    ValidationError
+        When ``scenario`` is not a Scenario or ``seeds`` not an integer >= 0.
+
+    Examples
+    --------
+    >>> s = builtin_scenario(1)   # 3 contexts x 5 views, 3 weeks x 6 days x 3 visits
+    >>> estimate_work(s), 15 + 15 * SUSTAIN_EPOCHS + 54
+    (219, 219)
+    >>> estimate_work(s, seeds=100)
+    21900
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValidationError(
+            f"The 'scenario' parameter of estimate_work must be a Scenario. "
+            f"Got {_show(scenario)} instead."
+        )
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
+        raise ValidationError(
+            f"The 'seeds' parameter of estimate_work must be an integer >= 0. "
+            f"Got {_show(seeds)} instead."
+        )
+    return _work(scenario) * seeds
+
+
+def _work(s: Scenario) -> int:
+    teaching = s.views_per_context * len(s.all_contexts)
+    days = s.weeks * s.days_per_week
+    return (
+        teaching * (1 + SUSTAIN_EPOCHS) + days * s.visits_per_day + days * len(s.storage_contexts)
+    )
+
+
 # -- checking ----------------------------------------------------------------------
 
 
-def _check_int(s: Scenario, key: str, value: Any, low: int, high: int | None = None) -> None:
-    ok = isinstance(value, int) and not isinstance(value, bool)
-    if ok and (value < low or (high is not None and value > high)):
-        ok = False
+def _check_int(s: Scenario, key: str, value: Any, low: int, high: int, why: str = "") -> None:
+    ok = isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
     if not ok:
-        rng = f"[{low}, {'inf' if high is None else high}]"
-        raise _fail(key, s.name, f"an integer in {rng}", value)
+        raise _fail(key, s.name, f"an integer in [{low}, {high}]{why}", value)
+
+
+def _name_problem(value: Any, max_length: int = MAX_NAME_LENGTH) -> str | None:
+    """What is wrong with ``value`` as a name, or None."""
+    if not isinstance(value, str) or not value:
+        return "a non-empty string"
+    if len(value) > max_length:
+        return f"a string of at most {max_length} characters (got {len(value)})"
+    if value != value.strip():
+        return "a string without leading or trailing spaces"
+    if any(unicodedata.category(ch) in ("Cc", "Cs") for ch in value):
+        return "a string without control characters"
+    return None
 
 
 def _check_name(s: Scenario, key: str, value: Any) -> None:
-    if not isinstance(value, str) or not value:
-        raise _fail(key, s.name, "a non-empty string", value)
+    problem = _name_problem(value)
+    if problem is not None:
+        raise _fail(key, s.name, problem, value)
 
 
-def _check(s: Scenario) -> None:
-    if not isinstance(s.name, str) or not s.name:
-        raise ScenarioError(
-            "The 'name' key of a scenario must be a non-empty string. "
-            f"Got {describe(s.name)} instead."
-        )
+def _check_layout(s: Scenario) -> None:
+    for group in ("contexts", "storage"):
+        pairs = getattr(s, group)
+        if not isinstance(pairs, tuple) or not all(
+            isinstance(p, tuple) and len(p) == 2 and isinstance(p[1], tuple) for p in pairs
+        ):
+            raise _fail(group, s.name, "a tuple of (context, tuple of objects) pairs", pairs)
     if not s.contexts:
         raise _fail("contexts", s.name, "a non-empty object of patrolled contexts", {})
-    seen: set[str] = set()
+    n_contexts = len(s.contexts) + len(s.storage)
+    if n_contexts > MAX_CONTEXTS:
+        raise _fail_text(
+            "contexts",
+            s.name,
+            f"at most {MAX_CONTEXTS} contexts, patrolled and storage together",
+            f"{n_contexts}",
+        )
+    n_objects = sum(len(o) for _, o in s.contexts + s.storage)
+    if n_objects > MAX_OBJECTS:
+        raise _fail_text(
+            "contexts",
+            s.name,
+            f"at most {MAX_OBJECTS} objects, every context together",
+            f"{n_objects}",
+        )
+    seen: dict[str, str] = {}
+    labels: dict[str, str] = {}
     for group, pairs in (("contexts", s.contexts), ("storage", s.storage)):
         for ctx, objs in pairs:
             _check_name(s, group, ctx)
-            if ctx in seen:
-                raise _fail(f"{group}.{ctx}", s.name, "a context named only once", ctx)
-            seen.add(ctx)
+            if _fold(ctx) in seen:
+                first = seen[_fold(ctx)]
+                what = "a context named only once" + (
+                    "" if first == ctx else f" (it differs from {first!r} only by case)"
+                )
+                raise _fail(f"{group}.{ctx}", s.name, what, ctx)
+            seen[_fold(ctx)] = ctx
             for i, o in enumerate(objs):
                 _check_name(s, f"{group}.{ctx}[{i}]", o)
-    _check_int(s, "weeks", s.weeks, 1)
-    _check_int(s, "days_per_week", s.days_per_week, 1)
-    _check_int(s, "visits_per_day", s.visits_per_day, 1)
-    _check_int(s, "stcm_days", s.stcm_days, 1)
-    _check_int(s, "views_per_context", s.views_per_context, 1)
+                other = labels.setdefault(_fold(o), o)
+                if other != o:
+                    raise _fail(
+                        f"{group}.{ctx}[{i}]",
+                        s.name,
+                        f"spelt like {other!r} elsewhere (names that differ only by case "
+                        "are one item)",
+                        o,
+                    )
+    if not any(objs for _, objs in s.contexts):
+        raise _fail(
+            "contexts",
+            s.name,
+            "a layout where the patrolled contexts hold at least one object "
+            "(there would be nothing to miss)",
+            {c: list(o) for c, o in s.contexts},
+        )
+
+
+def _check_event(
+    s: Scenario, i: int, e: Any, household: set[str], items: set[str], contexts: set[str]
+) -> None:
+    key = f"events[{i}]"
+    if not isinstance(e, Event):
+        raise _fail(key, s.name, "an Event", e)
+    _check_int(s, f"{key}.week", e.week, 1, s.weeks, " (a week of the run)")
+    _check_int(s, f"{key}.day", e.day, 1, s.days_per_week, " (a day of the week)")
+    if e.kind not in EVENT_KINDS:
+        raise _fail(key, s.name, "an event with one of 'remove', 'move', 'restock'", e.kind)
+    _check_name(s, f"{key}.{e.kind}", e.item)
+    if e.item not in household:
+        raise ScenarioError(
+            f"The '{key}.{e.kind}' key of {_who(s.name)} must be an item of the household "
+            f"({', '.join(sorted(household))}). Got {_show(e.item)} instead"
+            + (_nearest(e.item, sorted(household)) or ".")
+        )
+    if e.kind == "move" and e.to is None:
+        raise _fail(f"{key}.to", s.name, "the context the item is moved to", None)
+    if e.kind == "remove" and e.to is not None:
+        raise _fail(f"{key}.to", s.name, "absent from a 'remove' (use 'from')", e.to)
+    if e.kind != "remove" and e.source is not None:
+        raise _fail(f"{key}.from", s.name, "absent from a '" + e.kind + "'", e.source)
+    for sub, target in (("to", e.to), ("from", e.source)):
+        if target is not None and target not in contexts:
+            raise ScenarioError(
+                f"The '{key}.{sub}' key of {_who(s.name)} must be a context of the household "
+                f"({', '.join(s.all_contexts)}). Got {_show(target)} instead"
+                + (_nearest(target, s.all_contexts) or ".")
+            )
+    if e.kind == "restock" and e.to is None and e.item not in items:
+        raise _fail(f"{key}.to", s.name, "given: the item has no patrolled home to restock", None)
+
+
+def _check(s: Scenario) -> None:
+    problem = _name_problem(s.name)
+    if problem is not None:
+        raise ScenarioError(
+            f"The 'name' key of a scenario must be {problem}. Got {_show(s.name)} instead."
+        )
+    desc = s.description
+    if not isinstance(desc, str) or len(desc) > MAX_DESCRIPTION_LENGTH:
+        raise _fail(
+            "description", s.name, f"a string of at most {MAX_DESCRIPTION_LENGTH} characters", desc
+        )
+    if any(unicodedata.category(ch) == "Cs" for ch in desc):
+        raise _fail("description", s.name, "text without lone surrogates", desc)
+    _check_int(s, "weeks", s.weeks, 1, MAX_WEEKS)
+    _check_int(s, "days_per_week", s.days_per_week, 1, MAX_DAYS_PER_WEEK)
+    _check_int(s, "visits_per_day", s.visits_per_day, 1, MAX_VISITS_PER_DAY)
+    _check_int(s, "stcm_days", s.stcm_days, 1, s.days_per_week, " (no longer than days_per_week)")
+    _check_int(s, "views_per_context", s.views_per_context, 1, MAX_VIEWS_PER_CONTEXT)
+    _check_layout(s)
     if not isinstance(s.perception, Perception):
         raise _fail("perception", s.name, "a Perception", s.perception)
     for key in ("patrol", "reasoner"):
         _check_name(s, key, getattr(s, key))
-    if s.window not in ("tumbling", "sliding"):
+    if s.window not in _WINDOWS:
         raise _fail("window", s.name, "one of 'tumbling', 'sliding'", s.window)
-    items = set(s.items)
-    household = set(s.labels)
-    contexts = set(s.all_contexts)
+    work = _work(s)
+    if work > MAX_WORK_PER_RUN:
+        raise ScenarioError(
+            f"The {_who(s.name)} must need at most {MAX_WORK_PER_RUN:,} views and "
+            f"learning trials per run. Got {work:,} instead (teaching "
+            f"{s.views_per_context} views x {len(s.all_contexts)} contexts x "
+            f"{1 + SUSTAIN_EPOCHS}, patrol {s.weeks} weeks x {s.days_per_week} days x "
+            f"{s.visits_per_day} visits); lower weeks, visits_per_day or views_per_context."
+        )
+    if not isinstance(s.events, tuple):
+        raise _fail("events", s.name, "a tuple of Event", s.events)
+    if len(s.events) > MAX_EVENTS:
+        raise _fail_text("events", s.name, f"at most {MAX_EVENTS} events", f"{len(s.events)}")
+    household, items, contexts = set(s.labels), set(s.items), set(s.all_contexts)
     for i, e in enumerate(s.events):
-        key = f"events[{i}]"
-        if not isinstance(e, Event):
-            raise _fail(key, s.name, "an Event", e)
-        _check_int(s, f"{key}.week", e.week, 1, s.weeks)
-        _check_int(s, f"{key}.day", e.day, 1, s.days_per_week)
-        if e.kind not in EVENT_KINDS:
-            raise _fail(key, s.name, "an event with one of 'remove', 'move', 'restock'", e.kind)
-        _check_name(s, f"{key}.{e.kind}", e.item)
-        if e.item not in household:
-            raise _fail(
-                f"{key}.{e.kind}",
-                s.name,
-                f"an item of the household ({', '.join(sorted(household))})",
-                e.item,
-            )
-        if e.kind == "move" and e.to is None:
-            raise _fail(f"{key}.to", s.name, "the context the item is moved to", None)
-        if e.kind == "remove" and e.to is not None:
-            raise _fail(f"{key}.to", s.name, "absent from a 'remove' (use 'from')", e.to)
-        if e.kind != "remove" and e.source is not None:
-            raise _fail(f"{key}.from", s.name, "absent from a '" + e.kind + "'", e.source)
-        for sub, target in (("to", e.to), ("from", e.source)):
-            if target is not None and target not in contexts:
-                raise _fail(
-                    f"{key}.{sub}",
-                    s.name,
-                    f"a context of the household ({', '.join(s.all_contexts)})",
-                    target,
-                )
-        if e.kind == "restock" and e.to is None and e.item not in items:
-            raise _fail(
-                f"{key}.to", s.name, "given: the item has no patrolled home to restock", None
-            )
+        _check_event(s, i, e, household, items, contexts)
     order = [(e.week, e.day) for e in s.events]
     if order != sorted(order):
         bad = next(i for i in range(1, len(order)) if order[i] < order[i - 1])
         raise _fail(
             f"events[{bad}]", s.name, "in calendar order (week, day never going back)", order[bad]
         )
-    if s.user_list is not None:
-        _check_int(s, "user_list.week", s.user_list.week, 1, s.weeks)
-        for i, it in enumerate(s.user_list.items):
+    ul = s.user_list
+    if ul is not None:
+        if not isinstance(ul, UserList) or not isinstance(ul.items, tuple):
+            raise _fail("user_list", s.name, "a UserList", ul)
+        _check_int(s, "user_list.week", ul.week, 1, s.weeks, " (a week of the run)")
+        if len(ul.items) > MAX_USER_LIST_ITEMS:
+            raise _fail_text(
+                "user_list.items",
+                s.name,
+                f"at most {MAX_USER_LIST_ITEMS} items",
+                f"{len(ul.items)}",
+            )
+        for i, it in enumerate(ul.items):
             _check_name(s, f"user_list.items[{i}]", it)
-    _check_moves(s)
+    _check_events_apply(s)
 
 
-def _check_moves(s: Scenario) -> None:
-    """Play the events: a ``move`` needs a patrolled copy to move."""
+def _check_events_apply(s: Scenario) -> None:
+    """Play the events in order: each must change the layout the earlier ones left."""
     from ctxmem.sim.world import World  # local: world imports this module
 
     world = World(s)
-    for week in range(1, s.weeks + 1):
-        world.start_week()
-        for day in range(1, s.days_per_week + 1):
-            for e in s.events_on(week, day):
-                if e.kind == "move" and not world.where(e.item, patrolled_only=True):
-                    i = s.events.index(e)
-                    raise _fail(
-                        f"events[{i}].move",
-                        s.name,
-                        f"an item some patrolled context holds on week {week}, day {day}",
-                        e.item,
-                    )
-                world.apply(e)
+    week = 0
+    for i, e in enumerate(s.events):
+        if e.week != week:
+            world.start_week()  # every week starts again from the initial layout
+            week = e.week
+        when = f"on week {e.week}, day {e.day}"
+        holding = world.where(e.item)
+        held = ", ".join(holding) if holding else "none"
+        if e.kind == "remove" and e.source is not None:
+            if world.state[e.source][e.item] == 0:
+                raise _fail(
+                    f"events[{i}].from",
+                    s.name,
+                    f"a context holding {e.item!r} {when} (the contexts holding it then: {held})",
+                    e.source,
+                )
+        elif e.kind in ("remove", "move"):
+            patrolled = world.where(e.item, patrolled_only=True)
+            if not patrolled:
+                raise _fail(
+                    f"events[{i}].{e.kind}",
+                    s.name,
+                    f"an item some patrolled context holds {when} (the contexts holding it "
+                    f"then: {held})",
+                    e.item,
+                )
+            if e.kind == "move" and patrolled == (e.to,):
+                raise _fail(
+                    f"events[{i}].to",
+                    s.name,
+                    f"a context other than the only one holding {e.item!r} {when} "
+                    "(the move would change nothing)",
+                    e.to,
+                )
+        world.apply(e)
 
 
 # -- parsing -----------------------------------------------------------------------
@@ -415,11 +835,22 @@ def _check_moves(s: Scenario) -> None:
 def _layout(name: str, key: str, value: Any) -> tuple[tuple[str, tuple[str, ...]], ...]:
     if not isinstance(value, Mapping):
         raise _fail(key, name, "an object mapping each context to a list of objects", value)
+    if len(value) > MAX_CONTEXTS:
+        raise _fail_text(key, name, f"at most {MAX_CONTEXTS} contexts", f"{len(value)}")
     out: list[tuple[str, tuple[str, ...]]] = []
     for ctx, objs in value.items():
-        if not isinstance(objs, list) or not all(isinstance(o, str) and o for o in objs):
+        if not isinstance(ctx, str):
+            raise _fail(key, name, "an object whose keys are context names", ctx)
+        if not isinstance(objs, list):
             raise _fail(f"{key}.{ctx}", name, "a list of object names", objs)
-        out.append((str(ctx), tuple(objs)))
+        if len(objs) > MAX_OBJECTS:
+            raise _fail_text(
+                f"{key}.{ctx}", name, f"a list of at most {MAX_OBJECTS} objects", f"{len(objs)}"
+            )
+        for i, o in enumerate(objs):
+            if not isinstance(o, str):
+                raise _fail(f"{key}.{ctx}[{i}]", name, "an object name (a string)", o)
+        out.append((ctx, tuple(objs)))
     return tuple(out)
 
 
@@ -427,6 +858,7 @@ def _event(name: str, i: int, value: Any) -> Event:
     key = f"events[{i}]"
     if not isinstance(value, Mapping):
         raise _fail(key, name, "an object", value)
+    _check_keys(name, key, value, _EVENT_KEYS, "a key of an event")
     kinds = [k for k in EVENT_KINDS if k in value]
     if len(kinds) != 1:
         raise _fail(
@@ -452,96 +884,292 @@ def _event(name: str, i: int, value: Any) -> Event:
     )
 
 
+def _perception(name: str, p: Any) -> Perception:
+    if isinstance(p, str):
+        if p not in NOISE_PRESETS:
+            raise ScenarioError(
+                f"The 'perception' key of {_who(name)} must be a preset "
+                f"({', '.join(NOISE_PRESETS)}) or an object. Got {_show(p)} instead"
+                + (_nearest(p, tuple(NOISE_PRESETS)) or ".")
+            )
+        return NOISE_PRESETS[p]
+    if not isinstance(p, Mapping):
+        raise _fail("perception", name, "an object or a preset name", p)
+    _check_keys(name, "perception", p, _PERCEPTION_KEYS, "a noise rate")
+    vals = {**NOISE_PRESETS["default"].to_dict(), **p}
+    limits = {"miss": 1.0, "confuse": 1.0, "spurious_per_visit": MAX_SPURIOUS_PER_VISIT}
+    for k, v in vals.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= limits[k]:
+            raise _fail(f"perception.{k}", name, f"a number in [0, {limits[k]:g}]", v)
+    if vals["miss"] + vals["confuse"] > 1.0 + 1e-12:
+        raise _fail(
+            "perception",
+            name,
+            "rates whose 'miss' and 'confuse' sum to at most 1 (they are exclusive outcomes)",
+            {"miss": vals["miss"], "confuse": vals["confuse"]},
+        )
+    return Perception(**vals)
+
+
+def _user_list(name: str, ul: Any) -> UserList:
+    if not isinstance(ul, Mapping):
+        raise _fail("user_list", name, "an object with 'week' and 'items'", ul)
+    _check_keys(name, "user_list", ul, _USER_LIST_KEYS, "a key of a user list")
+    for k in _USER_LIST_KEYS:
+        if k not in ul:
+            raise _fail(f"user_list.{k}", name, "given", None)
+    items = ul["items"]
+    if not isinstance(items, list):
+        raise _fail("user_list.items", name, "a list of item names", items)
+    if len(items) > MAX_USER_LIST_ITEMS:
+        raise _fail_text(
+            "user_list.items",
+            name,
+            f"a list of at most {MAX_USER_LIST_ITEMS} items",
+            f"{len(items)}",
+        )
+    return UserList(week=ul["week"], items=tuple(items))
+
+
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build and check a :class:`Scenario` from a JSON-shaped mapping.
+
+    Every key is checked: an unknown or misspelt one is refused (with the
+    nearest valid key suggested), so a typo never changes what a scenario
+    means. ``docs/simulator.md`` lists every key, its type, range and limit.
+
+    Parameters
+    ----------
+    data : mapping
+        The scenario object, as :func:`json.load` gives it.
+
+    Returns
+    -------
+    Scenario
 
     Raises
     ------
     ScenarioError
-        Naming the key and the value at fault.
+        Naming the key path and the value at fault.
     """
     if not isinstance(data, Mapping):
-        raise ScenarioError(f"A scenario must be a JSON object. Got {describe(data)} instead.")
-    name = data.get("name", "<unnamed>")
-    if not isinstance(name, str) or not name:
         raise ScenarioError(
-            "The 'name' key of a scenario must be a non-empty string. "
-            f"Got {describe(name)} instead."
+            f"A scenario must be a JSON object{_in_file()}. Got {_show(data)} instead."
         )
+    name = data.get("name", "<unnamed>")
+    problem = _name_problem(name)
+    if problem is not None:
+        raise ScenarioError(
+            f"The 'name' key of a scenario{_in_file()} must be {problem}. "
+            f"Got {_show(name)} instead."
+        )
+    _check_keys(name, "", data, SCENARIO_KEYS, "a key of a scenario")
     if "contexts" not in data:
         raise _fail("contexts", name, "given", None)
     kw: dict[str, Any] = {"name": name}
+    if "description" in data:
+        kw["description"] = data["description"]
     kw["contexts"] = _layout(name, "contexts", data["contexts"])
     kw["storage"] = _layout(name, "storage", data.get("storage", {}))
-    for key in ("weeks", "days_per_week", "visits_per_day", "stcm_days", "views_per_context"):
-        if key in data:
-            kw[key] = data[key]
-    for key in ("patrol", "reasoner", "window"):
+    for key in (*_COUNTS, "patrol", "reasoner", "window"):
         if key in data:
             kw[key] = data[key]
     if "perception" in data:
-        p = data["perception"]
-        if isinstance(p, str):
-            if p not in NOISE_PRESETS:
-                raise _fail(
-                    "perception", name, f"a preset ({', '.join(NOISE_PRESETS)}) or an object", p
-                )
-            kw["perception"] = NOISE_PRESETS[p]
-        elif isinstance(p, Mapping):
-            unknown = set(p) - {"miss", "confuse", "spurious_per_visit"}
-            if unknown:
-                raise _fail(
-                    f"perception.{sorted(unknown)[0]}",
-                    name,
-                    "one of 'miss', 'confuse', 'spurious_per_visit'",
-                    sorted(unknown)[0],
-                )
-            base = NOISE_PRESETS["default"]
-            vals = {**base.to_dict(), **p}
-            for k, v in vals.items():
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise _fail(f"perception.{k}", name, "a number", v)
-            try:
-                kw["perception"] = Perception(**vals)
-            except ScenarioError as e:
-                raise ScenarioError(f"In scenario {name!r}, key 'perception': {e}") from e
-        else:
-            raise _fail("perception", name, "an object or a preset name", p)
+        kw["perception"] = _perception(name, data["perception"])
     events = data.get("events", [])
     if not isinstance(events, list):
         raise _fail("events", name, "a list of events", events)
+    if len(events) > MAX_EVENTS:
+        raise _fail_text("events", name, f"a list of at most {MAX_EVENTS} events", f"{len(events)}")
     kw["events"] = tuple(_event(name, i, e) for i, e in enumerate(events))
-    if "user_list" in data and data["user_list"] is not None:
-        ul = data["user_list"]
-        if not isinstance(ul, Mapping) or "week" not in ul or "items" not in ul:
-            raise _fail("user_list", name, "an object with 'week' and 'items'", ul)
-        if not isinstance(ul["items"], list):
-            raise _fail("user_list.items", name, "a list of item names", ul["items"])
-        kw["user_list"] = UserList(week=ul["week"], items=tuple(ul["items"]))
+    if data.get("user_list") is not None:
+        kw["user_list"] = _user_list(name, data["user_list"])
     return Scenario(**kw)
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The JSON document of ``scenario``; :func:`scenario_from_dict` reads it back equal.
+
+    Raises
+    ------
+    ValidationError
+        When ``scenario`` is not a Scenario.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValidationError(
+            f"The 'scenario' parameter of scenario_to_dict must be a Scenario. "
+            f"Got {_show(scenario)} instead."
+        )
+    return scenario.to_dict()
+
+
+# -- reading files -----------------------------------------------------------------
+
+# A JSON string literal (unrolled: no backtracking on long strings).
+_JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
+_BRACKET = re.compile(r"[\[\]{}]")
+
+
+def _in_file() -> str:
+    src = _SOURCE.get()
+    return "" if src is None else f" (file {src!r})"
+
+
+def _file_error(src: str, constraint: str, got: str) -> ScenarioError:
+    return ScenarioError(f"The scenario file {src!r} must be {constraint}. Got {got} instead.")
+
+
+def _nesting(text: str) -> int:
+    """How deep ``text`` nests JSON arrays and objects (brackets in strings skipped)."""
+    depth = deepest = 0
+    for m in _BRACKET.finditer(_JSON_STRING.sub("", text)):
+        if m.group() in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > MAX_JSON_DEPTH:
+                    break
+        else:
+            depth -= 1
+    return deepest
+
+
+def _parse(text: str, src: str) -> Any:
+    """Strict JSON: no NaN/Infinity, no overlong numbers, no key twice in one object."""
+    if not text.strip():
+        raise _file_error(src, "a JSON object", "an empty file")
+    depth = _nesting(text)
+    if depth > MAX_JSON_DEPTH:
+        raise _file_error(
+            src, f"JSON nested at most {MAX_JSON_DEPTH} levels deep", f"more than {depth - 1}"
+        )
+
+    def parse_int(s: str) -> int:
+        digits = len(s.lstrip("-"))
+        if digits > MAX_NUMBER_DIGITS:
+            raise _file_error(
+                src, f"integers of at most {MAX_NUMBER_DIGITS} digits", f"one of {digits:,}"
+            )
+        return int(s)
+
+    def parse_float(s: str) -> float:
+        f = float(s)
+        if not math.isfinite(f):
+            raise _file_error(src, "finite numbers", f"{s} (too large for a number)")
+        return f
+
+    def parse_constant(s: str) -> Any:
+        raise _file_error(src, "standard JSON, whose numbers are finite", s)
+
+    repeated: dict[int, str] = {}
+
+    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in items:
+            if k in out and id(out) not in repeated:
+                repeated[id(out)] = k
+            out[k] = v
+        return out  # every object stays in the parsed tree, so its id stays unique
+
+    try:
+        data = json.loads(
+            text,
+            parse_int=parse_int,
+            parse_float=parse_float,
+            parse_constant=parse_constant,
+            object_pairs_hook=pairs,
+        )
+    except json.JSONDecodeError as e:
+        raise ScenarioError(
+            f"The scenario file {src!r} is not valid JSON: {e.msg} "
+            f"(line {e.lineno}, column {e.colno})."
+        ) from e
+    except RecursionError as e:  # only if the interpreter's limit is below MAX_JSON_DEPTH
+        raise _file_error(src, "JSON nested less deeply", "a deeper nesting") from e
+    if repeated:
+        where, key = _first_repeat(data, "", repeated)
+        at = f"the {where!r} object" if where else "the top-level object"
+        raise _file_error(src, f"free of repeated keys in {at}", f"{key!r} twice")
+    return data
+
+
+def _first_repeat(node: Any, path: str, repeated: dict[int, str]) -> tuple[str, str]:
+    """The path and key of the first object of the tree that repeated a key."""
+    if isinstance(node, dict):
+        if id(node) in repeated:
+            return path, repeated[id(node)]
+        children = [(f"{path}.{k}" if path else k, v) for k, v in node.items()]
+    elif isinstance(node, list):
+        children = [(f"{path}[{i}]", v) for i, v in enumerate(node)]
+    else:
+        return "", ""
+    for child_path, child in children:
+        found = _first_repeat(child, child_path, repeated)
+        if found[1]:
+            return found
+    return "", ""
+
+
+def _read_text(path: Path, src: str) -> str:
+    try:
+        st = os.stat(path)
+    except FileNotFoundError as e:
+        raise _file_error(src, "an existing file", "a path where there is no file") from e
+    except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
+        reason = getattr(e, "strerror", None) or str(e)
+        raise _file_error(src, "a readable file", f"an error: {reason}") from e
+    if stat.S_ISDIR(st.st_mode):
+        raise _file_error(src, "a file", "a directory")
+    if not stat.S_ISREG(st.st_mode):
+        raise _file_error(src, "a regular file", "a device, pipe or socket")
+    if st.st_size > MAX_FILE_BYTES:
+        raise _file_error(src, f"at most {MAX_FILE_BYTES:,} bytes (1 MiB)", f"{st.st_size:,} bytes")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as e:
+        raise _file_error(src, "a readable file", f"an error: {e.strerror or e}") from e
+    if len(raw) > MAX_FILE_BYTES:
+        raise _file_error(src, f"at most {MAX_FILE_BYTES:,} bytes (1 MiB)", "a larger file")
+    try:
+        return raw.decode("utf-8-sig")  # a leading byte-order mark is fine
+    except UnicodeDecodeError as e:
+        raise _file_error(
+            src,
+            "UTF-8 text",
+            f"byte 0x{raw[e.start]:02x} at offset {e.start}, which is not UTF-8 "
+            "(a binary file, or text saved as Latin-1 or another encoding?)",
+        ) from e
 
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check a scenario JSON file.
 
+    The file must be UTF-8 JSON (a byte-order mark is allowed) of at most
+    :data:`MAX_FILE_BYTES` bytes, holding one scenario object.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Scenario
+
     Raises
     ------
     ScenarioError
-        When the file cannot be read, is not JSON, or is not a valid scenario.
+        Naming the file and what is wrong with it: it cannot be read, is too
+        big, is not UTF-8 or not strict JSON, or is not a valid scenario.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ScenarioError(f"Cannot read the scenario file {str(p)!r}: {e.strerror}.") from e
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
+    if not isinstance(path, (str, Path)) or (isinstance(path, str) and not path):
         raise ScenarioError(
-            f"The scenario file {str(p)!r} is not valid JSON: {e.msg} "
-            f"(line {e.lineno}, column {e.colno})."
-        ) from e
-    return scenario_from_dict(data)
+            f"The scenario file must be a path (a string or a Path). Got {_show(path)} instead."
+        )
+    src = str(path)
+    text = _read_text(Path(path), src)
+    with _source(src):
+        return scenario_from_dict(_parse(text, src))
 
 
 def builtin_scenario(experiment: int | str) -> Scenario:
@@ -550,6 +1178,11 @@ def builtin_scenario(experiment: int | str) -> Scenario:
     Parameters
     ----------
     experiment : {1, 2, 3} or {"paper-exp1", "paper-exp2", "paper-exp3"}
+
+    Raises
+    ------
+    ScenarioError
+        Any other value.
     """
     if isinstance(experiment, str) and experiment in BUILTIN_SCENARIOS.values():
         stem = experiment
@@ -562,14 +1195,22 @@ def builtin_scenario(experiment: int | str) -> Scenario:
     else:
         raise ScenarioError(
             "The 'experiment' parameter of builtin_scenario must be one of 1, 2, 3 "
-            f"(or 'paper-exp1', 'paper-exp2', 'paper-exp3'). Got {describe(experiment)} instead."
+            f"(or 'paper-exp1', 'paper-exp2', 'paper-exp3'). Got {_show(experiment)} instead."
         )
     text = resources.files("ctxmem.sim").joinpath("scenarios", f"{stem}.json").read_text("utf-8")
-    return scenario_from_dict(json.loads(text))
+    src = f"{stem}.json"
+    with _source(src):
+        return scenario_from_dict(_parse(text, src))
 
 
 def resolve_scenario(experiment: int | str | Path | Scenario | Mapping[str, Any]) -> Scenario:
-    """A scenario from an experiment number or name, a JSON file path, a mapping, or itself."""
+    """A scenario from an experiment number or name, a JSON file path, a mapping, or itself.
+
+    Raises
+    ------
+    ScenarioError
+        An unknown experiment, or a file or mapping that is not a valid scenario.
+    """
     if isinstance(experiment, Scenario):
         return experiment
     if isinstance(experiment, Mapping):
@@ -579,12 +1220,12 @@ def resolve_scenario(experiment: int | str | Path | Scenario | Mapping[str, Any]
     if isinstance(experiment, str):
         if experiment in BUILTIN_SCENARIOS.values():
             return builtin_scenario(experiment)
-        if experiment.isdigit():
-            return builtin_scenario(int(experiment))
+        if experiment.isascii() and experiment.isdigit():
+            return builtin_scenario(int(experiment) if len(experiment) < 10 else experiment)
         return load_scenario(experiment)
     if isinstance(experiment, Path):
         return load_scenario(experiment)
     raise ScenarioError(
         "The 'experiment' parameter must be 1, 2, 3, a scenario name, a path or a Scenario. "
-        f"Got {describe(experiment)} instead."
+        f"Got {_show(experiment)} instead."
     )
