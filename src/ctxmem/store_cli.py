@@ -1,0 +1,33 @@
+"""``ctxmem check --db FILE``: check a durable reminder's database without changing it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``ctxmem check`` to the ``ctxmem`` parser."""
+    check = subparsers.add_parser(
+        "check",
+        help="check a ctxmem database",
+        description="Check a ctxmem database without changing it: that it is one, SQLite's "
+        "integrity check, and that replaying its log reproduces every recorded report. "
+        "Prints OK and what it holds, or one line naming the problem (exit status 2).",
+    )
+    check.add_argument("--db", required=True, metavar="FILE", help="the database file")
+    check.set_defaults(func=_cmd_check)
+
+
+def _cmd_check(args: Any) -> int:
+    from ctxmem.store import check_database  # late: numpy and the reminder load only here
+
+    result = check_database(args.db)
+    counts = ", ".join(f"{n} {kind}" for kind, n in result.counts.items())
+    last = "no day yet" if result.last_day is None else f"last day {result.last_day}"
+    print(
+        f"OK {result.path}: schema version {result.schema_version}, {result.events} events "
+        f"({counts}), {last}, {result.reports} reports reproduced"
+    )
+    return 0
