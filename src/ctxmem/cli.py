@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "ctxmem.sim.cli",
     "ctxmem.perception.cli",
     "ctxmem.bench",
+    "ctxmem.store_cli",
 )
 
 
