@@ -185,6 +185,125 @@ classes=3
 num=4
 """
 
+YOLOV4_TINY_CFG = """
+[net]
+batch=64
+subdivisions=1
+width=64
+height=64
+channels=3
+momentum=0.9
+decay=0.0005
+angle=0
+saturation = 1.5
+exposure = 1.5
+hue=.1
+learning_rate=0.00261
+burn_in=1000
+max_batches = 2000200
+policy=steps
+steps=1600000,1800000
+scales=.1,.1
+mosaic=1
+
+[convolutional]
+batch_normalize=1
+filters=8
+size=3
+stride=2
+pad=1
+activation=leaky
+
+[convolutional]
+batch_normalize=1
+filters=16
+size=3
+stride=1
+pad=1
+activation=mish
+
+[route]
+layers=-1
+groups=2
+group_id=1
+
+[convolutional]
+batch_normalize=1
+filters=8
+size=3
+stride=1
+pad=1
+activation=swish
+
+[route]
+layers = -1,-2
+
+[maxpool]
+size=2
+stride=2
+
+[convolutional]
+size=1
+stride=1
+pad=1
+filters=16
+activation=HEAD_ACT
+
+[yolo]
+mask = 2,3
+anchors = 4,5, 8,9, 12,14, 20,22
+classes=3
+num=4
+jitter=.3
+scale_x_y = 1.05
+cls_normalizer=1.0
+iou_normalizer=0.07
+iou_loss=ciou
+ignore_thresh = .7
+truth_thresh = 1
+random=0
+resize=1.5
+nms_kind=greedynms
+beta_nms=0.6
+NEW_COORDS
+
+[route]
+layers = -3
+
+[upsample]
+stride=2
+
+[route]
+layers = -1, 1
+
+[convolutional]
+size=1
+stride=1
+pad=1
+filters=16
+activation=HEAD_ACT
+
+[yolo]
+mask = 0,1
+anchors = 4,5, 8,9, 12,14, 20,22
+classes=3
+num=4
+scale_x_y = SCALE2
+NEW_COORDS
+"""
+# YOLOv4-tiny style: training keys in [net], mish/swish, grouped route, scale_x_y, v4 loss keys
+YOLOV4_TINY = (
+    YOLOV4_TINY_CFG.replace("HEAD_ACT", "linear")
+    .replace("NEW_COORDS\n", "")
+    .replace("SCALE2", "1.1")
+)
+# scaled-YOLOv4 / YOLOv7 style: logistic convolutions feed new_coords=1 heads
+SCALED_YOLOV4 = (
+    YOLOV4_TINY_CFG.replace("HEAD_ACT", "logistic")
+    .replace("NEW_COORDS", "new_coords=1")
+    .replace("SCALE2", "2.0")
+)
+
 NAMES = ["cup", "milk", "book"]
 
 
@@ -216,6 +335,8 @@ def darknet_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[P
     return {
         "yolov2": _write_darknet(tmp, "yolov2", YOLOV2_CFG, 0),
         "yolov3-tiny": _write_darknet(tmp, "yolov3-tiny", YOLOV3_TINY_CFG, 1, (0, 1)),
+        "yolov4-tiny": _write_darknet(tmp, "yolov4-tiny", YOLOV4_TINY, 2),
+        "scaled-yolov4": _write_darknet(tmp, "scaled-yolov4", SCALED_YOLOV4, 3),
     }
 
 
@@ -341,7 +462,7 @@ def test_parse_cfg_and_malformed_cfg() -> None:
         DarknetModel(parse_cfg("[net]\nwidth=8\nheight=8\n[maxpool]\n"))
 
 
-@pytest.mark.parametrize("kind", ["yolov2", "yolov3-tiny"])
+@pytest.mark.parametrize("kind", ["yolov2", "yolov3-tiny", "scaled-yolov4"])
 def test_written_darknet_files_load_and_run(kind: str, darknet_files: dict) -> None:
     cfg, weights = darknet_files[kind]
     detector = DarknetDetector(
@@ -360,7 +481,7 @@ def test_written_darknet_files_load_and_run(kind: str, darknet_files: dict) -> N
     assert records[0].label == found.labels[0] and records[0].box is not None
 
 
-@pytest.mark.parametrize("kind", ["yolov2", "yolov3-tiny"])
+@pytest.mark.parametrize("kind", ["yolov2", "yolov3-tiny", "yolov4-tiny", "scaled-yolov4"])
 def test_darknet_in_torch_matches_opencv(kind: str, darknet_files: dict) -> None:
     cv2 = pytest.importorskip("cv2", reason="the reference implementation is OpenCV's")
     if not hasattr(cv2, "dnn") or not hasattr(cv2.dnn, "readNetFromDarknet"):
