@@ -1015,8 +1015,9 @@ def _in_file() -> str:
     return "" if src is None else f" (file {src!r})"
 
 
-def _file_error(src: str, constraint: str, got: str) -> ScenarioError:
-    return ScenarioError(f"The scenario file {src!r} must be {constraint}. Got {got} instead.")
+def _file_error(src: str, constraint: str, got: str, hint: str = "") -> ScenarioError:
+    """ "The scenario file 'src' must <constraint>. Got <got> instead<hint>."."""
+    return ScenarioError(f"The scenario file {src!r} must {constraint}. Got {got} instead{hint}.")
 
 
 def _nesting(text: str) -> int:
@@ -1037,29 +1038,33 @@ def _nesting(text: str) -> int:
 def _parse(text: str, src: str) -> Any:
     """Strict JSON: no NaN/Infinity, no overlong numbers, no key twice in one object."""
     if not text.strip():
-        raise _file_error(src, "a JSON object", "an empty file")
+        raise _file_error(src, "hold a JSON object", "an empty file")
     depth = _nesting(text)
     if depth > MAX_JSON_DEPTH:
         raise _file_error(
-            src, f"JSON nested at most {MAX_JSON_DEPTH} levels deep", f"more than {depth - 1}"
+            src,
+            f"nest JSON at most {MAX_JSON_DEPTH} levels deep",
+            f"more than {MAX_JSON_DEPTH} levels",
         )
 
     def parse_int(s: str) -> int:
         digits = len(s.lstrip("-"))
         if digits > MAX_NUMBER_DIGITS:
             raise _file_error(
-                src, f"integers of at most {MAX_NUMBER_DIGITS} digits", f"one of {digits:,}"
+                src,
+                f"hold only integers of at most {MAX_NUMBER_DIGITS} digits",
+                f"an integer of {digits:,} digits",
             )
         return int(s)
 
     def parse_float(s: str) -> float:
         f = float(s)
         if not math.isfinite(f):
-            raise _file_error(src, "finite numbers", f"{s} (too large for a number)")
+            raise _file_error(src, "hold only finite numbers", f"{s}, too large for a number")
         return f
 
     def parse_constant(s: str) -> Any:
-        raise _file_error(src, "standard JSON, whose numbers are finite", s)
+        raise _file_error(src, "be standard JSON, whose numbers are finite", s)
 
     repeated: dict[int, str] = {}
 
@@ -1085,11 +1090,13 @@ def _parse(text: str, src: str) -> Any:
             f"(line {e.lineno}, column {e.colno})."
         ) from e
     except RecursionError as e:  # only if the interpreter's limit is below MAX_JSON_DEPTH
-        raise _file_error(src, "JSON nested less deeply", "a deeper nesting") from e
+        raise _file_error(
+            src, f"nest JSON at most {MAX_JSON_DEPTH} levels deep", "deeper nesting"
+        ) from e
     if repeated:
         where, key = _first_repeat(data, "", repeated)
         at = f"the {where!r} object" if where else "the top-level object"
-        raise _file_error(src, f"free of repeated keys in {at}", f"{key!r} twice")
+        raise _file_error(src, f"name each key once in {at}", f"{key!r} twice")
     return data
 
 
@@ -1114,31 +1121,33 @@ def _read_text(path: Path, src: str) -> str:
     try:
         st = os.stat(path)
     except FileNotFoundError as e:
-        raise _file_error(src, "an existing file", "a path where there is no file") from e
+        raise _file_error(src, "be an existing file", "a path where there is no file") from e
     except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
         reason = getattr(e, "strerror", None) or str(e)
-        raise _file_error(src, "a readable file", f"an error: {reason}") from e
+        raise _file_error(src, "be a readable file", f"the error {reason!r}") from e
     if stat.S_ISDIR(st.st_mode):
-        raise _file_error(src, "a file", "a directory")
+        raise _file_error(src, "be a file", "a directory")
     if not stat.S_ISREG(st.st_mode):
-        raise _file_error(src, "a regular file", "a device, pipe or socket")
+        raise _file_error(src, "be a regular file", "a device, pipe or socket")
     if st.st_size > MAX_FILE_BYTES:
-        raise _file_error(src, f"at most {MAX_FILE_BYTES:,} bytes (1 MiB)", f"{st.st_size:,} bytes")
+        raise _file_error(
+            src, f"be at most {MAX_FILE_BYTES:,} bytes (1 MiB)", f"{st.st_size:,} bytes"
+        )
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
-        raise _file_error(src, "a readable file", f"an error: {e.strerror or e}") from e
+        raise _file_error(src, "be a readable file", f"the error {e.strerror or str(e)!r}") from e
     if len(raw) > MAX_FILE_BYTES:
-        raise _file_error(src, f"at most {MAX_FILE_BYTES:,} bytes (1 MiB)", "a larger file")
+        raise _file_error(src, f"be at most {MAX_FILE_BYTES:,} bytes (1 MiB)", "a larger file")
     try:
         return raw.decode("utf-8-sig")  # a leading byte-order mark is fine
     except UnicodeDecodeError as e:
         raise _file_error(
             src,
-            "UTF-8 text",
-            f"byte 0x{raw[e.start]:02x} at offset {e.start}, which is not UTF-8 "
-            "(a binary file, or text saved as Latin-1 or another encoding?)",
+            "be UTF-8 text",
+            f"byte 0x{raw[e.start]:02x} at offset {e.start}",
+            " (is it a binary file, or text saved as Latin-1 or another encoding?)",
         ) from e
 
 
