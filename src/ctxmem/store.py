@@ -41,10 +41,13 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import inspect
 import json
 import math
 import os
+import pickle
+import platform
 import sqlite3
 import stat
 import tempfile
@@ -71,16 +74,21 @@ __all__ = [
     "APPLICATION_ID",
     "KINDS",
     "SCHEMA_VERSION",
+    "SNAPSHOT_EVERY",
     "DatabaseCheck",
     "DurableReminder",
     "Event",
     "check_database",
+    "code_version",
 ]
 
 #: ``PRAGMA application_id`` of every ctxmem database ("cxmm"): how a foreign file is told apart.
 APPLICATION_ID = 0x63786D6D
 #: The schema this code writes (``PRAGMA user_version``); older ones are migrated on open.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: A snapshot of the reminder is saved every this many events, so reopening replays at most
+#: that many (see :func:`code_version`).
+SNAPSHOT_EVERY = 256
 #: The kinds of recorded events, one per state-changing method of the reminder.
 KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
 #: The ``time`` of the in-memory database's path in messages.
@@ -335,9 +343,41 @@ def _create_v1(conn: sqlite3.Connection) -> None:
     conn.execute("CREATE INDEX events_day ON events (day)")
 
 
+def _add_snapshots(conn: sqlite3.Connection) -> None:
+    """Schema version 2: snapshots of the replayed reminder, by code version."""
+    conn.execute(
+        "CREATE TABLE snapshots (seq INTEGER NOT NULL, code TEXT NOT NULL, "
+        "state BLOB NOT NULL, PRIMARY KEY (code, seq))"
+    )
+
+
 #: ``_MIGRATIONS[v]`` brings a database from schema version ``v`` to ``v + 1``.
 #: Version 0 is an empty database, so creating one is the first migration.
-_MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {0: _create_v1}
+_MIGRATIONS: dict[int, Callable[[sqlite3.Connection], None]] = {
+    0: _create_v1,
+    1: _add_snapshots,
+}
+
+
+_CODE_VERSION: str | None = None
+
+
+def code_version() -> str:
+    """A fingerprint of the code that replays the log: ctxmem's core modules, numpy, Python.
+
+    A snapshot is used only by the code that saved it; any change to these modules makes
+    reopening replay the whole log again (and check every recorded report on the way).
+    """
+    global _CODE_VERSION
+    if _CODE_VERSION is None:
+        digest = hashlib.sha256()
+        digest.update(f"{__version__} {np.__version__} {platform.python_version()}".encode())
+        package = Path(__file__).resolve().parent
+        for source in sorted(package.glob("*.py")):
+            digest.update(source.name.encode())
+            digest.update(source.read_bytes())
+        _CODE_VERSION = digest.hexdigest()[:32]
+    return _CODE_VERSION
 
 
 def _version(conn: sqlite3.Connection) -> int:
@@ -676,6 +716,7 @@ class DurableReminder(GroceryReminder):
         self._store_lock = threading.RLock()
         self._store_where = where
         self._store_seq = 0
+        self._store_snap_seq = 0  # the seq of the snapshot last saved or restored
         self._store_inside = 1  # > 0 while a call or a replay runs: inner calls are not logged
         self._store_broken: StoreError | None = None
         self._store_observers: list[Callable[[Observation], None]] = []
@@ -703,7 +744,9 @@ class DurableReminder(GroceryReminder):
             self.path = where
             self._store_conn = conn
             self._store_closed = False
-            self._rebuild()
+            self._store_rebuild()
+            if self._store_seq - self._store_snap_seq >= SNAPSHOT_EVERY:
+                self._store_snapshot_now()
         except BaseException:
             conn.close()
             raise
@@ -714,7 +757,7 @@ class DurableReminder(GroceryReminder):
         """The ``seq`` of the last event applied to this reminder (0 before any)."""
         return self._store_seq
 
-    def _usable(self) -> sqlite3.Connection:
+    def _store_usable(self) -> sqlite3.Connection:
         if self._store_closed:
             raise StoreError(
                 f"{self._store_where}: this reminder was closed; open the database again "
@@ -724,7 +767,7 @@ class DurableReminder(GroceryReminder):
             raise self._store_broken
         return self._store_conn
 
-    def _apply_new(self, conn: sqlite3.Connection) -> int:
+    def _store_catch_up(self, conn: sqlite3.Connection) -> int:
         """Apply the events other processes wrote since ours; returns how many."""
         n = 0
         self._store_inside += 1
@@ -745,21 +788,71 @@ class DurableReminder(GroceryReminder):
             self._store_inside -= 1
         return n
 
-    def _rebuild(self) -> None:
-        """Make the reminder again from its parameters and the whole log."""
+    def _store_rebuild(self) -> None:
+        """Make the reminder again from its parameters, the latest snapshot this code
+        saved, and the events after it."""
         observers = list(self._store_observers)
         self._store_inside += 1
         try:
             GroceryReminder.__init__(self, **self.params)
             self._store_seq = 0
+            self._store_snap_seq = 0
             self._store_broken = None
-            self._apply_new(self._store_conn)
+            self._store_restore_snapshot()
+            self._store_catch_up(self._store_conn)
         finally:
             self._store_inside -= 1
         for callback in observers:
             GroceryReminder.add_observer(self, callback)
 
-    def _record(
+    def _store_state(self) -> dict[str, Any]:
+        """The reminder's own attributes (the store's and the observers' left out)."""
+        return {
+            k: v
+            for k, v in vars(self).items()
+            if not k.startswith("_store_") and k not in ("params", "path")
+        }
+
+    def _store_restore_snapshot(self) -> None:
+        try:
+            row = self._store_conn.execute(
+                "SELECT seq, state FROM snapshots WHERE code = ? ORDER BY seq DESC LIMIT 1",
+                (code_version(),),
+            ).fetchone()
+        except sqlite3.Error:
+            return  # no snapshot table: replay it all
+        if row is None:
+            return
+        fresh = self._store_state()
+        try:
+            state = pickle.loads(row[1])  # our own file (application_id)
+            if not isinstance(state, dict) or set(state) != set(fresh):
+                return
+        except Exception:  # a damaged snapshot only costs the full replay
+            return
+        vars(self).update(state)
+        self._store_seq = self._store_snap_seq = int(row[0])
+
+    def _store_save_snapshot(self, conn: sqlite3.Connection) -> None:
+        """Inside the current write: save the state at ``_store_seq`` and drop older ones."""
+        observers = list(self._store_observers)
+        for callback in observers:
+            GroceryReminder.remove_observer(self, callback)  # a user's callback is no state
+        try:
+            blob = pickle.dumps(self._store_state(), protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # something in the state cannot be pickled: replay instead
+            return
+        finally:
+            for callback in observers:
+                GroceryReminder.add_observer(self, callback)
+        conn.execute("DELETE FROM snapshots")
+        conn.execute(
+            "INSERT INTO snapshots (seq, code, state) VALUES (?, ?, ?)",
+            (self._store_seq, code_version(), blob),
+        )
+        self._store_snap_seq = self._store_seq
+
+    def _store_record(
         self,
         kind: str,
         day: int | None,
@@ -770,13 +863,13 @@ class DurableReminder(GroceryReminder):
         with self._store_lock:
             if self._store_inside:  # called by the reminder's own code, or by a replay
                 return call()
-            conn = self._usable()
+            conn = self._store_usable()
             try:
                 conn.execute("BEGIN IMMEDIATE")
             except sqlite3.Error as e:
                 raise StoreError(f"{self._store_where}: cannot start a write ({e}).") from e
             try:
-                self._apply_new(conn)
+                self._store_catch_up(conn)
                 self._store_inside += 1
                 try:
                     result = call()
@@ -794,17 +887,33 @@ class DurableReminder(GroceryReminder):
                     "INSERT INTO events (seq, kind, day, time, payload) VALUES (?, ?, ?, ?, ?)",
                     row,
                 )
-                conn.execute("COMMIT")
                 self._store_seq = seq
+                if seq - self._store_snap_seq >= SNAPSHOT_EVERY:
+                    self._store_save_snapshot(conn)
+                conn.execute("COMMIT")
             except BaseException as e:
                 with contextlib.suppress(sqlite3.Error):
                     conn.execute("ROLLBACK")
                 if self._store_broken is None:
-                    self._rebuild()  # undo whatever the failed call changed
+                    self._store_rebuild()  # undo whatever the failed call changed
                 if isinstance(e, sqlite3.Error):
                     raise StoreError(f"{self._store_where}: the {kind} was not saved ({e}).") from e
                 raise
             return result
+
+    def _store_snapshot_now(self) -> None:
+        conn = self._store_conn
+        try:
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                if self._store_catch_up(conn) == 0:  # the state is still that of the last event
+                    self._store_save_snapshot(conn)
+                conn.execute("COMMIT")
+            except BaseException:
+                conn.execute("ROLLBACK")
+                raise
+        except sqlite3.Error:
+            pass  # busy or read-only: the snapshot waits for the next write
 
     def refresh(self) -> int:
         """Apply the events other processes wrote since this one's last call.
@@ -815,7 +924,7 @@ class DurableReminder(GroceryReminder):
             How many events were applied.
         """
         with self._store_lock:
-            return self._apply_new(self._usable())
+            return self._store_catch_up(self._store_usable())
 
     def history(
         self, kind: str | Iterable[str] | None = None, day: int | None = None
@@ -840,14 +949,14 @@ class DurableReminder(GroceryReminder):
         if day is not None and (isinstance(day, bool) or not isinstance(day, int)):
             raise ValidationError(must("day", "DurableReminder.history", "an integer", day))
         with self._store_lock:
-            conn = self._usable()
-            self._apply_new(conn)
+            conn = self._store_usable()
+            self._store_catch_up(conn)
             return tuple(_read_events(conn, self._store_where, 0, kinds, day))
 
     def integrity_check(self) -> tuple[str, ...]:
         """Run SQLite's ``PRAGMA integrity_check``: the problems found, ``()`` when sound."""
         with self._store_lock:
-            conn = self._usable()
+            conn = self._store_usable()
             try:
                 rows = [str(r[0]) for r in conn.execute("PRAGMA integrity_check")]
             except sqlite3.DatabaseError as e:
@@ -880,7 +989,7 @@ class DurableReminder(GroceryReminder):
     def teach(self, context: str, detections: Sequence[Detection]) -> None:
         """Teach one view of ``context`` (see :meth:`GroceryReminder.teach`); recorded."""
         dets = _materialized(detections)
-        self._record(
+        self._store_record(
             "teach",
             None,
             lambda: super(DurableReminder, self).teach(context, dets),
@@ -889,12 +998,12 @@ class DurableReminder(GroceryReminder):
 
     def learn_contexts(self) -> None:
         """Learn the taught contexts (see :meth:`GroceryReminder.learn_contexts`); recorded."""
-        self._record("learn", None, super().learn_contexts, lambda _: {})
+        self._store_record("learn", None, super().learn_contexts, lambda _: {})
 
     def observe(self, detections: Sequence[Detection], context: str, day: int) -> None:
         """Store one patrol view (see :meth:`GroceryReminder.observe`); recorded."""
         dets = _materialized(detections)
-        self._record(
+        self._store_record(
             "observe",
             _day_of(day),
             lambda: super(DurableReminder, self).observe(dets, context, day),
@@ -916,7 +1025,7 @@ class DurableReminder(GroceryReminder):
                     )
                 return seen  # type: ignore[no-any-return]
 
-        return self._record(
+        return self._store_record(
             "end_day",
             _day_of(day),
             lambda: super(DurableReminder, self).end_day(day, recording),
@@ -928,13 +1037,13 @@ class DurableReminder(GroceryReminder):
 
     def reset(self) -> None:
         """Empty the list after shopping (see :meth:`GroceryReminder.reset`); recorded."""
-        self._record("reset", None, super().reset, lambda _: {})
+        self._store_record("reset", None, super().reset, lambda _: {})
 
     def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
         """What the robot believes to buy that ``user_list`` lacks (see
         :meth:`GroceryReminder.compare`); the user's list is recorded."""
         names = _materialized(user_list)
-        return self._record(
+        return self._store_record(
             "user_list",
             None,
             lambda: super(DurableReminder, self).compare(names),
@@ -943,10 +1052,13 @@ class DurableReminder(GroceryReminder):
 
     @property
     def report(self) -> MissingReport | None:
-        """The latest report since the last reset (after applying other processes' events)."""
+        """The latest report since the last reset.
+
+        Events other processes wrote are applied first (unless the reminder was closed).
+        """
         with self._store_lock:
-            if not self._store_inside:
-                self._apply_new(self._usable())
+            if not (self._store_inside or self._store_closed):
+                self._store_catch_up(self._store_usable())
             return super().report
 
     def add_observer(self, callback: Callable[[Observation], None]) -> None:
