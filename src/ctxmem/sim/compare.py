@@ -108,6 +108,18 @@ class Comparison:
             ],
         }
 
+    def __repr__(self) -> str:
+        """The arms side by side, at most 100 columns wide."""
+        from ctxmem._html import comparison_text
+
+        return comparison_text(self)
+
+    def _repr_html_(self) -> str:
+        """An HTML table of the arms for Jupyter (every name escaped)."""
+        from ctxmem._html import comparison_html
+
+        return comparison_html(self)
+
 
 def _ci95(s: Spread) -> float:
     """Half-width of the normal-approximation 95 % interval of a mean difference."""

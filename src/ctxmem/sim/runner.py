@@ -263,6 +263,18 @@ class RunResult:
             "noise": {k: v.to_dict() for k, v in self.noise.items()},
         }
 
+    def __repr__(self) -> str:
+        """The headline figures and each week's list, at most 100 columns wide."""
+        from ctxmem._html import run_text
+
+        return run_text(self)
+
+    def _repr_html_(self) -> str:
+        """An HTML table of the weeks for Jupyter (every name escaped)."""
+        from ctxmem._html import run_html
+
+        return run_html(self)
+
 
 # -- settings ------------------------------------------------------------------------------
 
