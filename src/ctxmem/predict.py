@@ -290,6 +290,18 @@ class MissingReport:
             "items": [i.to_dict() for i in self.items],
         }
 
+    def __repr__(self) -> str:
+        """One line per item, its explanation in words, at most 100 columns wide."""
+        from ctxmem._html import report_text
+
+        return report_text(self)
+
+    def _repr_html_(self) -> str:
+        """An HTML table for Jupyter (every name escaped)."""
+        from ctxmem._html import report_html
+
+        return report_html(self)
+
 
 @runtime_checkable
 class Reasoner(Protocol):
