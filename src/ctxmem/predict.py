@@ -1,7 +1,7 @@
 """Predicting missing items: the algebra of the paper's §II-F and its reasoners.
 
-The algebra (DESIGN.md §2)
---------------------------
+The algebra
+-----------
 For an LV ``x`` (``d`` object dimensions, ``x >= 0``), SUSTAIN centroids
 ``c_i`` (``k`` clusters) and attention tunings ``λ_j > 0``:
 
@@ -645,7 +645,7 @@ def day_transition(
 
 
 class ProbabilisticReasoner:
-    """P(gone) for every item, filtered visit by visit (DESIGN.md §3).
+    """P(gone) for every item, filtered visit by visit (``docs/reasoner.md``).
 
     Each item is in one of ``1 + C`` states: gone, or in one of the ``C``
     patrolled contexts. The belief over them starts from the LTCM (where the

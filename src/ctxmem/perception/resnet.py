@@ -4,7 +4,7 @@ The paper embeds every detected crop with an ImageNet ResNet-18 whose last
 layer is removed: the 512-d globally pooled activations of ``layer4`` are the
 features its nearest-class-mean classifier works on. This module rebuilds the
 network without torchvision; attribute names and shapes are exactly those of
-``torchvision.models.resnet18`` (listed in ``shared/data/resnet18_state_dict.txt``),
+``torchvision.models.resnet18``,
 so torchvision's ``resnet18-f37072fd.pth`` loads with ``strict=True``:
 
 >>> import torch

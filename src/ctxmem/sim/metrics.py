@@ -1,4 +1,4 @@
-"""Scores of a report against the truth (PROTOCOL.md, "Truth and metrics").
+"""Scores of a report against the truth (``docs/simulator.md``, "Truth and metrics").
 
 For one report, the robot's ``missing`` list (to buy) is compared with the
 truly missing items: true positives are predicted and missing, false

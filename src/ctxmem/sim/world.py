@@ -56,7 +56,7 @@ def truth_of(
     patrolled: tuple[str, ...],
     storage: tuple[str, ...],
 ) -> Truth:
-    """PROTOCOL.md's truth as a set computation.
+    """The truth of a household state as a set computation.
 
     An item of ``items`` is *gone* when no patrolled context holds a copy; it
     is *in storage* when it is gone and a storage context holds a copy, and
