@@ -1,4 +1,4 @@
-"""Exp. 1 in the issue's idealised model, and with real SUSTAIN teaching, side by side.
+"""Exp. 1 in an idealised model, and with real SUSTAIN teaching, side by side.
 
 The idealised model: perfect teaching (noise-free taught views) and the perception rates
 known to the reasoner (the default noise: detected with p = 0.6 x 0.96 = 0.576, a false

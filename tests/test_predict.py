@@ -1,4 +1,4 @@
-"""The missing-item algebra (DESIGN.md §2) and the product reasoner."""
+"""The missing-item algebra and the product reasoner."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The probabilistic reasoner (DESIGN.md §3): properties, explanations, bad input."""
+"""The probabilistic reasoner: properties, explanations, bad input."""
 
 from __future__ import annotations
 

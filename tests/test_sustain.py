@@ -26,7 +26,7 @@ from strategies import labelled_trials, mixed_dims, nominal_dims, stimulus, sust
 
 SHEPARD = SustainParams(r=9.01245, beta=1.252233, d=16.924073, eta=0.092327, tau=0.0)
 
-# The 16 trials of the issue, in order: 6 stimulus units, then the label.
+# The 16 trials of the published Type I reference trace, in order: 6 stimulus units, then the label.
 TYPE_I_TRIALS = (
     "010110A", "011001A", "101001B", "101010B", "100110B", "010101A",
     "011010A", "100101B", "101001B", "101010B", "100110B", "010110A",
@@ -59,7 +59,7 @@ def trained(dims: list[object], trials: list[tuple[np.ndarray, str]], **kw: obje
 
 @pytest.mark.parametrize("declared", [True, False], ids=["labels-declared", "labels-discovered"])
 def test_type_i_trace_matches_published_reference(declared: bool) -> None:
-    # Built exactly as the issue's API example when the labels are discovered as they arrive.
+    # Built without declaring the labels: they are discovered as they arrive.
     m = fresh() if declared else Sustain(SHEPARD, dims=[2, 2, 2])
     p_a = [m.learn_one(x, y).proba["A"] for x, y in type_i_trials()]
     np.testing.assert_allclose(p_a, TYPE_I_P_A, atol=1e-6, rtol=0)

@@ -1,4 +1,4 @@
-"""The household world and PROTOCOL.md's truth, for each event kind and each experiment."""
+"""The household world and its truth, for each event kind and each experiment."""
 
 from __future__ import annotations
 
@@ -108,7 +108,7 @@ def test_each_week_starts_from_the_initial_layout() -> None:
     assert w.truth() == Truth((), ())
 
 
-# PROTOCOL.md: truly missing after day 6 of each week
+# Truly missing after day 6 of each week (docs/simulator.md, "Truth and metrics")
 EXPECTED = {
     1: [
         ({"banana", "cereal", "milk"}, set()),
