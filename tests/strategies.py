@@ -128,3 +128,29 @@ def patrol_views(
         st.tuples(*[st.booleans() for _ in range(n_items)]),
     )
     return st.lists(st.lists(view, max_size=max_views), min_size=1, max_size=max_days)
+
+
+# --------------------------------------------------------------------------- item names
+
+#: Words of item names, with letters whose case folds oddly (ß, Σ) and a composed é.
+_NAME_WORDS = ["milk", "Orange", "JUICE", "straße", "ΣΟΦΙΑ", "café", "Crème"]
+
+
+@st.composite
+def spelling_variants(draw: Any) -> tuple[str, str]:
+    """(a name, the same name spelt differently): other case, extra or other whitespace
+    around and between its words, and composed or decomposed accents (NFC vs NFD)."""
+    import unicodedata
+
+    words = draw(st.lists(st.sampled_from(_NAME_WORDS), min_size=1, max_size=3))
+    space = st.text(alphabet=" \t\n\u00a0\u3000", min_size=1, max_size=3)
+
+    def spell(ws: list[str]) -> str:
+        cased = [draw(st.sampled_from([w, w.upper(), w.lower(), w.title()])) for w in ws]
+        inner = [draw(space) for _ in ws[1:]]
+        joined = cased[0] + "".join(s + w for s, w in zip(inner, cased[1:], strict=True))
+        form = draw(st.sampled_from(["NFC", "NFD"]))
+        edge = st.text(alphabet=" \t", max_size=2)
+        return draw(edge) + unicodedata.normalize(form, joined) + draw(edge)
+
+    return spell(words), spell(words)

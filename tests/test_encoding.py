@@ -5,8 +5,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ctxmem.encoding import Detection, Encoder, Vocabulary, pad_lv
+from ctxmem.encoding import (
+    Detection,
+    Encoder,
+    Vocabulary,
+    display_name,
+    normalize_name,
+    pad_lv,
+)
 from ctxmem.exceptions import ShapeError, UnknownLabelError, ValidationError
+from strategies import spelling_variants
 
 LABELS = st.lists(st.sampled_from(["milk", "apple", "book", "mouse", "honey"]), max_size=12)
 
@@ -100,3 +108,32 @@ def test_count_sums_to_detections(labels: list[str]) -> None:
     lv = enc.encode([Detection(label) for label in labels], grow=True)
     assert lv.sum() == len(labels)
     assert enc.decode(lv, threshold=1.0) == [x for x in enc.vocabulary if x in labels]
+
+
+@given(spelling_variants())
+def test_spellings_of_one_name_are_one_category(names: tuple[str, str]) -> None:
+    first, other = names
+    assert normalize_name(first) == normalize_name(other)
+    v = Vocabulary([first])
+    assert v.add(other) == 0 and len(v) == 1 and other in v
+    assert v.labels == (display_name(first),)  # shown as first taught
+    enc = Encoder(v, mode="count")
+    np.testing.assert_array_equal(enc.encode([Detection(first), Detection(other)]), [2.0])
+
+
+def test_the_display_keeps_the_first_spelling() -> None:
+    v = Vocabulary(["  Orange Juice ", "orange  juice", "ORANGE JUICE"])
+    assert v.labels == ("Orange Juice",)
+    assert v.index("orange juice") == 0
+    assert "Cafe\u0301" in Vocabulary(["caf\u00e9"])  # decomposed and composed é
+    assert normalize_name("Straße") == normalize_name("STRASSE")
+
+
+@pytest.mark.parametrize("blank", ["", " ", "\t\n", "\u3000"])
+def test_blank_names_are_refused(blank: str) -> None:
+    v = Vocabulary(["milk"])
+    with pytest.raises(ValidationError, match="non-blank"):
+        v.add(blank)
+    with pytest.raises(ValidationError, match="'detections' parameter of Encoder.encode"):
+        Encoder(v).encode([Detection("milk"), Detection(blank)], grow=True)
+    assert v.labels == ("milk",)

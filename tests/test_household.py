@@ -89,7 +89,7 @@ def test_bad_calls_raise_and_change_nothing() -> None:
 
 def test_a_failing_storage_visit_can_be_retried() -> None:
     r = taught_reminder()
-    r.observe(dets(HOUSE["home_office"]), "home_office", 2)
+    r.observe(dets(HOUSE["home_office"]), "home_office", 1)
 
     def broken(context: str) -> list[Detection]:
         raise RuntimeError("navigation failed")

@@ -1,5 +1,7 @@
 """A rule-based state machine over GroceryReminder: valid calls keep its invariants, and
-every call that raises leaves its state exactly as it was."""
+every call that raises leaves its state exactly as it was — bad days, storage contexts,
+malformed detections, a look that fails or returns garbage, teaching after learning,
+shopping and a new week from day 1."""
 
 from __future__ import annotations
 
@@ -10,25 +12,30 @@ from hypothesis import settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, rule
 
-from ctxmem.encoding import Detection
+from ctxmem.encoding import Detection, normalize_name
 from ctxmem.exceptions import CtxmemError
 from ctxmem.household import GroceryReminder
 
 CONTEXTS = {"kitchen": ["milk", "apple"], "office": ["book"], "storage_space": ["milk"]}
-ITEMS = ["milk", "apple", "book", "unicorn"]
+ITEMS = ["milk", "apple", "book", "unicorn", " Milk", "APPLE"]
+TAUGHT_LATER = ["milk", "pear", " Book", "  "]  # "  " is refused
 
 
 def snapshot(r: GroceryReminder) -> tuple[object, ...]:
     reasoner_state = copy.deepcopy(
         {k: v for k, v in vars(r.reasoner).items() if k not in ("_ltcm",)}
     )
+    learned = {k: repr(v) for k, v in r.ltcm.learned_state().items() if k != "model_"}
     return (
         r.vocabulary.labels,
+        repr(r.ltcm.n_examples()),
+        repr(learned),
         tuple((o.context, o.day, o.lv.tobytes()) for o in r.stcm.observations),
+        (r.stcm.start_day, r.stcm.processed_day_),
         r.grocery_list.items,
         r.grocery_list.in_storage,
         len(r.grocery_list.history),
-        r._last_day,
+        (r._last_day, r._period_open, r._stale),
         r.generation_,
         repr(reasoner_state),
     )
@@ -48,7 +55,7 @@ class ReminderMachine(RuleBasedStateMachine):
         before = snapshot(self.r)
         try:
             call()  # type: ignore[operator]
-        except CtxmemError:
+        except (CtxmemError, RuntimeError):  # RuntimeError: a look that fails on purpose
             assert snapshot(self.r) == before
 
     @rule(
@@ -61,22 +68,47 @@ class ReminderMachine(RuleBasedStateMachine):
             lambda: self.r.observe([Detection(i) for i in seen], context, self.day + offset)
         )
 
-    @rule(offset=st.integers(-1, 1), storage=st.lists(st.sampled_from(ITEMS), max_size=2))
-    def end_day(self, offset: int, storage: list[str]) -> None:
+    @rule(
+        offset=st.integers(-1, 2),
+        storage=st.lists(st.sampled_from(ITEMS), max_size=2),
+        look=st.sampled_from(["fine", "none", "strings", "raises"]),
+    )
+    def end_day(self, offset: int, storage: list[str], look: str) -> None:
         day = self.day + offset
-        self.attempt(lambda: self.r.end_day(day, look=lambda ctx: [Detection(i) for i in storage]))
+
+        def camera(context: str) -> object:
+            if look == "raises":
+                raise RuntimeError("the robot could not reach the storage")
+            if look == "none":
+                return None
+            if look == "strings":
+                return list(storage)
+            return [Detection(i) for i in storage]
+
+        self.attempt(lambda: self.r.end_day(day, look=camera))  # type: ignore[arg-type]
         if self.r._last_day is not None:
             self.day = self.r._last_day + 1
 
-    @rule()
-    def shop(self) -> None:
+    @rule(
+        context=st.sampled_from(["kitchen", "office", "storage_space", "garage", ""]),
+        seen=st.lists(st.sampled_from(TAUGHT_LATER), max_size=3),
+    )
+    def teach(self, context: str, seen: list[str]) -> None:
+        self.attempt(lambda: self.r.teach(context, [Detection(i) for i in seen]))
+
+    @rule(restart=st.booleans())
+    def shop(self, restart: bool) -> None:
         self.r.reset()
         assert self.r.grocery_list.items == () and len(self.r.stcm) == 0
+        if restart:  # the next week may count from day 1 again
+            self.day = 1
 
     @rule(user=st.lists(st.sampled_from(ITEMS), max_size=3))
     def compare(self, user: list[str]) -> None:
         out = self.r.compare(user)
-        assert set(out) <= set(self.r.grocery_list.items) - set(user)
+        crossed = {normalize_name(u) for u in user}
+        assert set(out) <= set(self.r.grocery_list.items)
+        assert not {normalize_name(o) for o in out} & crossed
 
     @invariant()
     def list_is_consistent(self) -> None:
@@ -85,8 +117,10 @@ class ReminderMachine(RuleBasedStateMachine):
         assert not set(self.r.grocery_list.items) & set(self.r.grocery_list.in_storage)
         assert set(self.r.grocery_list.items) <= set(self.r.vocabulary)
         assert "unicorn" not in self.r.vocabulary
+        assert len({normalize_name(n) for n in self.r.vocabulary}) == len(self.r.vocabulary)
         days = [o.day for o in self.r.stcm.observations]
         assert days == sorted(days)
+        assert "storage_space" not in {o.context for o in self.r.stcm.observations}
         probs = getattr(self.r.reasoner, "missing_probabilities", None)
         if probs is not None:
             p = np.array(list(probs().values()))

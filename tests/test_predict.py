@@ -15,6 +15,7 @@ from ctxmem.predict import (
     log_missing_activation,
     make_reasoner,
     missing_activation,
+    saturate_seen,
     window_missing,
 )
 from strategies import missing_problems
@@ -143,3 +144,22 @@ def test_reasoner_registry() -> None:
         make_reasoner("oracle")
     with pytest.raises(ValidationError):
         make_reasoner(3)  # type: ignore[arg-type]
+
+
+@given(problems(presence=True))
+def test_seen_is_seen_leaves_presence_lvs_bit_identical(p: tuple[np.ndarray, ...]) -> None:
+    x, c, lam = p
+    out = saturate_seen(x, c)
+    assert out.tobytes() == x.tobytes()
+    for got, want in zip(window_missing(out, c, lam), window_missing(x, c, lam), strict=True):
+        assert got.tobytes() == want.tobytes()
+
+
+@given(problems())
+def test_seen_is_seen_any_detection_zeroes_the_factor(p: tuple[np.ndarray, ...]) -> None:
+    x, c, lam = p
+    missing, _ = window_missing(saturate_seen(x, c), c, lam)
+    seen = (x > 0).any(axis=0)
+    assert not (missing & seen).any()  # an item detected at all is never missing
+    # and the set formula holds for any LVs: held and never detected
+    np.testing.assert_array_equal(missing, (c > 0).any(axis=0) & ~seen)

@@ -9,6 +9,11 @@ The :class:`Vocabulary` fixes the order of the dimensions. It only grows, so an
 LV encoded against an older, shorter vocabulary is the prefix of one encoded
 now; :meth:`Encoder.pad` and :func:`pad_lv` extend it with zeros for comparison.
 
+Item names are compared through one normalisation, :func:`normalize_name`
+(Unicode NFC, case-folded, surrounding whitespace stripped and inner runs of
+whitespace made one space): " Milk", "milk" and "MILK" are one category,
+displayed with the spelling it was first taught with.
+
 Examples
 --------
 >>> vocab = Vocabulary(["milk", "apple"])
@@ -21,6 +26,7 @@ array([0., 1.])
 
 from __future__ import annotations
 
+import unicodedata
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -31,7 +37,16 @@ from ctxmem._typing import FloatArray
 from ctxmem._validation import as_float_array, check_in, check_number, must
 from ctxmem.exceptions import ShapeError, UnknownLabelError, ValidationError
 
-__all__ = ["Box", "Detection", "Encoder", "EncodingMode", "Vocabulary", "pad_lv"]
+__all__ = [
+    "Box",
+    "Detection",
+    "Encoder",
+    "EncodingMode",
+    "Vocabulary",
+    "display_name",
+    "normalize_name",
+    "pad_lv",
+]
 
 #: A box in pixels: (x1, y1, x2, y2), top-left and bottom-right corners.
 Box = tuple[float, float, float, float]
@@ -60,9 +75,35 @@ class Detection:
     box: Box | None = None
 
 
+def display_name(name: str) -> str:
+    """``name`` as shown to a user: Unicode NFC, surrounding whitespace stripped.
+
+    >>> display_name("  Milk ")
+    'Milk'
+    """
+    return unicodedata.normalize("NFC", name).strip()
+
+
+def normalize_name(name: str) -> str:
+    """The key under which an item name is compared everywhere in ctxmem.
+
+    Unicode NFC, case-folded, surrounding whitespace stripped and every inner
+    run of whitespace made one space. Names that differ only there are one
+    object category: a detection " Milk" is crossed off by a user's "milk".
+
+    >>> normalize_name("  Orange\tJUICE ")
+    'orange juice'
+    >>> normalize_name("Cafe\u0301") == normalize_name("caf\u00e9")
+    True
+    """
+    folded = unicodedata.normalize("NFC", unicodedata.normalize("NFC", name).casefold())
+    return " ".join(folded.split())
+
+
 def _check_label(label: Any, name: str, owner: str) -> str:
-    if not isinstance(label, str) or not label.strip():
-        raise ValidationError(must(name, owner, "a non-empty string", label))
+    """``label`` if it is a string with some non-whitespace character, else raise."""
+    if not isinstance(label, str) or not normalize_name(label):
+        raise ValidationError(must(name, owner, "a non-empty, non-blank string", label))
     return label
 
 
@@ -74,12 +115,18 @@ class Vocabulary:
     labels : iterable of str, optional
         Initial categories, in order. Repeats are kept once.
 
+    Notes
+    -----
+    Labels are looked up by :func:`normalize_name`, so "Milk", " milk" and
+    "MILK" are one category; :attr:`labels` shows each with the spelling it
+    was first added with (by :func:`display_name`).
+
     Examples
     --------
     >>> v = Vocabulary(["milk"])
-    >>> v.add("honey"), v.add("milk")
-    (1, 0)
-    >>> v.labels, len(v), "honey" in v
+    >>> v.add("honey"), v.add("milk"), v.add(" Milk")
+    (1, 0, 0)
+    >>> v.labels, len(v), "HONEY" in v
     (('milk', 'honey'), 2, True)
     """
 
@@ -91,10 +138,11 @@ class Vocabulary:
     def add(self, label: str) -> int:
         """Add ``label`` if new; return its dimension index."""
         _check_label(label, "label", "Vocabulary.add")
-        if label not in self._index:
-            self._index[label] = len(self._labels)
-            self._labels.append(label)
-        return self._index[label]
+        key = normalize_name(label)
+        if key not in self._index:
+            self._index[key] = len(self._labels)
+            self._labels.append(display_name(label))
+        return self._index[key]
 
     def extend(self, labels: Iterable[str]) -> None:
         """Add every label of ``labels`` (all are checked before any is added)."""
@@ -107,8 +155,8 @@ class Vocabulary:
     def index(self, label: str) -> int:
         """The dimension of ``label``; :class:`UnknownLabelError` if it is not known."""
         try:
-            return self._index[label]
-        except (KeyError, TypeError):
+            return self._index[normalize_name(label)]
+        except (KeyError, TypeError, AttributeError):
             raise UnknownLabelError(
                 must("label", "Vocabulary.index", f"one of the {len(self)} known categories", label)
             ) from None
@@ -130,7 +178,7 @@ class Vocabulary:
         return len(self._labels)
 
     def __contains__(self, label: object) -> bool:
-        return isinstance(label, str) and label in self._index
+        return isinstance(label, str) and normalize_name(label) in self._index
 
     def __iter__(self) -> Iterator[str]:
         return iter(tuple(self._labels))
@@ -194,20 +242,18 @@ class Encoder:
         self.mode = mode
         self.min_confidence = min_confidence
 
-    def _checked(self, detections: Sequence[Detection], grow: bool) -> list[Detection]:
+    def _checked(
+        self, detections: Sequence[Detection], grow: bool, name: str, owner: str
+    ) -> list[Detection]:
         if isinstance(detections, (str, bytes)) or not isinstance(detections, Iterable):
-            raise ValidationError(
-                must("detections", "Encoder.encode", "a sequence of Detection", detections)
-            )
+            raise ValidationError(must(name, owner, "a sequence of Detection objects", detections))
         kept: list[Detection] = []
         unknown: list[str] = []
         for det in detections:
             if not isinstance(det, Detection):
-                raise ValidationError(
-                    must("detections", "Encoder.encode", "a sequence of Detection", det)
-                )
-            _check_label(det.label, "detections", "Encoder.encode")
-            check_number(det.confidence, "detections", "Encoder.encode", low=0.0, high=1.0)
+                raise ValidationError(must(name, owner, "a sequence of Detection objects", det))
+            _check_label(det.label, name, owner)
+            check_number(det.confidence, name, owner, low=0.0, high=1.0)
             if det.confidence < self.min_confidence:
                 continue
             if det.label not in self.vocabulary and not grow:
@@ -215,12 +261,7 @@ class Encoder:
             kept.append(det)
         if unknown:
             raise UnknownLabelError(
-                must(
-                    "detections",
-                    "Encoder.encode",
-                    "labelled with known categories (or pass grow=True)",
-                    unknown,
-                )
+                must(name, owner, "labelled with known categories (or pass grow=True)", unknown)
             )
         return kept
 
@@ -228,6 +269,9 @@ class Encoder:
         self, detections: Sequence[Detection], *, grow: bool = False, ignore_unknown: bool = False
     ) -> FloatArray:
         """The LV of one view, shape ``(len(vocabulary),)``.
+
+        Labels are matched by :func:`normalize_name`: " Milk" and "milk" fill
+        one dimension.
 
         Parameters
         ----------
@@ -245,9 +289,20 @@ class Encoder:
         UnknownLabelError
             A label is not in the vocabulary and neither ``grow`` nor ``ignore_unknown``.
         ValidationError
-            A detection is malformed (empty label, confidence outside [0, 1]).
+            A detection is malformed (blank label, confidence outside [0, 1]).
         """
-        kept = self._checked(detections, grow or ignore_unknown)
+        return self._encode(detections, grow, ignore_unknown, "detections", "Encoder.encode")
+
+    def _encode(
+        self,
+        detections: Sequence[Detection],
+        grow: bool,
+        ignore_unknown: bool,
+        name: str,
+        owner: str,
+    ) -> FloatArray:
+        """:meth:`encode`, with errors naming the caller's parameter ``name`` of ``owner``."""
+        kept = self._checked(detections, grow or ignore_unknown, name, owner)
         if not grow:
             kept = [d for d in kept if d.label in self.vocabulary]
         for det in kept:  # only after every detection was checked: no half-grown vocabulary

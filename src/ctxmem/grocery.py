@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from ctxmem._validation import must
+from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import ValidationError
 from ctxmem.predict import MissingItem, MissingReport
 
@@ -71,7 +72,16 @@ class GroceryList:
     def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
         """Items the robot believes are to buy that ``user_list`` lacks, in list order.
 
-        Names are compared after stripping and case-folding, so "Milk " matches "milk".
+        Names on both lists are compared through
+        :func:`~ctxmem.encoding.normalize_name` (Unicode NFC, case-folded,
+        whitespace stripped), so the user's "milk" crosses off the robot's
+        " Milk". The answer keeps the robot's spelling.
+
+        Raises
+        ------
+        ValidationError
+            ``user_list`` is a single string or not iterable, or holds a name
+            that is not a string or is blank.
         """
         if isinstance(user_list, str) or not isinstance(user_list, Iterable):
             raise ValidationError(
@@ -79,12 +89,12 @@ class GroceryList:
             )
         names = list(user_list)
         for n in names:
-            if not isinstance(n, str):
+            if not isinstance(n, str) or not normalize_name(n):
                 raise ValidationError(
-                    must("user_list", "GroceryList.compare", "made of strings", n)
+                    must("user_list", "GroceryList.compare", "made of non-blank strings", n)
                 )
-        wanted = {n.strip().casefold() for n in names}
-        return tuple(i for i in self.items if i.casefold() not in wanted)
+        wanted = {normalize_name(n) for n in names}
+        return tuple(i for i in self.items if normalize_name(i) not in wanted)
 
     def reset(self) -> None:
         """Empty the list (after shopping). The history is kept."""

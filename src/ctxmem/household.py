@@ -5,6 +5,16 @@ context from a few views, let it learn, then feed it what the robot sees on
 patrol; at the end of every day it processes its short-term memory when due,
 checks the storage contexts for spares and updates the grocery list.
 
+Days and shopping
+-----------------
+A day number is the robot's logical clock within one shopping period. The
+first day used after construction or after :meth:`GroceryReminder.reset`
+starts the period (the first tumbling window ends ``stcm_days - 1`` days
+later); from then on days never go back. ``reset()`` after shopping starts a
+new period, so the next week may count from day 1 again, as the paper's weeks
+do, or simply go on with the robot's ever-increasing day count: both give the
+same windows.
+
 Examples
 --------
 >>> from ctxmem.encoding import Detection as D
@@ -21,25 +31,42 @@ True
 ('milk',)
 >>> r.compare(["bread"])
 ('milk',)
+>>> r.reset()  # after shopping: the next week starts at day 1 again
+>>> r.observe([D("apple"), D("milk")], "kitchen", day=1)
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Iterable, Sequence
+from typing import Any
 
-from ctxmem._validation import check_int, must
-from ctxmem.encoding import Detection, Encoder, EncodingMode, Vocabulary
-from ctxmem.exceptions import NotFittedError, UnknownContextError, ValidationError
+from ctxmem._validation import check_in, check_int, check_number, describe, must
+from ctxmem.encoding import ENCODING_MODES, Detection, Encoder, EncodingMode, Vocabulary
+from ctxmem.exceptions import EmptyMemoryError, NotFittedError, UnknownContextError, ValidationError
 from ctxmem.grocery import GroceryList
 from ctxmem.ltcm import DEFAULT_STORAGE, LongTermMemory
-from ctxmem.predict import MissingReport, Reasoner, make_reasoner
-from ctxmem.stcm import Observation, ShortTermMemory, WindowKind
+from ctxmem.predict import REASONERS, MissingReport, Reasoner, make_reasoner
+from ctxmem.stcm import WINDOW_KINDS, Observation, ShortTermMemory, WindowKind
 from ctxmem.sustain import SustainParams
 
-__all__ = ["GroceryReminder", "Look"]
+__all__ = ["MAX_EPOCHS", "GroceryReminder", "Look"]
 
 #: Called with a storage context's name; returns what the robot detects there.
 Look = Callable[[str], Sequence[Detection]]
+
+#: The most SUSTAIN epochs a reminder accepts (each is one pass over the taught views).
+MAX_EPOCHS = 10_000
+
+
+class _Returned:
+    """How an error message shows what ``look(context)`` returned."""
+
+    def __init__(self, value: object, context: str) -> None:
+        self.value, self.context = value, context
+
+    def __repr__(self) -> str:
+        return f"{describe(self.value)} from look({self.context!r})"
 
 
 class GroceryReminder:
@@ -49,21 +76,38 @@ class GroceryReminder:
     ----------
     stcm_days : int, default 2
         Days the short-term memory holds; with a tumbling window it is
-        processed every ``stcm_days`` days (the paper: 2).
+        processed once ``stcm_days`` days have passed since the last
+        processing (the paper: every 2 days).
     window : {"tumbling", "sliding"}, default "tumbling"
     reasoner : str or Reasoner, default "product"
         The missing-item reasoner, by name (see :data:`ctxmem.predict.REASONERS`)
         or an object following :class:`~ctxmem.predict.Reasoner`.
     storage : iterable of str, default ("storage_space",)
-        Contexts that are not patrolled and are checked for spares.
+        Contexts that are not patrolled and are checked for spares; ``()`` for
+        a household without storage, a single string for one context.
     encoding : {"presence", "count", "confidence"}, default "presence"
     sustain_params : SustainParams, optional
     epochs : int, default 10
-        SUSTAIN epochs over the taught views.
+        SUSTAIN epochs over the taught views (1 to :data:`MAX_EPOCHS`).
     seed : int, default 0
         Seeds SUSTAIN's presentation order.
     min_confidence : float, default 0.0
         Detections below it are ignored.
+
+    Raises
+    ------
+    ValidationError
+        An argument is of the wrong type or out of range.
+
+    Notes
+    -----
+    Teaching after :meth:`learn_contexts` is never ignored: the next
+    :meth:`observe` or :meth:`end_day` learns again first (same seed, so the
+    same model as if everything had been taught before the first learning).
+    Like any learning, it binds the reasoner afresh.
+
+    A call that raises changes nothing: arguments are checked before any
+    state changes, and :meth:`end_day` undoes its work if ``look`` fails.
     """
 
     def __init__(
@@ -79,32 +123,102 @@ class GroceryReminder:
         seed: int = 0,
         min_confidence: float = 0.0,
     ) -> None:
+        owner = "GroceryReminder"
+        check_int(stcm_days, "stcm_days", owner, low=1)
+        check_in(window, "window", owner, WINDOW_KINDS)
+        if isinstance(reasoner, str):
+            check_in(reasoner, "reasoner", owner, sorted(REASONERS))
+        elif not isinstance(reasoner, Reasoner):
+            raise ValidationError(
+                must("reasoner", owner, f"one of {sorted(REASONERS)} or a Reasoner", reasoner)
+            )
+        storage_names = self._checked_storage(storage)
+        check_in(encoding, "encoding", owner, ENCODING_MODES)
+        if sustain_params is not None and not isinstance(sustain_params, SustainParams):
+            raise ValidationError(
+                must("sustain_params", owner, "a SustainParams or None", sustain_params)
+            )
+        check_int(epochs, "epochs", owner, low=1, high=MAX_EPOCHS)
+        check_int(seed, "seed", owner, low=0)
+        check_number(min_confidence, "min_confidence", owner, low=0.0, high=1.0)
+
         self.vocabulary = Vocabulary()
         self.encoder = Encoder(self.vocabulary, encoding, min_confidence)
         self.stcm = ShortTermMemory(stcm_days, window)
-        self.ltcm = LongTermMemory(self.vocabulary, sustain_params, epochs, seed, storage)
+        self.ltcm = LongTermMemory(self.vocabulary, sustain_params, epochs, seed, storage_names)
         self.reasoner: Reasoner = make_reasoner(reasoner)
         self.grocery_list = GroceryList()
-        self._last_day: int | None = None  # the last day closed by end_day
+        self._last_day: int | None = None  # the last day closed by end_day in this period
+        self._period_open = False  # a day was used since construction or the last reset
+        self._stale = False  # taught since the last learning: learn again before use
         self._observers: list[Callable[[Observation], None]] = []
         #: Counts learnings and resets: beliefs derived elsewhere are stale when it changes.
         self.generation_ = 0
 
+    @staticmethod
+    def _checked_storage(storage: Any) -> tuple[str, ...]:
+        owner = "GroceryReminder"
+        wanted = "an iterable of context names (pass () for a household without storage)"
+        if isinstance(storage, str):
+            storage = (storage,)
+        if not isinstance(storage, Iterable) or isinstance(storage, bytes):
+            raise ValidationError(must("storage", owner, wanted, storage))
+        names = tuple(storage)
+        for name in names:
+            if not isinstance(name, str) or not name.strip():
+                raise ValidationError(
+                    must("storage", owner, "made of non-empty context names", name)
+                )
+        return names
+
     # -- teaching ------------------------------------------------------------------------
     def teach(self, context: str, detections: Sequence[Detection]) -> None:
-        """Teach one view of ``context``; new object categories join the vocabulary."""
-        if not isinstance(context, str) or not context:
-            raise ValidationError(
-                must("context", "GroceryReminder.teach", "a non-empty string", context)
-            )
-        # encode() checks every detection before growing the vocabulary, and ltcm.teach
+        """Teach one view of ``context``; new object categories join the vocabulary.
+
+        After :meth:`learn_contexts`, the next :meth:`observe` or :meth:`end_day`
+        learns again, so what is taught now is used from then on.
+        """
+        owner = "GroceryReminder.teach"
+        if not isinstance(context, str) or not context.strip():
+            raise ValidationError(must("context", owner, "a non-empty string", context))
+        # _encode() checks every detection before growing the vocabulary, and ltcm.teach
         # accepts any LV no wider than the vocabulary: nothing can fail half-way.
-        self.ltcm.teach(context, self.encoder.encode(detections, grow=True))
+        self.ltcm.teach(context, self.encoder._encode(detections, True, False, "detections", owner))
+        if self.ltcm.is_learned():
+            self._stale = True
 
     def learn_contexts(self) -> None:
-        """Learn the taught contexts (SUSTAIN) and hand the result to the reasoner."""
-        self.ltcm.learn()
-        self.reasoner.bind(self.ltcm)
+        """Learn the taught contexts (SUSTAIN) and hand the result to the reasoner.
+
+        Raises
+        ------
+        EmptyMemoryError
+            Nothing was taught, no taught view holds an object, or every taught
+            context is a storage context (there is nothing to patrol). Nothing
+            is learned then: a previous learning stays as it was.
+        """
+        owner = "GroceryReminder.learn_contexts"
+        if not self.ltcm.contexts:
+            raise EmptyMemoryError(f"{owner}: no context was taught; call teach() first.")
+        if not self.ltcm.patrolled_contexts:
+            raise EmptyMemoryError(
+                f"{owner}: every taught context ({', '.join(self.ltcm.contexts)}) is a storage "
+                "context, which the robot does not patrol; teach at least one patrolled context."
+            )
+        if len(self.vocabulary) == 0:
+            raise EmptyMemoryError(
+                f"{owner}: no taught view holds an object; teach views with detections first."
+            )
+        learned = self.ltcm.learned_state()
+        reasoner = self._reasoner_state()
+        try:
+            self.ltcm.learn()
+            self.reasoner.bind(self.ltcm)
+        except BaseException:
+            self.ltcm.restore_learned(learned)
+            self._restore_reasoner(reasoner)
+            raise
+        self._stale = False
         self.generation_ += 1
 
     @property
@@ -126,7 +240,9 @@ class GroceryReminder:
     def observe(self, detections: Sequence[Detection], context: str, day: int) -> None:
         """Store one patrol view of ``context`` on logical ``day``.
 
-        Labels the household was never taught are ignored.
+        Labels the household was never taught are ignored. Item names are
+        matched case- and space-insensitively (see
+        :func:`~ctxmem.encoding.normalize_name`).
 
         Raises
         ------
@@ -135,28 +251,34 @@ class GroceryReminder:
         UnknownContextError
             ``context`` was never taught.
         ValidationError
-            ``day`` is not after the last day closed by :meth:`end_day`, or
-            earlier than the last observation.
+            ``context`` is a storage context (storage is looked at through
+            :meth:`end_day`'s ``look``); ``day`` is not after the last day closed
+            by :meth:`end_day`, or earlier than the last observation; a detection
+            is malformed.
         """
-        if not self.ltcm.is_learned():
-            raise NotFittedError(
-                "GroceryReminder.observe: learn_contexts() must run before patrol views."
-            )
-        self._check_context(context, "GroceryReminder.observe")
-        check_int(day, "day", "GroceryReminder.observe", low=0)
-        if self._last_day is not None and day <= self._last_day:
+        owner = "GroceryReminder.observe"
+        self._require_learned(owner)
+        self._check_context(context, owner)
+        if context in self.storage_contexts:
             raise ValidationError(
                 must(
-                    "day",
-                    "GroceryReminder.observe",
-                    f"after day {self._last_day}, which end_day() closed",
-                    day,
+                    "context",
+                    owner,
+                    f"a patrolled context ({', '.join(self.patrolled_contexts)}); storage "
+                    "contexts are checked through end_day(day, look=...)",
+                    context,
                 )
             )
-        lv = self.encoder.encode(detections, ignore_unknown=True)
-        obs = Observation(lv, context, day)
-        self.stcm.add(obs)  # raises on days going backwards, before the reasoner sees it
+        day = check_int(day, "day", owner, low=0)
+        self._check_day(day, owner)
+        obs = Observation(
+            self.encoder._encode(detections, False, True, "detections", owner), context, day
+        )
+        # Everything is checked: from here on the view is stored.
+        self._learn_if_stale()
         self.reasoner.observe(obs)
+        self._open_period(day)
+        self.stcm.add(obs)
         for callback in self._observers:
             callback(obs)
 
@@ -188,43 +310,68 @@ class GroceryReminder:
         -------
         MissingReport or None
             The report when the memory was processed, else ``None``.
+
+        Raises
+        ------
+        ValidationError
+            ``day`` is not after the last closed day or is before the last
+            observation; ``look`` is not callable or returned something other
+            than a sequence of detections. The day stays open then, so
+            ``end_day(day, look)`` may be called again, as after any error
+            ``look`` itself raises.
         """
-        if not self.ltcm.is_learned():
-            raise NotFittedError("GroceryReminder.end_day: learn_contexts() must run first.")
-        check_int(day, "day", "GroceryReminder.end_day", low=0)
+        owner = "GroceryReminder.end_day"
+        self._require_learned(owner)
+        day = check_int(day, "day", owner, low=0)
         if self._last_day is not None and day <= self._last_day:
+            raise ValidationError(must("day", owner, f"after day {self._last_day}", day))
+        last_seen = self.stcm.observations[-1].day if self.stcm.observations else None
+        if last_seen is not None and day < last_seen:
             raise ValidationError(
-                must("day", "GroceryReminder.end_day", f"after day {self._last_day}", day)
-            )
-        if self.stcm.observations and day < self.stcm.observations[-1].day:
-            raise ValidationError(
-                must(
-                    "day",
-                    "GroceryReminder.end_day",
-                    f"at least the last observed day {self.stcm.observations[-1].day}",
-                    day,
-                )
+                must("day", owner, f"at least the last observed day {last_seen}", day)
             )
         if look is not None and not callable(look):
-            raise ValidationError(must("look", "GroceryReminder.end_day", "callable", look))
-        self.reasoner.end_day(day)  # idempotent for one day: a failed call can be retried
+            raise ValidationError(must("look", owner, "callable or None", look))
+        saved = self._state()
+        try:
+            return self._close(day, look)
+        except BaseException:
+            self._restore(saved)  # a failed look (or anything else) closes nothing
+            raise
+
+    def _close(self, day: int, look: Look | None) -> MissingReport | None:
+        self._learn_if_stale()
+        self._open_period(day)
+        self.reasoner.end_day(day)
         if not self.stcm.due(day):
             self._last_day = day
             return None
         report = self.reasoner.report(self.stcm, day)
         if look is not None and report.items:
-            report = self._check_storage(report, look)  # the robot may fail here
-        # Only now is the day closed: if look() raised, end_day(day) may be called again.
+            report = self._check_storage(report, look)
         self._last_day = day
         self.grocery_list.update(report)
         self.stcm.flush(day)
         return report
 
     def _check_storage(self, report: MissingReport, look: Look) -> MissingReport:
-        views = {
-            context: self.encoder.pad(self.encoder.encode(look(context), ignore_unknown=True))
-            for context in self.storage_contexts
-        }
+        owner = "GroceryReminder.end_day"
+        views = {}
+        for context in self.storage_contexts:
+            seen = look(context)
+            try:
+                lv = self.encoder._encode(seen, False, True, "look", owner)
+            except ValidationError as e:
+                raise ValidationError(
+                    must(
+                        "look",
+                        owner,
+                        "a callable returning a sequence of Detection objects (non-blank "
+                        "labels, confidences in [0, 1]) for each storage context",
+                        _Returned(seen, context),
+                    )
+                ) from e
+            views[context] = self.encoder.pad(lv)
         found = self.reasoner.spares(views, [i.name for i in report.items])
         return report.with_storage(found)
 
@@ -235,18 +382,88 @@ class GroceryReminder:
         return self.grocery_list.report
 
     def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
-        """What the robot believes is to buy that ``user_list`` lacks."""
+        """What the robot believes is to buy that ``user_list`` lacks.
+
+        Names match case- and space-insensitively; the answer keeps the taught spelling.
+        """
         return self.grocery_list.compare(user_list)
 
     def reset(self) -> None:
-        """After shopping: empty the list, the short-term memory and the reasoner's beliefs."""
+        """After shopping: empty the list, the short-term memory and the reasoner's beliefs.
+
+        It also starts a new shopping period: the next day may be any day number
+        (day 1 again, or the next day of the robot's own count), and the first
+        tumbling window ends ``stcm_days - 1`` days after it. The list's history
+        is kept.
+        """
+        self.reasoner.reset()
         self.grocery_list.reset()
         self.stcm.clear()
-        self.reasoner.reset()
+        self._last_day = None
+        self._period_open = False
         self.generation_ += 1
 
+    # -- helpers -----------------------------------------------------------------------------
+    def _require_learned(self, caller: str) -> None:
+        if not self.ltcm.is_learned():
+            raise NotFittedError(f"{caller}: learn_contexts() must run first.")
+
+    def _learn_if_stale(self) -> None:
+        if self._stale:
+            self.learn_contexts()
+
+    def _open_period(self, day: int) -> None:
+        """The first day used since construction or reset starts the windows' count."""
+        if not self._period_open:
+            self.stcm.clear(start_day=day)
+            self._period_open = True
+
+    def _check_day(self, day: int, caller: str) -> None:
+        if self._last_day is not None and day <= self._last_day:
+            raise ValidationError(
+                must("day", caller, f"after day {self._last_day}, which end_day() closed", day)
+            )
+        if self.stcm.observations and day < self.stcm.observations[-1].day:
+            last = self.stcm.observations[-1].day
+            raise ValidationError(must("day", caller, f"day {last} or later (the last view)", day))
+
     def _check_context(self, context: str, caller: str) -> None:
-        if context not in self.ltcm.contexts:
+        if not isinstance(context, str) or context not in self.ltcm.contexts:
             raise UnknownContextError(
                 must("context", caller, f"a taught context ({', '.join(self.contexts)})", context)
             )
+
+    def _reasoner_state(self) -> dict[str, Any] | None:
+        """A deep copy of the reasoner's attributes (the memories it reads are shared)."""
+        state = getattr(self.reasoner, "__dict__", None)
+        if state is None:
+            return None
+        memo: dict[int, Any] = {id(x): x for x in (self.ltcm, self.stcm, self.vocabulary)}
+        out: dict[str, Any] = copy.deepcopy(state, memo)
+        return out
+
+    def _restore_reasoner(self, state: dict[str, Any] | None) -> None:
+        if state is not None:
+            vars(self.reasoner).clear()
+            vars(self.reasoner).update(state)
+
+    def _state(self) -> tuple[Any, ...]:
+        """What :meth:`end_day` may change before its last step that can fail (``look``).
+
+        The list, the memory's views and the closed day change only after it; the
+        memory's start day changes only when the period opens, with no view held.
+        """
+        return (
+            self._reasoner_state(),
+            self.ltcm.learned_state(),
+            self.stcm.start_day,
+            self._period_open,
+            self._stale,
+            self.generation_,
+        )
+
+    def _restore(self, state: tuple[Any, ...]) -> None:
+        reasoner, learned, start, self._period_open, self._stale, self.generation_ = state
+        self._restore_reasoner(reasoner)
+        self.ltcm.restore_learned(learned)
+        self.stcm.start_day = start

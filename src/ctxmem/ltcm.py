@@ -190,6 +190,21 @@ class LongTermMemory:
         """Whether :meth:`learn` has run."""
         return hasattr(self, "model_")
 
+    def learned_state(self) -> dict[str, Any]:
+        """What :meth:`learn` set (the attributes ending in ``_``), for :meth:`restore_learned`."""
+        return {k: v for k, v in vars(self).items() if k.endswith("_")}
+
+    def restore_learned(self, state: dict[str, Any]) -> None:
+        """Put back a :meth:`learned_state` (an empty one: as if :meth:`learn` never ran).
+
+        The runtime uses it to undo a learning that a later step of the same call
+        could not complete, so that the call changes nothing.
+        """
+        for k in [k for k in vars(self) if k.endswith("_")]:
+            delattr(self, k)
+        for k, v in state.items():
+            setattr(self, k, v)
+
     def check_learned(self, caller: str) -> None:
         """Raise :class:`NotFittedError` naming ``caller`` if nothing was learned."""
         if not self.is_learned():

@@ -40,6 +40,7 @@ import numpy as np
 
 from ctxmem._typing import BoolArray, FloatArray
 from ctxmem._validation import as_float_array, check_int, check_number, must
+from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 
 if TYPE_CHECKING:
@@ -59,6 +60,7 @@ __all__ = [
     "make_reasoner",
     "missing_activation",
     "observation_log_likelihood",
+    "saturate_seen",
     "window_missing",
 ]
 
@@ -184,6 +186,41 @@ def window_missing(lvs: Any, centroids: Any, lambdas: Any) -> tuple[BoolArray, F
     return missing, strength
 
 
+def saturate_seen(lvs: Any, centroids: Any) -> FloatArray:
+    """Seen is seen: raise every non-zero entry of ``lvs`` to the most any cluster holds.
+
+    With count or confidence LVs, an item seen fewer times or at a lower
+    confidence than it was taught with has ``0 < x_j < c_ij``, so eq. 1 gives
+    it a non-zero factor and the product rule would report it missing although
+    it was seen. The product reasoner applies this first, so that any detection
+    zeroes the item's factor: ``x'_j = max(x_j, max_i c_ij)`` where ``x_j > 0``,
+    ``x'_j = 0`` elsewhere. Presence LVs (``x ∈ {0, 1}``, centroids in [0, 1])
+    are returned unchanged, bit for bit.
+
+    Parameters
+    ----------
+    lvs : array of shape (N, d)
+        Non-negative LVs.
+    centroids : array of shape (k, d)
+
+    Returns
+    -------
+    array of shape (N, d)
+
+    Examples
+    --------
+    >>> saturate_seen([[0.4, 0.0], [1.0, 2.0]], [[0.9, 1.5]])
+    array([[0.9, 0. ],
+           [1. , 2. ]])
+    """
+    owner = "saturate_seen"
+    c = as_float_array(centroids, "centroids", owner, ndim=2)
+    x = as_float_array(lvs, "lvs", owner, shape=(None, c.shape[1]), nonnegative=True)
+    top = c.max(axis=0) if c.shape[0] else np.zeros(c.shape[1])
+    out: FloatArray = np.where(x > 0, np.maximum(x, top), x)
+    return out
+
+
 def _seen_in(
     views: Mapping[str, FloatArray], items: Sequence[str], labels: Sequence[str]
 ) -> dict[str, str]:
@@ -261,8 +298,11 @@ class MissingReport:
         return tuple(i.name for i in self.items if i.in_storage)
 
     def item(self, name: str) -> MissingItem | None:
-        """The record of ``name``, or ``None`` if it is not reported."""
-        return next((i for i in self.items if i.name == name), None)
+        """The record of ``name`` (compared by normalised name), or ``None`` if not reported."""
+        if not isinstance(name, str):
+            return None
+        key = normalize_name(name)
+        return next((i for i in self.items if normalize_name(i.name) == key), None)
 
     def with_storage(self, found: Mapping[str, str]) -> MissingReport:
         """A copy where the items of ``found`` (name -> storage context) are in storage."""
@@ -385,7 +425,8 @@ class ProductReasoner:
         d = centroids.shape[1]
         window = stcm.window_of(day)
         lvs = stcm.lvs(day, size=d) if window else np.zeros((0, d))
-        missing, strength = window_missing(lvs, centroids, lambdas)
+        # Seen is seen: a count or confidence below the taught one still zeroes the factor.
+        missing, strength = window_missing(saturate_seen(lvs, centroids), centroids, lambdas)
         labels = ltcm.vocabulary.labels
         items = []
         for j in np.flatnonzero(missing & (strength > self.min_strength)):
@@ -396,7 +437,7 @@ class ProductReasoner:
                     float(strength[j]),
                     explanation={
                         "expected_in": expected,
-                        "window": [day - stcm.days + 1, day],
+                        "window": [stcm.window_start(day), day],
                         "observations": len(window),
                         "visits_to_expected": sum(o.context in expected for o in window),
                     },
