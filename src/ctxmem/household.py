@@ -332,6 +332,8 @@ class GroceryReminder:
             )
         if look is not None and not callable(look):
             raise ValidationError(must("look", owner, "callable or None", look))
+        if look is None or not self.storage_contexts or not self._due(day):
+            return self._close(day, None)  # nothing left that can fail on the user's input
         saved = self._state()
         try:
             return self._close(day, look)
@@ -411,6 +413,12 @@ class GroceryReminder:
     def _learn_if_stale(self) -> None:
         if self._stale:
             self.learn_contexts()
+
+    def _due(self, day: int) -> bool:
+        """Whether the memory will be processed at the end of ``day`` (no state change)."""
+        if self._period_open or self.stcm.window == "sliding":
+            return self.stcm.due(day)
+        return self.stcm.days <= 1  # the period would open on ``day`` itself
 
     def _open_period(self, day: int) -> None:
         """The first day used since construction or reset starts the windows' count."""
