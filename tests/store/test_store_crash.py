@@ -69,7 +69,6 @@ def test_sigkill_at_random_moments_loses_no_returned_call(tmp_path: Path) -> Non
     rng = random.Random(20261215)
     memory = GroceryReminder(**PARAMS)  # never crashes: gets the calls the log holds
     applied = 0
-    after_commit = 0
     for kill in range(KILLS):
         proc, start = start_worker(db)
         assert start == applied
@@ -86,7 +85,6 @@ def test_sigkill_at_random_moments_loses_no_returned_call(tmp_path: Path) -> Non
         with DurableReminder(db) as durable:
             found = durable.last_seq
             assert last <= found <= last + 1, f"kill {kill}: reported {last}, found {found}"
-            after_commit += found - last
             assert durable.integrity_check() == ()
             assert [e.seq for e in durable.history()] == list(range(1, found + 1))
             for call in calls[applied:found]:
