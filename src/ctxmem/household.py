@@ -38,8 +38,9 @@ True
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ctxmem._validation import check_in, check_int, check_number, describe, must
 from ctxmem.encoding import ENCODING_MODES, Detection, Encoder, EncodingMode, Vocabulary
@@ -49,6 +50,9 @@ from ctxmem.ltcm import DEFAULT_STORAGE, LongTermMemory
 from ctxmem.predict import REASONERS, MissingReport, Reasoner, make_reasoner
 from ctxmem.stcm import WINDOW_KINDS, Observation, ShortTermMemory, WindowKind
 from ctxmem.sustain import SustainParams
+
+if TYPE_CHECKING:
+    from ctxmem.store import DurableReminder
 
 __all__ = ["MAX_EPOCHS", "GroceryReminder", "Look"]
 
@@ -170,6 +174,20 @@ class GroceryReminder:
                     must("storage", owner, "made of non-empty context names", name)
                 )
         return names
+
+    @classmethod
+    def open(cls, path: str | os.PathLike[str], **params: Any) -> DurableReminder:
+        """A reminder bound to the SQLite database ``path``, which records every change.
+
+        The database is created if absent (``":memory:"`` keeps it in memory);
+        reopening it rebuilds the reminder from what it recorded. ``params``
+        are this class's parameters, stored at creation. Close it with
+        ``close()`` or use it as a context manager. See
+        :class:`ctxmem.store.DurableReminder`.
+        """
+        from ctxmem.store import DurableReminder  # late: the store is built on this module
+
+        return DurableReminder(path, **params)
 
     # -- teaching ------------------------------------------------------------------------
     def teach(self, context: str, detections: Sequence[Detection]) -> None:
