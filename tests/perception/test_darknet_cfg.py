@@ -360,6 +360,9 @@ def test_bad_heads_name_the_section(head: str, match: str) -> None:
 def test_cfg_text_errors() -> None:
     with pytest.raises(WeightsError, match=r":4: 'size' is given twice.*'1'.*'3'"):
         parse_cfg("[net]\n[maxpool]\nsize=1\nsize=3\n")
+    # a training key twice (darknet keeps the first), or one value twice, is harmless
+    twice = parse_cfg("[net]\nbatch=1\nbatch=64\n[max]\nsize=2\nsize=2\n")
+    assert twice == [("net", {"batch": "1"}), ("max", {"size": "2"})]
     with pytest.raises(WeightsError, match=r":2: expected key=value with both parts"):
         parse_cfg("[net]\nwidth=\n")
     with pytest.raises(WeightsError, match="starts with a \\[net\\]"):

@@ -235,9 +235,11 @@ Collected from the parsers of AlexeyAB's and pjreddie's darknet. ``[conv]``,
 def parse_cfg(text: str, source: str = "<cfg>") -> list[Section]:
     """Darknet cfg text → ``[(section type, {key: value})]`` in file order.
 
-    ``#`` and ``;`` start comments; keys before the first ``[section]``, a key
-    given twice in one section and a key without a value are errors (darknet
-    would read the first and warn about the second; a cfg must mean one thing).
+    ``#`` and ``;`` start comments. Keys before the first ``[section]``, a key
+    without a value, and a key given twice in one section with two values are
+    errors (darknet reads the first; a cfg must mean one thing) — unless the key
+    has no effect at inference (:data:`CFG_KEYS`), such as the two ``batch``
+    lines of cfgs that keep a training and a testing setting: the first is kept.
 
     Raises
     ------
@@ -261,6 +263,9 @@ def parse_cfg(text: str, source: str = "<cfg>") -> list[Section]:
                     f"{source}:{lineno}: expected key=value with both parts, got {raw!r}"
                 )
             if key in opts:
+                spec = CFG_KEYS.get(_ALIASES.get(sections[-1][0], sections[-1][0]))
+                if opts[key] == value or (spec is not None and key in spec.no_effect):
+                    continue  # harmless (darknet too reads the first); yolo9000.cfg has two
                 raise WeightsError(
                     f"{source}:{lineno}: {key!r} is given twice in section "
                     f"[{sections[-1][0]}] ({opts[key]!r}, then {value!r})"
