@@ -414,3 +414,20 @@ def test_failed_weight_loads_change_nothing(tmp_path: Path) -> None:
             assert torch.equal(value, before[key])
     with pytest.raises(WeightsError, match="not a file"):
         model.load_darknet_weights(tmp_path)
+
+
+def test_left_out_keys_take_darknets_defaults() -> None:
+    # [maxpool]: stride 1, size = stride, padding = size − 1; [reorg]: stride 1;
+    # [convolutional]: size 1, stride 1, no padding, logistic
+    cfg = (
+        _net(12, 10) + "[convolutional]\nfilters=6\n[maxpool]\nsize=2\n[maxpool]\n[reorg]\n" + HEAD
+    )
+    model = _model(cfg)
+    x, got = _raw(model)
+    conv = _darknet_conv(x, *_weights(model), (1, 1), 0, 1)
+    conv = 1 / (1 + np.exp(-conv))
+    padded = np.pad(conv, ((0, 0), (0, 1), (0, 1)), constant_values=-np.inf)
+    want = np.maximum.reduce(
+        [padded[:, dy : dy + 10, dx : dx + 12] for dy in (0, 1) for dx in (0, 1)]
+    )
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
