@@ -149,4 +149,4 @@ def test_command_prints_a_table(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_command_refuses_bad_subjects(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "shj", "--subjects", "0"]) == 2
-    assert "n_per_type" in capsys.readouterr().err
+    assert "'--subjects'" in capsys.readouterr().err

@@ -23,21 +23,37 @@ ARMS: tuple[tuple[str, str, str], ...] = (
 
 def register(subparsers: Any) -> None:
     """Add ``demo`` to the ``ctxmem`` command."""
+    from ctxmem.cli import int_option
+    from ctxmem.sim.cli import MAX_SEED, MAX_SEEDS, MAX_WORKERS
+
     p = subparsers.add_parser(
         "demo",
         help="run the paper's three experiments and compare with the paper's figures",
         description="Teach the simulated household, patrol it for the paper's three "
         "experiments, print the paper's tables for one seed and a summary over many seeds.",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="the seed of the tables")
+    p.add_argument(
+        "--seed",
+        type=int_option(0, MAX_SEED),
+        default=0,
+        metavar="N",
+        help="the seed of the tables (default 0)",
+    )
     p.add_argument(
         "--seeds",
-        type=int,
+        type=int_option(0, MAX_SEEDS),
         default=50,
         metavar="N",
-        help="seeds 0..N-1 for the summary's means (default 50; 0 skips them)",
+        help=f"seeds 0..N-1 for the summary's means (default 50, at most {MAX_SEEDS:,}; "
+        "0 skips them)",
     )
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="default: all cores")
+    p.add_argument(
+        "--workers",
+        type=int_option(1, MAX_WORKERS),
+        default=None,
+        metavar="N",
+        help=f"worker processes, 1 to {MAX_WORKERS} (default: all cores)",
+    )
     p.set_defaults(func=demo_command)
 
 
@@ -47,9 +63,6 @@ def demo_command(args: argparse.Namespace) -> int:
     from ctxmem.sim.compare import compare
     from ctxmem.sim.report import PAPER_RESULTS, ProgressBar, format_run, use_color
 
-    if args.seed < 0 or args.seeds < 0:
-        print("ctxmem demo: --seed and --seeds must be >= 0", file=sys.stderr)
-        return 2
     color = use_color(sys.stdout)
     runs = {}
     for exp in (1, 2, 3):

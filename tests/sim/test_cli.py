@@ -142,10 +142,10 @@ def test_malformed_scenario_is_an_error_naming_key_and_value(
 def test_scenario_and_experiment_are_exclusive(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(capsys, "simulate")
     assert code == 2 and "exactly one" in err
-    with pytest.raises(SystemExit):
-        main(["simulate", "-e", "1", "--seeds", "5:2"])
-    with pytest.raises(SystemExit):
-        main(["simulate", "-e", "1", "--seed", "1", "--seeds", "0:2"])
+    code, _, err = run(capsys, "simulate", "-e", "1", "--seeds", "5:2")
+    assert code == 2 and "'--seeds'" in err and "'5:2'" in err
+    code, _, err = run(capsys, "simulate", "-e", "1", "--seed", "1", "--seeds", "0:2")
+    assert code == 2 and "not allowed with" in err and err.startswith("usage: ctxmem simulate")
 
 
 def test_sweep_writes_csv_png_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -15,106 +15,241 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ctxmem.cli import BadValue, choice, int_option
 from ctxmem.exceptions import ValidationError
-from ctxmem.sim.scenario import NOISE_PRESETS
+from ctxmem.sim.scenario import NOISE_PRESETS, Scenario
 
-__all__ = ["parse_int_list", "parse_seeds", "register"]
+__all__ = [
+    "MAX_GRID_VALUES",
+    "MAX_SEED",
+    "MAX_SEEDS",
+    "MAX_STCM_DAYS",
+    "MAX_VIEWS",
+    "MAX_VISITS_PER_DAY",
+    "MAX_WORKERS",
+    "check_work",
+    "parse_int_list",
+    "parse_seeds",
+    "register",
+    "views_per_run",
+]
+
+#: The most seeds one command runs (``--seeds A:B`` with ``B - A`` above it is refused).
+MAX_SEEDS = 10_000
+#: The largest seed: seeds are integers in ``[0, MAX_SEED]``.
+MAX_SEED = 2**63 - 1
+#: The most values in one of ``sweep``'s lists (``--stcm-days``, ``--visits-per-day``).
+MAX_GRID_VALUES = 50
+#: The largest ``--stcm-days`` a flag accepts (the week of the scenario bounds it further).
+MAX_STCM_DAYS = 366
+#: The largest ``--visits-per-day`` a flag accepts.
+MAX_VISITS_PER_DAY = 1_000
+#: The most worker processes.
+MAX_WORKERS = 256
+#: The default ceiling on the views one command simulates (``--max-views`` raises it).
+MAX_VIEWS = 10_000_000
+#: The highest ceiling ``--max-views`` may set.
+MAX_VIEWS_CEILING = 10**12
+
+_SEEDS_RULE = f"A:B with 0 <= A < B <= 2**63 (seeds A..B-1), at most {MAX_SEEDS:,} of them"
+
+
+def _int(text: str, rule: str) -> int:
+    t = text.strip()
+    if not t or len(t) > 30 or not t.lstrip("+-").isdigit():
+        raise BadValue(rule, text)
+    return int(t)
 
 
 def parse_seeds(text: str) -> range:
-    """``"A:B"`` -> seeds A, A+1, …, B-1 (half-open, like Python's ``range``)."""
+    """``"A:B"`` -> seeds A, A+1, …, B-1 (half-open, like Python's ``range``).
+
+    Raises
+    ------
+    BadValue
+        Not two integers, a negative seed (numpy's generators take seeds >= 0),
+        an empty range, or more than :data:`MAX_SEEDS` seeds.
+
+    Examples
+    --------
+    >>> parse_seeds("3:6")
+    range(3, 6)
+    """
     a, sep, b = text.partition(":")
-    try:
-        lo, hi = int(a), int(b)
-    except ValueError:
-        lo, hi = -1, -1
-    if not sep or lo < 0 or hi <= lo:
-        raise argparse.ArgumentTypeError(
-            f"--seeds must be A:B with 0 <= A < B (seeds A..B-1), got {text!r}"
-        )
+    if not sep:
+        raise BadValue(_SEEDS_RULE, text)
+    lo, hi = _int(a, _SEEDS_RULE), _int(b, _SEEDS_RULE)
+    if lo < 0 or hi < 0:
+        raise BadValue(_SEEDS_RULE + " (seeds are never negative)", text)
+    if hi <= lo or hi > MAX_SEED + 1:
+        raise BadValue(_SEEDS_RULE, text)
+    if hi - lo > MAX_SEEDS:
+        raise BadValue(_SEEDS_RULE + f" (this asks for {hi - lo:,})", text)
     return range(lo, hi)
 
 
-def parse_int_list(text: str) -> tuple[int, ...]:
-    """``"1,2,4"`` or ``"1-6"`` (inclusive) or a mix: ``"1-3,6"``."""
+def parse_int_list(text: str, high: int = MAX_VISITS_PER_DAY) -> tuple[int, ...]:
+    """``"1,2,4"`` or ``"1-6"`` (inclusive) or a mix: ``"1-3,6"``, each value in ``[1, high]``.
+
+    A range is checked before it is expanded, so ``1-1000000000`` is refused at once.
+
+    Examples
+    --------
+    >>> parse_int_list("1-3,6")
+    (1, 2, 3, 6)
+    """
+    rule = (
+        f"a list like 1,2,4 or a range like 1-6 of integers in [1, {high}], "
+        f"at most {MAX_GRID_VALUES} values"
+    )
     out: list[int] = []
-    try:
-        for part in text.split(","):
-            if "-" in part:
-                a, b = part.split("-", 1)
-                out.extend(range(int(a), int(b) + 1))
-            else:
-                out.append(int(part))
-    except ValueError:
-        out = []
-    if not out or min(out) < 1:
-        raise argparse.ArgumentTypeError(
-            f"expected integers >= 1 as a list like 1,2,4 or a range like 1-6, got {text!r}"
+    for part in text.split(","):
+        a, sep, b = part.partition("-")
+        lo = _int(a, rule)
+        hi = _int(b, rule) if sep else lo
+        if lo < 1 or hi < lo or hi > high:
+            raise BadValue(rule, text)
+        if hi - lo + 1 + len(out) > MAX_GRID_VALUES:
+            raise BadValue(rule, text)
+        out.extend(range(lo, hi + 1))
+    unique = tuple(dict.fromkeys(out))
+    return unique
+
+
+def _int_list(high: int) -> Callable[[str], tuple[int, ...]]:
+    def parse(text: str) -> tuple[int, ...]:
+        return parse_int_list(text, high)
+
+    parse.__name__ = "list"
+    return parse
+
+
+def _experiment(text: str) -> int:
+    if text.strip() not in ("1", "2", "3"):
+        raise BadValue("one of 1, 2, 3 (the paper's experiments)", text)
+    return int(text)
+
+
+def _name(text: str) -> str:
+    if not text.strip():
+        raise BadValue("a non-empty name", text)
+    return text.strip()
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    if not names or len(names) > MAX_GRID_VALUES:
+        raise BadValue(f"1 to {MAX_GRID_VALUES} comma-separated names", text)
+    return names
+
+
+def _path(text: str) -> Path:
+    if not text.strip():
+        raise BadValue("a file path", text)
+    return Path(text)
+
+
+def _address(text: str) -> str:
+    if not text.strip():
+        raise BadValue("a scheduler address like tcp://host:8786", text)
+    return text.strip()
+
+
+_SEED = int_option(0, MAX_SEED)
+_WORKERS = int_option(1, MAX_WORKERS)
+_MAX_VIEWS = int_option(1, MAX_VIEWS_CEILING)
+
+
+def views_per_run(scenario: Scenario) -> int:
+    """The views one run of ``scenario`` takes: teaching, patrol and (at most) storage looks.
+
+    Examples
+    --------
+    >>> from ctxmem.sim.scenario import builtin_scenario
+    >>> views_per_run(builtin_scenario(1))  # 3 contexts x 5 views, 3 weeks x 6 days x 3 visits
+    69
+    """
+    teach = len(scenario.all_contexts) * scenario.views_per_context
+    days = scenario.weeks * scenario.days_per_week
+    return teach + days * (scenario.visits_per_day + len(scenario.storage))
+
+
+def check_work(views: int, ceiling: int, what: str) -> None:
+    """Refuse a command whose estimated ``views`` exceed ``ceiling``, before it starts.
+
+    Raises
+    ------
+    ValidationError
+        Naming the estimate, the ceiling and how to raise it.
+    """
+    if views > ceiling:
+        raise ValidationError(
+            f"{what} would simulate about {views:,} views, above the ceiling of {ceiling:,} "
+            "views per command. Use fewer seeds or a smaller scenario, or raise the ceiling "
+            "with --max-views."
         )
-    return tuple(dict.fromkeys(out))
-
-
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
-
-
-def _nonnegative(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "scenario",
         nargs="?",
+        type=_path,
         metavar="SCENARIO.json",
         help="a scenario file (see docs/simulator.md); or use --experiment",
     )
     p.add_argument(
         "--experiment",
         "-e",
-        type=int,
-        choices=(1, 2, 3),
+        type=_experiment,
+        metavar="{1,2,3}",
         help="one of the paper's experiments, shipped with ctxmem",
     )
     p.add_argument(
         "--reasoner",
+        type=_name,
         metavar="NAME",
         help="missing-item reasoner (default: the scenario's, 'product')",
     )
     p.add_argument(
-        "--patrol", metavar="NAME", help="patrol policy (default: the scenario's, 'random')"
+        "--patrol",
+        type=_name,
+        metavar="NAME",
+        help="patrol policy (default: the scenario's, 'random')",
     )
     p.add_argument(
         "--noise",
-        choices=tuple(NOISE_PRESETS),
+        type=choice(tuple(NOISE_PRESETS)),
+        metavar="{" + ",".join(NOISE_PRESETS) + "}",
         help="perception noise preset (default: the scenario's rates)",
     )
+    _workers_and_ceiling(p)
+
+
+def _workers_and_ceiling(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers",
-        type=_positive,
+        type=_WORKERS,
         metavar="N",
-        help="worker processes for many seeds (default: all cores)",
+        help=f"worker processes for many seeds, 1 to {MAX_WORKERS} (default: all cores)",
+    )
+    p.add_argument(
+        "--max-views",
+        type=_MAX_VIEWS,
+        default=MAX_VIEWS,
+        metavar="N",
+        help=f"refuse to start above N simulated views (default {MAX_VIEWS:,})",
     )
 
 
 def register(subparsers: Any) -> None:
-    """Add ``simulate`` and ``sweep`` to the ``ctxmem`` command."""
+    """Add ``simulate``, ``sweep`` and ``compare`` to the ``ctxmem`` command."""
     sim = subparsers.add_parser(
         "simulate",
         help="run the paper's experiments (or a scenario file) in the simulated household",
@@ -123,15 +258,31 @@ def register(subparsers: Any) -> None:
     )
     _common(sim)
     g = sim.add_mutually_exclusive_group()
-    g.add_argument("--seed", type=_nonnegative, metavar="N", help="one seed (default 0)")
-    g.add_argument("--seeds", type=parse_seeds, metavar="A:B", help="seeds A..B-1")
-    sim.add_argument("--stcm-days", type=_positive, metavar="N", help="STCM size in days")
-    sim.add_argument("--visits-per-day", type=_positive, metavar="N", help="patrol visits per day")
+    g.add_argument("--seed", type=_SEED, metavar="N", help="one seed (default 0)")
+    g.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        metavar="A:B",
+        help=f"seeds A..B-1 (at most {MAX_SEEDS:,})",
+    )
+    sim.add_argument(
+        "--stcm-days",
+        type=int_option(1, MAX_STCM_DAYS),
+        metavar="N",
+        help="STCM size in days",
+    )
+    sim.add_argument(
+        "--visits-per-day",
+        type=int_option(1, MAX_VISITS_PER_DAY),
+        metavar="N",
+        help="patrol visits per day",
+    )
     sim.add_argument("--json", action="store_true", help="print one JSON document")
     sim.add_argument(
         "--color",
-        choices=("auto", "always", "never"),
+        type=choice(("auto", "always", "never")),
         default="auto",
+        metavar="{auto,always,never}",
         help="colour the tables (default: on a terminal)",
     )
     sim.set_defaults(func=simulate_command)
@@ -148,29 +299,35 @@ def register(subparsers: Any) -> None:
         type=parse_seeds,
         default=range(100),
         metavar="A:B",
-        help="seeds A..B-1 (default 0:100)",
+        help=f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})",
     )
     sw.add_argument(
         "--stcm-days",
-        type=parse_int_list,
+        type=_int_list(MAX_STCM_DAYS),
         default=(1, 2, 3, 4, 5, 6),
         metavar="LIST",
         help="STCM sizes, e.g. 1-6 or 1,2,3,6 (default 1-6)",
     )
     sw.add_argument(
         "--visits-per-day",
-        type=parse_int_list,
+        type=_int_list(MAX_VISITS_PER_DAY),
         default=(1, 2, 3, 4, 5, 6),
         metavar="LIST",
         help="visits per day, e.g. 1-6 (default 1-6)",
     )
-    sw.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster (scheduler address)")
+    sw.add_argument(
+        "--dask",
+        type=_address,
+        metavar="ADDRESS",
+        help="run on a Dask cluster (scheduler address)",
+    )
     sw.add_argument(
         "--out",
-        type=Path,
+        type=_path,
         default=Path("sweep-out"),
         metavar="DIR",
-        help="where sweep.csv, sweep.png and sweep.json go (default ./sweep-out)",
+        help="where sweep.csv, sweep.png and sweep.json go: a folder, or a new folder in an "
+        "existing one (default ./sweep-out)",
     )
     sw.add_argument("--no-plot", action="store_true", help="write the CSV and JSON only")
     sw.add_argument("--json", action="store_true", help="print the JSON document too")
@@ -183,8 +340,12 @@ def register(subparsers: Any) -> None:
         "same visits where the policy ignores beliefs) and print them side by side with "
         "paired differences from the first.",
     )
-    cmp.add_argument("scenario", nargs="?", metavar="SCENARIO.json", help="a scenario file")
-    cmp.add_argument("--experiment", "-e", type=int, choices=(1, 2, 3), help="a paper experiment")
+    cmp.add_argument(
+        "scenario", nargs="?", type=_path, metavar="SCENARIO.json", help="a scenario file"
+    )
+    cmp.add_argument(
+        "--experiment", "-e", type=_experiment, metavar="{1,2,3}", help="a paper experiment"
+    )
     cmp.add_argument(
         "--reasoners",
         type=_names,
@@ -200,47 +361,73 @@ def register(subparsers: Any) -> None:
         help="comma-separated patrol policies (default random)",
     )
     cmp.add_argument(
-        "--seeds", type=parse_seeds, default=range(100), metavar="A:B", help="default 0:100"
+        "--seeds",
+        type=parse_seeds,
+        default=range(100),
+        metavar="A:B",
+        help=f"default 0:100, at most {MAX_SEEDS:,}",
     )
-    cmp.add_argument("--noise", choices=tuple(NOISE_PRESETS), help="perception noise preset")
-    cmp.add_argument("--stcm-days", type=_positive, metavar="N", help="STCM size in days")
-    cmp.add_argument("--visits-per-day", type=_positive, metavar="N", help="visits per day")
-    cmp.add_argument("--workers", type=_positive, metavar="N", help="worker processes")
+    cmp.add_argument(
+        "--noise",
+        type=choice(tuple(NOISE_PRESETS)),
+        metavar="{" + ",".join(NOISE_PRESETS) + "}",
+        help="perception noise preset",
+    )
+    cmp.add_argument(
+        "--stcm-days", type=int_option(1, MAX_STCM_DAYS), metavar="N", help="STCM size in days"
+    )
+    cmp.add_argument(
+        "--visits-per-day",
+        type=int_option(1, MAX_VISITS_PER_DAY),
+        metavar="N",
+        help="visits per day",
+    )
+    _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
     cmp.set_defaults(func=compare_command)
-
-
-def _names(text: str) -> tuple[str, ...]:
-    names = tuple(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
-    if not names:
-        raise argparse.ArgumentTypeError(f"expected comma-separated names, got {text!r}")
-    return names
 
 
 def _scenario_arg(args: argparse.Namespace) -> int | Path:
     if (args.scenario is None) == (args.experiment is None):
         raise ValidationError(
             "Give exactly one of --experiment {1,2,3} and SCENARIO.json. "
-            f"Got experiment={args.experiment!r} and scenario={args.scenario!r}."
+            f"Got experiment={args.experiment!r} and scenario="
+            f"{None if args.scenario is None else str(args.scenario)!r}."
         )
     return int(args.experiment) if args.experiment is not None else Path(args.scenario)
 
 
-def simulate_command(args: argparse.Namespace) -> int:
-    """``ctxmem simulate``."""
-    from ctxmem.sim.report import ProgressBar, format_run, format_summary, use_color
-    from ctxmem.sim.runner import apply_overrides, run_scenario, run_seeds, summarise
+def _load(args: argparse.Namespace, **overrides: Any) -> Scenario:
+    """The scenario of the command line, with its overrides applied and checked."""
+    from ctxmem.sim.runner import apply_overrides
     from ctxmem.sim.scenario import resolve_scenario
 
-    scenario = apply_overrides(
-        resolve_scenario(_scenario_arg(args)),
+    return apply_overrides(resolve_scenario(_scenario_arg(args)), **overrides)
+
+
+def _color(args: argparse.Namespace) -> bool:
+    from ctxmem.sim.report import use_color
+
+    mode = getattr(args, "color", "auto")
+    return mode == "always" or (mode == "auto" and use_color(sys.stdout))
+
+
+def simulate_command(args: argparse.Namespace) -> int:
+    """``ctxmem simulate``."""
+    from ctxmem.sim.report import ProgressBar, format_run, format_summary
+    from ctxmem.sim.runner import run_scenario, run_seeds, summarise
+
+    scenario = _load(
+        args,
         reasoner=args.reasoner,
         patrol=args.patrol,
         noise=args.noise,
         stcm_days=args.stcm_days,
         visits_per_day=args.visits_per_day,
     )
-    color = args.color == "always" or (args.color == "auto" and use_color(sys.stdout))
+    n_seeds = 1 if args.seeds is None else len(args.seeds)
+    check_work(views_per_run(scenario) * n_seeds, args.max_views, "This simulation")
+    color = _color(args)
     if args.seeds is None:
         result = run_scenario(scenario, 0 if args.seed is None else args.seed)
         if args.json:
@@ -255,33 +442,83 @@ def simulate_command(args: argparse.Namespace) -> int:
         doc = {"summary": summary.to_dict(), "runs": [r.to_dict() for r in results]}
         print(json.dumps(doc, indent=1))
     else:
-        print(format_summary(summary, color=color))
+        print(format_summary(summary, color=color, scenario=scenario))
     return 0
 
 
-def sweep_command(args: argparse.Namespace) -> int:
-    """``ctxmem sweep``."""
-    from ctxmem.sim.report import ProgressBar
-    from ctxmem.sim.scenario import resolve_scenario
-    from ctxmem.sim.sweep import plot_sweep, sweep
+#: The files ``ctxmem sweep`` writes into ``--out``.
+SWEEP_FILES: tuple[str, ...] = ("sweep.csv", "sweep.json", "sweep.png")
 
-    scenario = resolve_scenario(_scenario_arg(args))
-    cells = len(args.stcm_days) * len(args.visits_per_day)
-    bar = ProgressBar(f"sweep {scenario.name} ({cells} cells x {len(args.seeds)} seeds)")
-    result = sweep(
-        scenario,
-        stcm_days=args.stcm_days,
-        visits_per_day=args.visits_per_day,
-        seeds=args.seeds,
-        workers=args.workers,
-        dask=args.dask,
-        progress=bar,
-        reasoner=args.reasoner,
-        patrol=args.patrol,
-        noise=args.noise,
+
+def _bad_out(out: Path, why: str) -> ValidationError:
+    return ValidationError(
+        "The '--out' option of ctxmem sweep must be a folder, or a new folder inside an "
+        f"existing one, that can be written to. Got {str(out)!r} instead ({why})."
     )
+
+
+def check_out_folder(out: Path) -> None:
+    """Refuse an ``--out`` that the sweep's files could not be written to, before it runs.
+
+    Raises
+    ------
+    ValidationError
+        ``out`` is a file, its parent folder is missing, or it cannot be written to.
+    """
+    if out.exists():
+        if not out.is_dir():
+            raise _bad_out(out, "an existing file")
+        if not os.access(out, os.W_OK | os.X_OK):
+            raise _bad_out(out, "a folder this user cannot write to")
+        for name in SWEEP_FILES:
+            target = out / name
+            if target.exists() and not target.is_file():
+                raise _bad_out(out, f"{name} in it is not a file")
+        return
+    parent = out.parent
+    if not parent.is_dir():
+        raise _bad_out(out, f"the folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _bad_out(out, f"the folder {str(parent)!r} cannot be written to")
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """``ctxmem sweep``: every check (scenario, grid, --out, --dask, work) comes first."""
+    from ctxmem._optional import require
+    from ctxmem.sim.report import ProgressBar
+    from ctxmem.sim.sweep import connect_dask, plot_sweep, sweep
+
+    scenario = _load(args, reasoner=args.reasoner, patrol=args.patrol, noise=args.noise)
+    for s in args.stcm_days:
+        for v in args.visits_per_day:
+            scenario.replace(stcm_days=s, visits_per_day=v)  # raises on a cell it cannot run
+    cells = len(args.stcm_days) * len(args.visits_per_day)
+    views = (
+        len(args.stcm_days)
+        * len(args.seeds)
+        * sum(views_per_run(scenario.replace(visits_per_day=v)) for v in args.visits_per_day)
+    )
+    check_work(views, args.max_views, f"This sweep ({cells} cells x {len(args.seeds)} seeds)")
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    check_out_folder(out)
+    if not args.no_plot:
+        require("matplotlib", "sim")
+    client = connect_dask(args.dask) if args.dask is not None else None
+    try:
+        bar = ProgressBar(f"sweep {scenario.name} ({cells} cells x {len(args.seeds)} seeds)")
+        result = sweep(
+            scenario,
+            stcm_days=args.stcm_days,
+            visits_per_day=args.visits_per_day,
+            seeds=args.seeds,
+            workers=args.workers,
+            dask=client,
+            progress=bar,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    out.mkdir(exist_ok=True)
     (out / "sweep.csv").write_text(result.to_csv(), encoding="utf-8")
     doc = result.to_dict()
     (out / "sweep.json").write_text(json.dumps(doc, indent=1), encoding="utf-8")
@@ -305,21 +542,34 @@ def sweep_command(args: argparse.Namespace) -> int:
 def compare_command(args: argparse.Namespace) -> int:
     """``ctxmem compare``."""
     from ctxmem.sim.compare import compare, format_comparison
-    from ctxmem.sim.report import ProgressBar, use_color
+    from ctxmem.sim.report import ProgressBar
+    from ctxmem.sim.runner import apply_overrides
 
+    overrides = {
+        "noise": args.noise,
+        "stcm_days": args.stcm_days,
+        "visits_per_day": args.visits_per_day,
+    }
+    base = _load(args)
     arms = [(r, p) for p in args.patrols for r in args.reasoners]
+    for r, p in arms:
+        apply_overrides(base, reasoner=r, patrol=p, **overrides)  # fails before any run
+    per_run = views_per_run(apply_overrides(base, **overrides))
+    check_work(
+        per_run * len(args.seeds) * len(arms),
+        args.max_views,
+        f"This comparison ({len(arms)} arms x {len(args.seeds)} seeds)",
+    )
     result = compare(
-        _scenario_arg(args),
+        base,
         args.seeds,
         arms,
         workers=args.workers,
         progress=ProgressBar("compare"),
-        noise=args.noise,
-        stcm_days=args.stcm_days,
-        visits_per_day=args.visits_per_day,
+        **overrides,
     )
     if args.json:
         print(json.dumps(result.to_dict(), indent=1))
     else:
-        print(format_comparison(result, color=use_color(sys.stdout)))
+        print(format_comparison(result, color=_color(args)))
     return 0

@@ -14,6 +14,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import time
@@ -23,6 +24,7 @@ from typing import Any, TextIO
 
 from ctxmem.sim.metrics import Score, Spread
 from ctxmem.sim.runner import RunResult, Summary
+from ctxmem.sim.scenario import Scenario, builtin_scenario
 
 __all__ = [
     "PAPER_RESULTS",
@@ -30,6 +32,7 @@ __all__ = [
     "format_run",
     "format_summary",
     "mark_items",
+    "paper_experiment",
     "use_color",
 ]
 
@@ -50,6 +53,58 @@ PAPER_RESULTS: dict[str, dict[str, int]] = {
 
 #: The perception errors the paper counted in Exp. 1 (54 patrol visits).
 PAPER_NOISE = {"views": 54, "objects": 155, "errors": 68, "spurious": 35}
+
+
+#: The scenario keys that set up the robot rather than the household: a run that changes
+#: only these still faces the paper's household, so the paper's figures stay a reference.
+_ROBOT_KEYS: tuple[str, ...] = (
+    "reasoner",
+    "patrol",
+    "window",
+    "stcm_days",
+    "visits_per_day",
+    "perception",
+)
+
+
+@functools.cache
+def _builtin_dict(stem: str) -> dict[str, Any]:
+    return builtin_scenario(stem).to_dict()
+
+
+def _household(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in d.items() if k != "name" and k not in _ROBOT_KEYS}
+
+
+def paper_experiment(scenario: Scenario) -> tuple[str, bool] | None:
+    """Which of the paper's experiments ``scenario`` is, judged by its content.
+
+    Returns
+    -------
+    (name, same_settings) or None
+        The paper experiment whose household (contexts, storage, calendar, events,
+        teaching views, user list) ``scenario`` holds, and whether the robot's
+        settings (reasoner, patrol, STCM, visits, noise) are the paper's too;
+        ``None`` for any other household. The scenario's name plays no part: an
+        edited copy of ``paper-exp1.json`` is not the paper's experiment.
+
+    Examples
+    --------
+    >>> paper_experiment(builtin_scenario(1))
+    ('paper-exp1', True)
+    >>> paper_experiment(builtin_scenario(1).replace(views_per_context=6)) is None
+    True
+    """
+    d = scenario.to_dict()
+    for stem in PAPER_RESULTS:
+        b = _builtin_dict(stem)
+        if _household(d) == _household(b):
+            return stem, all(d[k] == b[k] for k in _ROBOT_KEYS)
+    return None
+
+
+def _paper_label(same_settings: bool) -> str:
+    return "Paper (one run)" if same_settings else "Paper (one run, its own settings)"
 
 
 def use_color(stream: TextIO) -> bool:
@@ -164,10 +219,11 @@ def format_run(result: RunResult, color: bool = False) -> str:
         + _figures(t.tp, t.fp, t.fn)
         + f"  false alarms/week {t.false_alarms_per_week:.2f}"
     )
-    paper = PAPER_RESULTS.get(result.scenario.name)
-    if paper:
+    which = paper_experiment(result.scenario)
+    if which is not None:
+        paper = PAPER_RESULTS[which[0]]
         out.append(
-            "Paper (one run):   "
+            f"{_paper_label(which[1])}:   "
             + _figures(paper["tp"], paper["fp"], paper["fn"])
             + f"  false alarms/week {paper['fp'] / paper['weeks']:.2f}"
         )
@@ -180,7 +236,7 @@ def format_run(result: RunResult, color: bool = False) -> str:
             f"mislabelled ({pct:.1f}%: {n.missed} missed, {n.confused} mislabelled), "
             f"{n.spurious} spurious ({spur:.1f}%)"
         )
-        if result.scenario.name == "paper-exp1":
+        if which is not None and which[0] == "paper-exp1":
             out.append("  paper, Exp. 1: 54 views, 155 objects, 68 (43.8%), 35 spurious (22.6%)")
     if not color:
         out.append(
@@ -199,8 +255,19 @@ def _pm(s: Spread, digits: int = 2) -> str:
     return f"{s.mean:.{digits}f} ± {s.sd:.{digits}f}"
 
 
-def format_summary(summary: Summary, color: bool = False) -> str:
-    """Many seeds: mean ± sd of recall, precision, F1 and false alarms per week."""
+def format_summary(summary: Summary, color: bool = False, scenario: Scenario | None = None) -> str:
+    """Many seeds: mean ± sd of recall, precision, F1 and false alarms per week.
+
+    Parameters
+    ----------
+    summary : Summary
+    color : bool, default False
+        ANSI colours (terminal) instead of plain text.
+    scenario : Scenario, optional
+        The scenario the runs used. When its household is one of the paper's
+        experiments (see :func:`paper_experiment`), the paper's own figures follow
+        the table; without it they are left out, since a summary holds no household.
+    """
     seeds = summary.seeds
     span = f"{len(seeds)} seeds" + (f" ({seeds[0]}..{seeds[-1]})" if seeds else "")
     out = [_paint(_header(dict(summary.settings), summary.scenario, span), BOLD, color), ""]
@@ -218,12 +285,13 @@ def format_summary(summary: Summary, color: bool = False) -> str:
         ["all", *(_pm(t[k]) for k in ("recall", "precision", "f1", "false_alarms_per_week"))]
     )
     out += _table(rows, head, color)
-    paper = PAPER_RESULTS.get(summary.scenario)
-    if paper:
+    which = paper_experiment(scenario) if scenario is not None else None
+    if which is not None:
+        paper = PAPER_RESULTS[which[0]]
         tp, fp, fn = paper["tp"], paper["fp"], paper["fn"]
         out.append("")
         out.append(
-            f"Paper (one run): recall {tp}/{tp + fn} = {tp / (tp + fn):.2f}, precision "
+            f"{_paper_label(which[1])}: recall {tp}/{tp + fn} = {tp / (tp + fn):.2f}, precision "
             f"{tp / (tp + fp) if tp + fp else 1.0:.2f}, F1 {2 * tp / (2 * tp + fp + fn):.2f}, "
             f"false alarms/week {fp / paper['weeks']:.2f}"
         )

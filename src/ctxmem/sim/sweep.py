@@ -24,6 +24,7 @@ import csv
 import io
 import math
 import os
+import signal
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,16 +33,27 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ctxmem._optional import require
-from ctxmem._validation import describe
+from ctxmem._validation import describe, must
 from ctxmem.exceptions import ValidationError
 from ctxmem.sim.metrics import Spread, spread
 from ctxmem.sim.scenario import Scenario, resolve_scenario
 
-__all__ = ["SweepCell", "SweepResult", "map_tasks", "plot_sweep", "sweep"]
+__all__ = [
+    "DASK_CONNECT_TIMEOUT_S",
+    "SweepCell",
+    "SweepResult",
+    "connect_dask",
+    "map_tasks",
+    "plot_sweep",
+    "sweep",
+]
 
 T = TypeVar("T")
 
 _FIGURES: tuple[str, ...] = ("recall", "precision", "f1", "false_alarms_per_week")
+
+#: Seconds to wait for a Dask scheduler to answer before giving up.
+DASK_CONNECT_TIMEOUT_S = 5.0
 
 
 # -- running many independent tasks ------------------------------------------------------
@@ -49,6 +61,48 @@ _FIGURES: tuple[str, ...] = ("recall", "precision", "f1", "false_alarms_per_week
 
 def _run_chunk(fn: Callable[..., T], chunk: Sequence[tuple[Any, ...]]) -> list[T]:
     return [fn(*args) for args in chunk]
+
+
+def _ignore_interrupts() -> None:
+    """In a worker process: leave Ctrl-C to the parent, which stops the pool quietly."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_pool(pool: Any) -> None:
+    """Cancel what has not started and end the workers now (after Ctrl-C or an error)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    # The executor keeps no public handle on its processes; without this the interpreter
+    # would wait, at exit, for every chunk already started.
+    processes = getattr(pool, "_processes", None) or {}
+    for proc in list(processes.values()):
+        proc.terminate()
+
+
+def connect_dask(address: str, timeout: float = DASK_CONNECT_TIMEOUT_S) -> Any:
+    """A ``distributed.Client`` of the scheduler at ``address``, within ``timeout`` seconds.
+
+    Raises
+    ------
+    MissingDependencyError
+        The ``dask`` extra is not installed.
+    ValidationError
+        ``address`` is malformed, nothing answers there within ``timeout`` seconds,
+        or what answers is not a Dask scheduler.
+    """
+    distributed = require("distributed", "dask")
+
+    def bad(why: str) -> ValidationError:
+        rule = "the address of a reachable Dask scheduler, like 'tcp://host:8786'"
+        return ValidationError(must("dask", "sweep", rule, address) + f" ({why})")
+
+    try:
+        return distributed.Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as e:
+        raise bad(f"nothing answered within {timeout:g} s") from e
+    except (ValueError, TypeError) as e:
+        raise bad(str(e)) from e
+    except Exception as e:  # e.g. a MemoryError when another kind of service answers
+        raise bad(f"what answered is not a Dask scheduler: {type(e).__name__}") from e
 
 
 def _chunks(n: int, size: int) -> list[range]:
@@ -100,8 +154,8 @@ def map_tasks(
 
     if dask is not None:
         return _map_dask(fn, tasks, dask, tick, chunksize)
-    n_workers = workers if workers is not None else (os.cpu_count() or 1)
-    if n_workers == 1 or n <= 1:
+    n_workers = min(workers if workers is not None else (os.cpu_count() or 1), n)
+    if n_workers <= 1:
         out = []
         for args in tasks:
             out.append(fn(*args))
@@ -110,7 +164,8 @@ def map_tasks(
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     size = chunksize or max(1, math.ceil(n / (n_workers * 8)))
-    with ProcessPoolExecutor(max_workers=n_workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=n_workers, initializer=_ignore_interrupts)
+    try:
         futures = {
             pool.submit(_run_chunk, fn, [tasks[i] for i in idx]): idx for idx in _chunks(n, size)
         }
@@ -119,6 +174,10 @@ def map_tasks(
             for i, r in zip(idx, fut.result(), strict=True):
                 results[i] = r
             tick(len(idx))
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
     return results  # type: ignore[return-value]  # every slot is filled above
 
 
@@ -131,7 +190,7 @@ def _map_dask(
 ) -> list[T]:
     distributed = require("distributed", "dask")
     own = isinstance(dask, str)
-    client: Any = distributed.Client(dask) if own else dask
+    client: Any = connect_dask(dask) if own else dask
     try:
         n = len(tasks)
         n_workers = max(1, sum(client.nthreads().values())) if hasattr(client, "nthreads") else 4
