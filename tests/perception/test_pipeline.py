@@ -17,10 +17,15 @@ from ctxmem.perception.pipeline import (
     PerceptionPipeline,
     PipelineParams,
     crop_boxes,
+    find_category_images,
+    read_image,
     teach_from_folder,
 )
 
 RED, BLUE, GREEN = (220, 20, 20), (20, 20, 220), (20, 220, 20)
+
+# Flat colour patches are near-duplicate views by design; test_ncm tests that warning.
+pytestmark = pytest.mark.filterwarnings("ignore::ctxmem.exceptions.NearDuplicateViewsWarning")
 
 
 class MeanColour:
@@ -103,6 +108,80 @@ def test_crop_boxes_clip_margin_and_min_size() -> None:
     assert grown[0].shape == (20, 20, 3)
 
 
+def test_crop_boxes_applies_min_size_to_the_detector_box_before_the_margin() -> None:
+    image = np.zeros((50, 60, 3), np.uint8)
+    # 6 px wide: a 50% margin would make it 12 px, but the detector's box is what counts
+    crops, kept = crop_boxes(image, [[20, 20, 26, 40]], margin=0.5, min_size=8)
+    assert kept.tolist() == [] and crops == []
+    crops, kept = crop_boxes(image, [[20, 20, 28, 40]], margin=0.5, min_size=8)
+    assert kept.tolist() == [0] and crops[0].shape == (40, 16, 3)  # grown after the test
+    # a box mostly outside the image is tested on its visible part
+    _, kept = crop_boxes(image, [[55, 0, 90, 30]], min_size=8)
+    assert kept.tolist() == []
+    crops, kept = crop_boxes(image, [[-100, -100, 500, 500]], margin=0.2)
+    assert crops[0].shape == (50, 60, 3)  # clipped to the image
+    assert crop_boxes(image, [])[1].tolist() == []
+    assert crop_boxes(image, np.empty((0, 4)))[1].tolist() == []
+
+
+@pytest.mark.parametrize(
+    ("boxes", "error", "match"),
+    [
+        (np.zeros((2, 5)), ShapeError, r"\(N, 4\)"),  # boxes with their scores
+        (np.zeros(4), ShapeError, r"\(N, 4\)"),
+        (np.zeros((1, 2, 4)), ShapeError, r"\(N, 4\)"),
+        ([[0, 0, np.nan, 4]], ValidationError, "NaN"),
+        ([[0, 0, np.inf, 4]], ValidationError, "infinities"),
+        ([[10, 0, 5, 4]], ValidationError, "x2 ≥ x1"),
+        ([["a", 0, 1, 2]], ValidationError, "real numbers"),
+    ],
+)
+def test_crop_boxes_refuses_malformed_boxes(boxes: object, error: type, match: str) -> None:
+    with pytest.raises(error, match=match):
+        crop_boxes(np.zeros((50, 60, 3), np.uint8), boxes)
+
+
+def test_crop_boxes_checks_its_other_arguments() -> None:
+    image = np.zeros((50, 60, 3), np.uint8)
+    with pytest.raises(ShapeError, match="'image'"):
+        crop_boxes(np.zeros((50, 60), np.uint8), [[0, 0, 5, 5]])
+    with pytest.raises(ValidationError, match="'margin'"):
+        crop_boxes(image, [[0, 0, 5, 5]], margin=-0.1)
+    with pytest.raises(ValidationError, match="'min_size'"):
+        crop_boxes(image, [[0, 0, 5, 5]], min_size=0)
+
+
+class BadDetector(FixedDetector):
+    def __init__(self, boxes: np.ndarray, scores: np.ndarray) -> None:
+        self.boxes, self.scores = boxes, scores
+
+    def detect(self, image: np.ndarray) -> object:  # type: ignore[override]
+        return self
+
+
+@pytest.mark.parametrize(
+    ("boxes", "scores", "match"),
+    [
+        (np.array([[0, 0, np.nan, 9.0]]), np.array([0.5]), "detector's boxes"),
+        (np.zeros((1, 5)), np.array([0.5]), "detector's boxes"),
+        (np.array([[0, 0, 9.0, 9.0]]), np.array([0.5, 0.4]), "detector's scores"),
+        (np.array([[0, 0, 9.0, 9.0]]), np.array([7.0]), "detector's scores"),
+    ],
+)
+def test_a_detector_returning_garbage_is_a_clear_error(
+    boxes: np.ndarray, scores: np.ndarray, match: str
+) -> None:
+    pipe = _taught(MeanColour(), BadDetector(boxes, scores))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=match):
+        pipe.detect(_frame())
+
+
+def test_reported_boxes_are_clipped_to_the_frame() -> None:
+    pipe = _taught(MeanColour(), FixedDetector([[-8, -4, 40, 40]], [0.9]), crop_margin=0.0)
+    found = pipe.detect(_frame())
+    assert found[0].box == (0.0, 0.0, 40.0, 40.0)
+
+
 def test_without_detector_the_whole_frame_is_one_crop() -> None:
     pipe = _taught(MeanColour())
     found = pipe.detect(_patch(RED, 64, seed=9))
@@ -126,6 +205,64 @@ def test_pipeline_errors() -> None:
         PerceptionPipeline(object())  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="'crop_margin'"):
         PipelineParams(crop_margin=-1)
+
+
+@pytest.mark.parametrize(
+    ("image", "error", "match"),
+    [
+        (np.zeros((10, 10), np.uint8), ShapeError, "grey image"),
+        (np.zeros((10, 10, 4), np.uint8), ShapeError, "RGBA"),
+        (np.zeros((10, 10, 1), np.uint8), ShapeError, "grey image"),
+        (np.zeros((10, 10, 2), np.uint8), ShapeError, r"\(H, W, 3\)"),
+        (np.zeros((0, 10, 3), np.uint8), ShapeError, "at least one pixel"),
+        (np.zeros((10, 0, 3), np.uint8), ShapeError, "at least one pixel"),
+        (np.zeros((10, 10, 3), np.float64), ValidationError, "uint8"),
+        (np.full((10, 10, 3), np.nan), ValidationError, "uint8"),
+        (np.zeros((10, 10, 3), bool), ValidationError, "uint8"),
+        ([[1, 2, 3]], ValidationError, "numpy array"),
+        (None, ValidationError, "numpy array"),
+    ],
+)
+def test_every_pipeline_entry_point_refuses_a_bad_image(
+    image: object, error: type, match: str
+) -> None:
+    pipe = _taught(MeanColour(), FixedDetector([[0, 0, 9, 9]], [0.9]))
+    before = pipe.classifier.get_state()
+    for call in (
+        pipe.detect,
+        pipe.crops,
+        lambda im: pipe.observe(im, Encoder(Vocabulary(["red"]))),
+        lambda im: pipe.teach([im], "red"),
+        lambda im: crop_boxes(im, [[0, 0, 5, 5]]),
+    ):
+        with pytest.raises(error, match=match):
+            call(image)
+    np.testing.assert_array_equal(pipe.classifier.get_state()["counts"], before["counts"])
+
+
+def test_teach_checks_the_list_and_the_label_before_embedding() -> None:
+    backbone = MeanColour()
+    pipe = PerceptionPipeline(backbone)
+    with pytest.raises(ValidationError, match="wrap one image in a list"):
+        pipe.teach(_patch(RED), "red")  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'images'"):
+        pipe.teach(None, "red")  # type: ignore[arg-type]
+    for label in ("", "  ", 3, "unknown"):
+        with pytest.raises(ValidationError, match="'label'"):
+            pipe.teach([_patch(RED)], label)  # type: ignore[arg-type]
+    assert backbone.calls == [] and pipe.classifier.classes_ == []
+    assert pipe.teach([], "red") == 0
+
+
+def test_a_backbone_returning_garbage_is_a_clear_error() -> None:
+    class Broken(MeanColour):
+        def embed(self, images: list[np.ndarray]) -> np.ndarray:
+            return np.full((len(images), 3), np.nan)
+
+    pipe = PerceptionPipeline(Broken())
+    with pytest.raises(ValidationError, match="backbone"):
+        pipe.teach([_patch(RED)], "red")
+    assert pipe.classifier.classes_ == []
 
 
 def test_save_load_refuses_another_backbone(tmp_path: Path) -> None:
@@ -161,10 +298,77 @@ def test_teach_from_folder(tmp_path: Path) -> None:
     (root / "red" / "broken.png").write_bytes(b"not a png")
     with pytest.raises(ValidationError, match="broken.png"):
         teach_from_folder(PerceptionPipeline(MeanColour()), root)
-    with pytest.raises(ValidationError, match="one sub-folder"):
+    with pytest.raises(ValidationError, match="images directly in it"):
         teach_from_folder(PerceptionPipeline(MeanColour()), tmp_path / "objects" / "blue")
     with pytest.raises(ValidationError, match="existing folder"):
         teach_from_folder(PerceptionPipeline(MeanColour()), tmp_path / "nowhere")
+
+
+def test_nested_folders_belong_to_their_top_level_category(tmp_path: Path) -> None:
+    cv2 = pytest.importorskip("cv2", reason="teaching from files reads them with OpenCV")
+    root = _write_folder(tmp_path / "objects")
+    (root / "red" / "fridge" / "door").mkdir(parents=True)
+    cv2.imwrite(str(root / "red" / "fridge" / "door" / "4.JPG"), _patch(RED, 40, 9)[:, :, ::-1])
+    (root / "red" / ".thumbnails").mkdir()
+    (root / "red" / ".thumbnails" / "x.png").write_bytes(b"hidden: never read")
+    plan = find_category_images(root)
+    assert list(plan) == ["blue", "red"]
+    assert [f.name for f in plan["red"]] == ["0.png", "1.png", "2.png", "4.JPG"]
+    pipe = PerceptionPipeline(MeanColour(), classifier=NearestClassMean(rejection="none"))
+    assert teach_from_folder(pipe, root) == {"blue": 3, "red": 4}
+
+
+def test_folder_layout_errors_name_the_paths(tmp_path: Path) -> None:
+    root = tmp_path / "objects"
+    (root / "milk").mkdir(parents=True)
+    (root / "milk" / "notes.txt").write_text("no photo")
+    with pytest.raises(
+        ValidationError, match=r"'milk' holds none \(it holds only 'milk/notes.txt'"
+    ):
+        find_category_images(root)
+    (root / "milk" / "1.heic").write_bytes(b"x")
+    with pytest.raises(ValidationError, match="1.heic"):
+        find_category_images(root)
+    (root / "stray.jpg").write_bytes(b"x")
+    with pytest.raises(ValidationError, match="stray.jpg"):
+        find_category_images(root)
+    (root / "stray.jpg").unlink()
+    (root / "unknown").mkdir()
+    (root / "unknown" / "1.png").write_bytes(b"x")
+    (root / "milk" / "1.png").write_bytes(b"x")
+    with pytest.raises(ValidationError, match="'unknown'"):
+        find_category_images(root)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(ValidationError, match="one sub-folder of images per category"):
+        find_category_images(empty)
+
+
+def test_files_that_are_not_images_are_listed_before_any_is_read(tmp_path: Path) -> None:
+    pytest.importorskip("cv2", reason="teaching from files reads them with OpenCV")
+    root = _write_folder(tmp_path / "objects")
+    (root / "red" / "a.jpg").write_bytes(b"plain text, not a JPEG")
+    (root / "blue" / "b.png").write_bytes(b"")
+    backbone = MeanColour()
+    with pytest.raises(ValidationError, match=r"These are not: 'blue/b.png', 'red/a.jpg'"):
+        teach_from_folder(PerceptionPipeline(backbone), root)
+    assert backbone.calls == []  # nothing embedded
+
+
+def test_a_truncated_image_is_named_and_nothing_is_learned(tmp_path: Path) -> None:
+    cv2 = pytest.importorskip("cv2", reason="teaching from files reads them with OpenCV")
+    root = _write_folder(tmp_path / "objects")
+    _, png = cv2.imencode(".png", _patch(RED, 40))
+    (root / "red" / "z_cut.png").write_bytes(png.tobytes()[:60])  # the signature survives
+    pipe = PerceptionPipeline(MeanColour())
+    with pytest.raises(ValidationError, match="z_cut.png"):
+        teach_from_folder(pipe, root)
+    assert pipe.classifier.classes_ == []
+    with pytest.raises(ValidationError, match="not an existing file"):
+        read_image(root)
+    long = root / ("a" * 120) / "photo.png"
+    with pytest.raises(ValidationError, match="photo.png"):
+        read_image(long)  # the whole path, however long
 
 
 def test_registering_the_cli_imports_no_torch() -> None:

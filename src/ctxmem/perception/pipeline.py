@@ -10,14 +10,16 @@ frame in one backbone batch, and NCM rejection so that clutter becomes
     frame (H, W, 3) uint8 ─► detector.detect ─► crops ─► backbone.embed (one batch)
                           ─► NearestClassMean ─► list[Detection] ─► Encoder.encode
 
-Teaching: :func:`teach_from_folder` reads ``DIR/<category>/*.jpg`` (one
-sub-folder per category), and :meth:`PerceptionPipeline.save` writes the
-class means with the identity of the backbone that made them;
-:meth:`PerceptionPipeline.load` refuses a file made by another backbone.
+Teaching: :func:`teach_from_folder` reads ``DIR/<category>/**/*.jpg`` (one
+sub-folder per category, nested folders included), and
+:meth:`PerceptionPipeline.save` writes the class means with the identity of the
+backbone that made them; :meth:`PerceptionPipeline.load` refuses a file made by
+another backbone.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,19 +28,21 @@ from typing import Any, Protocol
 import numpy as np
 
 from ctxmem._optional import require
-from ctxmem._validation import check_bool, check_int, check_number, must
+from ctxmem._typing import FloatArray
+from ctxmem._validation import as_float_array, check_bool, check_int, check_number, must
 from ctxmem.encoding import Detection
-from ctxmem.exceptions import NotFittedError, ValidationError
+from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 from ctxmem.perception.backbone import Backbone
 from ctxmem.perception.detector import Detector
 from ctxmem.perception.ncm import NearestClassMean, load_classifier, save_classifier
-from ctxmem.perception.preprocess import Image, check_image
+from ctxmem.perception.preprocess import Image, check_image, check_images
 
 __all__ = [
     "IMAGE_EXTENSIONS",
     "PerceptionPipeline",
     "PipelineParams",
     "crop_boxes",
+    "find_category_images",
     "read_image",
     "teach_from_folder",
 ]
@@ -57,11 +61,13 @@ class PipelineParams:
 
     Parameters
     ----------
-    crop_margin : float ≥ 0, default 0.1
+    crop_margin : float in [0, 2], default 0.1
         Each box grows by this fraction of its width/height on every side
         before cropping (context helps the backbone; clipped to the image).
     min_box_size : int ≥ 1, default 8
-        Boxes with a side shorter than this many pixels are dropped.
+        Boxes with a side shorter than this many pixels are dropped. The test is
+        on the detector's box clipped to the image, before ``crop_margin``
+        grows it, so the margin never rescues a box too small to classify.
     keep_unknown : bool, default False
         Report crops the classifier rejects, labelled ``unknown_label``.
     min_confidence : float in [0, 1], default 0.0
@@ -83,25 +89,78 @@ class PipelineParams:
 
 
 def crop_boxes(
-    image: Image, boxes: np.ndarray, margin: float = 0.0, min_size: int = 1
+    image: Image, boxes: Any, margin: float = 0.0, min_size: int = 1
 ) -> tuple[list[Image], np.ndarray]:
-    """Crops of ``image`` for boxes (N, 4) xyxy grown by ``margin``; returns crops, kept indices.
+    """Crops of ``image`` for boxes (N, 4) ``x1, y1, x2, y2``; returns the crops and kept indices.
 
-    Boxes are clipped to the image and rounded outwards; those with a side under
-    ``min_size`` pixels after clipping are skipped. Crops are views, not copies.
+    Each box is clipped to the image; boxes whose clipped width or height is
+    under ``min_size`` pixels are skipped. The clipped box then grows by
+    ``margin`` × its width (height) on the left and right (top and bottom),
+    is clipped again and rounded outwards to whole pixels. Crops are views,
+    not copies.
+
+    Parameters
+    ----------
+    image : ndarray of shape (H, W, 3), dtype uint8
+    boxes : array-like of shape (N, 4)
+        Pixel coordinates with ``x2 ≥ x1`` and ``y2 ≥ y1``; an empty list is N = 0.
+    margin : float ≥ 0
+    min_size : int ≥ 1
+
+    Returns
+    -------
+    crops : list of ndarray
+    kept : ndarray of shape (M,), int64
+        Index of each crop's box in ``boxes``.
+
+    Raises
+    ------
+    ShapeError
+        If ``boxes`` is not (N, 4) (an (N, 5) array of boxes and scores
+        included) or ``image`` is not (H, W, 3).
+    ValidationError
+        If a coordinate is NaN or infinite, a box is inverted, or ``image``,
+        ``margin`` or ``min_size`` is invalid.
     """
+    return _crop(image, boxes, margin, min_size, "boxes", "crop_boxes")
+
+
+def _check_boxes(boxes: Any, name: str, owner: str) -> FloatArray:
+    arr = as_float_array(boxes, name, owner)
+    if arr.size == 0 and arr.ndim <= 2:
+        return np.empty((0, 4))
+    if arr.ndim != 2 or arr.shape[1] != 4:
+        raise ShapeError(must(name, owner, "an array of shape (N, 4): x1, y1, x2, y2 per box", arr))
+    if (arr[:, 2] < arr[:, 0]).any() or (arr[:, 3] < arr[:, 1]).any():
+        bad = int(np.flatnonzero((arr[:, 2] < arr[:, 0]) | (arr[:, 3] < arr[:, 1]))[0])
+        raise ValidationError(
+            must(name, owner, "boxes with x2 ≥ x1 and y2 ≥ y1", arr)
+            + f" (box {bad}: {arr[bad].tolist()})"
+        )
+    return arr
+
+
+def _crop(
+    image: Image, boxes: Any, margin: float, min_size: int, name: str, owner: str
+) -> tuple[list[Image], np.ndarray]:
+    check_image(image, "image", owner)
+    margin = check_number(margin, "margin", owner, low=0.0)
+    min_size = check_int(min_size, "min_size", owner, low=1)
+    arr = _check_boxes(boxes, name, owner)
     h, w = image.shape[:2]
+    clipped = np.clip(arr, 0.0, [w, h, w, h])
     crops: list[Image] = []
     kept: list[int] = []
-    for i, (x1, y1, x2, y2) in enumerate(np.asarray(boxes, dtype=np.float64).reshape(-1, 4)):
-        mx, my = (x2 - x1) * margin, (y2 - y1) * margin
-        a = max(0, int(np.floor(x1 - mx)))
-        b = max(0, int(np.floor(y1 - my)))
-        c = min(w, int(np.ceil(x2 + mx)))
-        d = min(h, int(np.ceil(y2 + my)))
-        if c - a >= min_size and d - b >= min_size:
-            crops.append(image[b:d, a:c])
-            kept.append(i)
+    for i, (x1, y1, x2, y2) in enumerate(clipped):
+        bw, bh = x2 - x1, y2 - y1
+        if bw < min_size or bh < min_size:
+            continue
+        a = max(0, int(np.floor(x1 - bw * margin)))
+        b = max(0, int(np.floor(y1 - bh * margin)))
+        c = min(w, int(np.ceil(x2 + bw * margin)))
+        d = min(h, int(np.ceil(y2 + bh * margin)))
+        crops.append(image[b:d, a:c])
+        kept.append(i)
     return crops, np.array(kept, dtype=np.int64)
 
 
@@ -154,29 +213,55 @@ class PerceptionPipeline:
         Raises
         ------
         ShapeError, ValidationError
-            If an image is not (H, W, 3) ``uint8`` or the label is invalid; nothing
-            is learned then.
+            If ``images`` is not a list of (H, W, 3) ``uint8`` images or the label
+            is not a non-empty str other than the unknown label; nothing is
+            learned then.
+
+        Warns
+        -----
+        NearDuplicateViewsWarning
+            When the category's views are near-identical (a static camera).
         """
-        for im in images:
-            check_image(im, "images", "PerceptionPipeline.teach")
-        if len(images) == 0:
+        owner = "PerceptionPipeline.teach"
+        ims = check_images(images, "images", owner)
+        _check_label(label, self.classifier, owner)
+        if not ims:
             return 0
-        feats = self.backbone.embed(list(images))
-        self.classifier.learn_many(feats, [label] * len(images))
-        return len(images)
+        feats = _checked_features(self.backbone.embed(ims), len(ims), self.classifier)
+        self.classifier.learn_many(feats, [label] * len(ims))
+        return len(ims)
 
     # -- seeing ------------------------------------------------------------------------
     def crops(self, image: Image) -> tuple[list[Image], np.ndarray, np.ndarray]:
-        """The crops to classify, their boxes (N, 4) and detector scores (N,)."""
-        check_image(image, "image", "PerceptionPipeline.detect")
+        """The crops to classify, their boxes (N, 4) clipped to the image, and detector scores (N,).
+
+        Raises
+        ------
+        ShapeError, ValidationError
+            If ``image`` is not (H, W, 3) ``uint8``, or the detector's boxes are not
+            finite (N, 4) or its scores not finite (N,) in [0, 1].
+        """
+        owner = "PerceptionPipeline.detect"
+        check_image(image, "image", owner)
         h, w = image.shape[:2]
         if self.detector is None:
             return [image], np.array([[0.0, 0.0, w, h]]), np.ones(1)
         found = self.detector.detect(image)
-        crops, kept = crop_boxes(
-            image, found.boxes, self.params.crop_margin, self.params.min_box_size
+        boxes = _check_boxes(getattr(found, "boxes", None), "the detector's boxes", owner)
+        scores = as_float_array(
+            getattr(found, "scores", None), "the detector's scores", owner, shape=(len(boxes),)
         )
-        return crops, found.boxes[kept], found.scores[kept]
+        if ((scores < 0) | (scores > 1)).any():
+            raise ValidationError(must("the detector's scores", owner, "in [0, 1]", scores))
+        crops, kept = _crop(
+            image,
+            boxes,
+            self.params.crop_margin,
+            self.params.min_box_size,
+            "the detector's boxes",
+            owner,
+        )
+        return crops, np.clip(boxes[kept], 0.0, [w, h, w, h]), scores[kept]
 
     def detect(self, image: Image) -> list[Detection]:
         """Objects of the household's categories in an RGB ``uint8`` frame (H, W, 3).
@@ -200,7 +285,7 @@ class PerceptionPipeline:
             )
         if not crops:
             return []
-        feats = self.backbone.embed(crops)
+        feats = _checked_features(self.backbone.embed(crops), len(crops), self.classifier)
         columns, proba = self.classifier.predict_proba(feats)
         unknown = self.classifier.params.unknown_label
         out: list[Detection] = []
@@ -246,22 +331,140 @@ class PerceptionPipeline:
         return cls(backbone, detector, classifier, params)
 
 
+def _check_label(label: Any, classifier: NearestClassMean, owner: str) -> str:
+    if not isinstance(label, str) or not label.strip():
+        raise ValidationError(must("label", owner, "a non-empty str", label))
+    if label == classifier.params.unknown_label:
+        raise ValidationError(
+            must("label", owner, f"a category other than the unknown label {label!r}", label)
+        )
+    return label
+
+
+def _checked_features(feats: Any, n: int, classifier: NearestClassMean) -> FloatArray:
+    """The backbone's answer as finite (n, D) floats, or a clear error about the backbone."""
+    owner = "the backbone's embed()"
+    dim = classifier.feature_dim_ or None
+    arr = as_float_array(feats, "features", owner, shape=(n, dim))
+    return arr
+
+
+def _decode(path: Path) -> Image | str:
+    """The RGB image in ``path``, or why it cannot be read (a phrase)."""
+    cv2 = require("cv2", "perception")
+    if not path.is_file():
+        return "is not an existing file"
+    try:
+        data = np.fromfile(path, dtype=np.uint8)
+    except OSError as e:
+        return f"cannot be read ({e.strerror or e})"
+    try:
+        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    except cv2.error:  # e.g. an image larger than OpenCV's pixel limit
+        bgr = None
+    if bgr is None:
+        return "cannot be decoded as an image (corrupt, truncated or of another format)"
+    rgb: Image = np.ascontiguousarray(bgr[:, :, ::-1])
+    return rgb
+
+
 def read_image(path: str | Path) -> Image:
-    """An image file as RGB ``uint8`` (H, W, 3) (OpenCV decodes it).
+    """An image file as RGB ``uint8`` (H, W, 3) (OpenCV decodes it; grey and RGBA become RGB).
 
     Raises
     ------
     ValidationError
-        If the file cannot be read as an image.
+        If the file is missing, unreadable (permissions) or cannot be decoded as an
+        image; the message holds the whole path.
+    MissingDependencyError
+        If OpenCV is not installed.
     """
-    cv2 = require("cv2", "perception")
     p = Path(path)
-    data = np.fromfile(p, dtype=np.uint8) if p.is_file() else np.zeros(0, np.uint8)
-    bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if bgr is None:
-        raise ValidationError(must("path", "read_image", "a readable image file", str(p)))
-    rgb: Image = np.ascontiguousarray(bgr[:, :, ::-1])
-    return rgb
+    image = _decode(p)
+    if isinstance(image, str):
+        raise ValidationError(
+            f"The 'path' parameter of read_image must be a readable image file. "
+            f"Got {str(p)!r}, which {image}, instead."
+        )
+    return image
+
+
+def _shown(paths: Sequence[Path], base: Path, limit: int = 5) -> str:
+    names = ", ".join(repr(str(f.relative_to(base))) for f in paths[:limit])
+    more = len(paths) - limit
+    return names + (f" and {more} more" if more > 0 else "")
+
+
+def find_category_images(
+    root: str | Path,
+    extensions: Sequence[str] = IMAGE_EXTENSIONS,
+    *,
+    unknown_label: str = "unknown",
+) -> dict[str, list[Path]]:
+    """The image files of each category under ``root``, found without reading any image.
+
+    A category is a folder directly under ``root``; its images are the files
+    with one of ``extensions`` (any case) in it **and in every folder nested
+    inside it** (``root/milk/fridge/1.jpg`` is a "milk" image). Names starting
+    with ``.`` (hidden files and folders) are skipped; symbolic links to folders
+    are not followed. Categories and files are in sorted order.
+
+    Raises
+    ------
+    ValidationError
+        If ``root`` is not a folder; holds no category folder; holds image files
+        directly (they would belong to no category); has a category folder with
+        no image (the files of other types are named); or has a category named
+        ``unknown_label``.
+    """
+    owner = "teach_from_folder"
+    base = Path(root)
+    if not base.is_dir():
+        raise ValidationError(must("root", owner, "an existing folder", str(base)))
+    suffixes = {e.lower() for e in extensions}
+    entries = sorted(p for p in base.iterdir() if not p.name.startswith("."))
+    loose = [p for p in entries if p.is_file() and p.suffix.lower() in suffixes]
+    if loose:
+        raise ValidationError(
+            must(
+                "root",
+                owner,
+                "a folder with one sub-folder of images per category (images directly in it "
+                "belong to no category: move them into a folder named after their category)",
+                str(base),
+            )
+            + f" It holds {_shown(loose, base)}."
+        )
+    folders = [p for p in entries if p.is_dir()]
+    if not folders:
+        raise ValidationError(
+            must("root", owner, "a folder with one sub-folder of images per category", str(base))
+        )
+    plan: dict[str, list[Path]] = {}
+    for folder in folders:
+        files: list[Path] = []
+        others: list[Path] = []
+        for here, dirs, names in os.walk(folder):
+            dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+            for name in names:
+                if name.startswith("."):
+                    continue
+                f = Path(here) / name
+                (files if f.suffix.lower() in suffixes else others).append(f)
+        if not files:
+            extra = f" (it holds only {_shown(sorted(others), base)})" if others else ""
+            raise ValidationError(
+                must("root", owner, "a folder whose every category folder holds images", str(base))
+                + f" The folder {folder.name!r} holds none{extra}; image files end in "
+                + ", ".join(sorted(suffixes))
+                + "."
+            )
+        plan[folder.name] = sorted(files)
+    if unknown_label in plan:
+        raise ValidationError(
+            must("root", owner, f"free of a category named {unknown_label!r}", str(base))
+        )
+    return plan
 
 
 def teach_from_folder(
@@ -271,45 +474,55 @@ def teach_from_folder(
     batch_size: int = 32,
     extensions: Sequence[str] = IMAGE_EXTENSIONS,
 ) -> dict[str, int]:
-    """Teach every ``root/<category>/`` sub-folder's images as that category.
+    """Teach every category folder under ``root`` (nested folders included) as that category.
 
-    Images are whole views of the object (they are not run through the
-    detector). Categories are taught in sorted order; returns images per category.
+    The layout is checked first (:func:`find_category_images`), then every file's
+    signature (is it an image OpenCV reads?), so a wrong folder fails before any
+    image is decoded or embedded. Images are whole views of the object (they are
+    not run through the detector); they are read and embedded ``batch_size`` at a
+    time, and learned only once every image has been embedded. Categories are
+    taught in sorted order; returns the images per category.
 
     Raises
     ------
     ValidationError
-        If ``root`` is not a folder, holds no category sub-folder with images, or
-        an image cannot be read. Everything is read before anything is learned.
+        If the layout is wrong (see :func:`find_category_images`), or files are
+        not images or cannot be decoded — the message names them. Nothing is
+        learned then.
+    MissingDependencyError
+        If OpenCV is not installed.
     """
-    check_int(batch_size, "batch_size", "teach_from_folder", low=1)
+    owner = "teach_from_folder"
+    if not isinstance(pipeline, PerceptionPipeline):
+        raise ValidationError(must("pipeline", owner, "a PerceptionPipeline", pipeline))
+    check_int(batch_size, "batch_size", owner, low=1)
     base = Path(root)
-    if not base.is_dir():
-        raise ValidationError(must("root", "teach_from_folder", "an existing folder", str(base)))
-    suffixes = {e.lower() for e in extensions}
-    plan: dict[str, list[Path]] = {}
-    for folder in sorted(p for p in base.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        files = sorted(f for f in folder.iterdir() if f.suffix.lower() in suffixes)
-        if files:
-            plan[folder.name] = files
-    if not plan:
+    plan = find_category_images(
+        base, extensions, unknown_label=pipeline.classifier.params.unknown_label
+    )
+    cv2 = require("cv2", "perception")
+    not_images = [f for files in plan.values() for f in files if not cv2.haveImageReader(str(f))]
+    if not_images:
         raise ValidationError(
-            must(
-                "root",
-                "teach_from_folder",
-                "a folder with one sub-folder of images per category",
-                str(base),
-            )
+            must("root", owner, "a folder of image files OpenCV can read", str(base))
+            + f" These are not: {_shown(not_images, base)}."
         )
-    unknown = pipeline.classifier.params.unknown_label
-    if unknown in plan:
-        raise ValidationError(
-            must("root", "teach_from_folder", f"free of a category named {unknown!r}", str(base))
-        )
-    images = {label: [read_image(f) for f in files] for label, files in plan.items()}
-    counts: dict[str, int] = {}
-    for label, ims in images.items():
-        for start in range(0, len(ims), batch_size):
-            pipeline.teach(ims[start : start + batch_size], label)
-        counts[label] = len(ims)
-    return counts
+    features: dict[str, list[FloatArray]] = {}
+    for label, files in plan.items():
+        for start in range(0, len(files), batch_size):
+            ims: list[Image] = []
+            for f in files[start : start + batch_size]:
+                image = _decode(f)
+                if isinstance(image, str):
+                    raise ValidationError(
+                        f"The 'root' parameter of {owner} must be a folder of readable images. "
+                        f"Got {str(f.relative_to(base))!r} in {str(base)!r}, which {image}, "
+                        "instead. Nothing was learned."
+                    )
+                ims.append(image)
+            feats = _checked_features(pipeline.backbone.embed(ims), len(ims), pipeline.classifier)
+            features.setdefault(label, []).append(feats)
+    X = np.concatenate([f for parts in features.values() for f in parts])
+    labels = [label for label, files in plan.items() for _ in files]
+    pipeline.classifier.learn_many(X, labels)
+    return {label: len(files) for label, files in plan.items()}
