@@ -32,17 +32,26 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-import torch
-from torch import nn
+
+from ctxmem.exceptions import MissingDependencyError
+
+try:
+    import torch
+    from torch import nn
+except ImportError as e:  # a core-only install
+    raise MissingDependencyError(
+        "'torch' is needed for perception; install it with: pip install 'ctxmem[perception]'"
+    ) from e
 
 from ctxmem._typing import FloatArray
 from ctxmem._validation import check_int, must
-from ctxmem.exceptions import UnknownLabelError, ValidationError, WeightsError
+from ctxmem.exceptions import ShapeError, UnknownLabelError, ValidationError, WeightsError
 from ctxmem.perception.preprocess import (
     IMAGENET_NORMALIZATION,
     INCEPTION_NORMALIZATION,
     Image,
     Preprocess,
+    check_images,
 )
 
 __all__ = [
@@ -78,14 +87,53 @@ class Backbone(Protocol):
         ...
 
 
-def resolve_device(device: str | torch.device | None = None) -> torch.device:
-    """``None`` → CUDA when torch sees a GPU, else the CPU; otherwise ``torch.device(device)``."""
+def resolve_device(
+    device: str | torch.device | None = None, *, owner: str = "load_backbone"
+) -> torch.device:
+    """The torch device to run on, checked against what this machine has.
+
+    ``None`` → CUDA when torch sees a GPU, else the CPU. Otherwise ``"cpu"``,
+    ``"cuda"``/``"cuda:N"`` (N below the number of GPUs torch sees) or ``"mps"``
+    (Apple GPUs), as a str or :class:`torch.device`.
+
+    Raises
+    ------
+    ValidationError
+        If ``device`` is not a device name, is a kind ctxmem does not run on
+        (``"meta"``, ``"xpu"``, ...), or names a GPU this machine or this torch
+        build does not have (``"cuda"`` on a CPU-only install, ``"cuda:3"`` with
+        one GPU). ``owner`` names the function in the message.
+    """
     if device is None:
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    choices = "'cpu', 'cuda', 'cuda:N' or 'mps'"
+    if not isinstance(device, (str, torch.device)):
+        raise ValidationError(must("device", owner, f"a device name ({choices})", device))
     try:
-        return torch.device(device)
-    except (RuntimeError, TypeError) as e:
-        raise ValidationError(must("device", "resolve_device", "a torch device", device)) from e
+        dev = torch.device(device)
+    except (RuntimeError, TypeError, ValueError) as e:
+        raise ValidationError(must("device", owner, f"a device name ({choices})", device)) from e
+    if dev.type == "cpu":
+        return dev
+    if dev.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            build = "this torch build has no CUDA" if torch.version.cuda is None else "none found"
+            raise ValidationError(
+                must("device", owner, f"a device this machine has ({build}; use 'cpu')", device)
+            )
+        if dev.index is not None and dev.index >= count:
+            raise ValidationError(
+                must("device", owner, f"a GPU index below {count} (the GPUs torch sees)", device)
+            )
+        return dev
+    if dev.type == "mps":
+        if not torch.backends.mps.is_available():
+            raise ValidationError(
+                must("device", owner, "a device this machine has (no Apple GPU; use 'cpu')", device)
+            )
+        return dev
+    raise ValidationError(must("device", owner, f"one of {choices}", device))
 
 
 def file_digest(path: Path) -> str:
@@ -194,7 +242,7 @@ class TorchBackbone:
         self._identity = identity
         self._feature_dim = int(feature_dim)
         self.preprocess = preprocess
-        self.device = resolve_device(device)
+        self.device = resolve_device(device, owner="TorchBackbone")
         self.channels_last = bool(channels_last)
         self.max_batch = (
             None if max_batch is None else check_int(max_batch, "max_batch", "TorchBackbone", low=1)
@@ -218,11 +266,22 @@ class TorchBackbone:
         return self._feature_dim
 
     def features(self, batch: torch.Tensor) -> torch.Tensor:
-        """A preprocessed batch (N, 3, S, S) → features (N, D) on the backbone's device."""
+        """A preprocessed batch (N, 3, S, S) → features (N, D) on the backbone's device.
+
+        Raises
+        ------
+        ShapeError
+            If ``batch`` is not (N, 3, S, S).
+        ValidationError
+            If it is not a floating-point tensor, or holds NaN or infinities.
+        """
+        owner = "TorchBackbone.features"
+        if not isinstance(batch, torch.Tensor) or not batch.is_floating_point():
+            raise ValidationError(must("batch", owner, "a float tensor (N, 3, S, S)", batch))
         if batch.ndim != 4 or batch.shape[1] != 3:
-            raise ValidationError(
-                must("batch", "TorchBackbone.features", "a tensor (N, 3, S, S)", tuple(batch.shape))
-            )
+            raise ShapeError(must("batch", owner, "a tensor (N, 3, S, S)", tuple(batch.shape)))
+        if not bool(torch.isfinite(batch).all()):
+            raise ValidationError(must("batch", owner, "free of NaN and infinities", batch))
         with torch.inference_mode():
             x = batch.to(self.device)
             if self.channels_last:
@@ -236,17 +295,9 @@ class TorchBackbone:
         Raises
         ------
         ShapeError, ValidationError
-            If an image is not (H, W, 3) ``uint8``.
+            If ``images`` is not a list of (H, W, 3) ``uint8`` images.
         """
-        if isinstance(images, np.ndarray) and images.ndim == 3:
-            raise ValidationError(
-                must(
-                    "images",
-                    "TorchBackbone.embed",
-                    "a sequence of images (wrap one in a list)",
-                    images,
-                )
-            )
+        images = check_images(images, "images", "TorchBackbone.embed", each=False)
         if len(images) == 0:
             return np.empty((0, self._feature_dim), dtype=np.float64)
         step = len(images) if self.max_batch is None else self.max_batch
@@ -306,18 +357,24 @@ def load_backbone(
     weights : str or Path, optional
         A state-dict file (required for ``"resnet18"``).
     device : str or torch.device, optional
-        Default: CUDA when torch sees one, else the CPU.
+        Default: CUDA when torch sees one, else the CPU. Checked first
+        (:func:`resolve_device`): ``"cuda"`` on a machine without one is an error.
 
     Raises
     ------
     UnknownLabelError
         If ``name`` is not registered.
+    ValidationError
+        If ``device`` is not a device this machine has, or ``weights`` is not a path.
     WeightsError
         If the weights cannot be read or do not match the architecture.
     """
+    if weights is not None and not isinstance(weights, (str, Path)):
+        raise ValidationError(must("weights", "load_backbone", "a file path", weights))
+    resolve_device(device)  # fail before building a network
     if name is None:
         name = "resnet18" if weights is not None else "efficientnet-lite0"
-    if name not in _REGISTRY:
+    if not isinstance(name, str) or name not in _REGISTRY:
         shown = ", ".join(repr(n) for n in available_backbones())
         raise UnknownLabelError(must("name", "load_backbone", f"one of {{{shown}}}", name))
     return _REGISTRY[name](None if weights is None else Path(weights), device)

@@ -29,11 +29,16 @@ import importlib.util
 import math
 from pathlib import Path
 
-import torch
-import torch.nn.functional as F
-from torch import nn
-
 from ctxmem.exceptions import MissingDependencyError
+
+try:
+    import torch
+    import torch.nn.functional as F
+    from torch import nn
+except ImportError as e:  # a core-only install
+    raise MissingDependencyError(
+        "'torch' is needed for perception; install it with: pip install 'ctxmem[perception]'"
+    ) from e
 from ctxmem.perception._fusion import fold_batchnorm
 
 __all__ = ["LITE0_BLOCKS", "EfficientNetLite0", "MBConvBlock", "packaged_weights_path"]

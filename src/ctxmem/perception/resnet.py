@@ -23,8 +23,15 @@ from __future__ import annotations
 
 import copy
 
-import torch
-from torch import nn
+from ctxmem.exceptions import MissingDependencyError
+
+try:
+    import torch
+    from torch import nn
+except ImportError as e:  # a core-only install
+    raise MissingDependencyError(
+        "'torch' is needed for perception; install it with: pip install 'ctxmem[perception]'"
+    ) from e
 
 from ctxmem.perception._fusion import fold_batchnorm
 
