@@ -8,6 +8,8 @@ prints medians over ``--repeats`` of:
 
 * ``reopen``: ``DurableReminder(path)``: checking the file, reading the log and replaying
   every event through the reminder's code (every report compared with the stored one);
+* ``full replay``: ``check_database(path)`` (``ctxmem check``): the integrity check and a replay
+  of the whole log, as after an upgrade of ctxmem, whose snapshots no longer apply;
 * ``in memory``: the same calls on a plain ``GroceryReminder`` (the baseline: what replay
   cannot go below);
 * ``one observe``: one recorded patrol view on the open database (a committed transaction).
@@ -34,7 +36,7 @@ from _machine import machine
 
 from ctxmem.encoding import Detection
 from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder
+from ctxmem.store import DurableReminder, check_database
 
 HOUSEHOLD = {
     "kitchen": ["milk", "apple", "cereal", "bread", "butter", "eggs", "coffee"],
@@ -124,6 +126,7 @@ def measure(days: int, repeats: int) -> dict[str, Any]:
                 "events": events,
                 "file_bytes": path.stat().st_size + _size(Path(f"{path}-wal")),
                 "reopen_s": median_seconds(reopen, repeats),
+                "full_replay_s": median_seconds(lambda path=path: check_database(path), repeats),
                 "in_memory_s": median_seconds(in_memory, repeats),
                 "observe_s": one_observe,
             }
@@ -147,7 +150,7 @@ def main() -> None:
     cmd = [sys.executable, __file__, "--child", f"--days={args.days}", f"--repeats={args.repeats}"]
     print(
         f"{'reasoner':<14} {'BLAS threads':<13} {'events':>6} {'file':>8} "
-        f"{'reopen':>9} {'in memory':>10} {'one observe':>12}"
+        f"{'reopen':>9} {'full replay':>12} {'in memory':>10} {'one observe':>12}"
     )
     for label, extra in (("default", {}), ("1", SINGLE_THREAD)):
         env = {**os.environ, **extra}
@@ -155,7 +158,8 @@ def main() -> None:
         for reasoner, f in json.loads(done.stdout).items():
             print(
                 f"{reasoner:<14} {label:<13} {f['events']:>6} {f['file_bytes'] / 1e6:>6.2f}MB "
-                f"{f['reopen_s'] * 1e3:>7.0f}ms {f['in_memory_s'] * 1e3:>8.0f}ms "
+                f"{f['reopen_s'] * 1e3:>7.0f}ms {f['full_replay_s'] * 1e3:>10.0f}ms "
+                f"{f['in_memory_s'] * 1e3:>8.0f}ms "
                 f"{f['observe_s'] * 1e3:>10.2f}ms"
             )
 
