@@ -23,21 +23,25 @@ from typing import Any
 
 from ctxmem.cli import BadValue, choice, int_option
 from ctxmem.exceptions import ValidationError
-from ctxmem.sim.scenario import NOISE_PRESETS, Scenario
+from ctxmem.sim.scenario import (
+    MAX_DAYS_PER_WEEK,
+    MAX_VISITS_PER_DAY,
+    NOISE_PRESETS,
+    Scenario,
+    estimate_work,
+)
 
 __all__ = [
     "MAX_GRID_VALUES",
     "MAX_SEED",
     "MAX_SEEDS",
-    "MAX_STCM_DAYS",
-    "MAX_VIEWS",
-    "MAX_VISITS_PER_DAY",
+    "MAX_WORK",
     "MAX_WORKERS",
+    "MAX_WORK_CEILING",
     "check_work",
     "parse_int_list",
     "parse_seeds",
     "register",
-    "views_per_run",
 ]
 
 #: The most seeds one command runs (``--seeds A:B`` with ``B - A`` above it is refused).
@@ -46,23 +50,22 @@ MAX_SEEDS = 10_000
 MAX_SEED = 2**63 - 1
 #: The most values in one of ``sweep``'s lists (``--stcm-days``, ``--visits-per-day``).
 MAX_GRID_VALUES = 50
-#: The largest ``--stcm-days`` a flag accepts (the week of the scenario bounds it further).
-MAX_STCM_DAYS = 366
-#: The largest ``--visits-per-day`` a flag accepts.
-MAX_VISITS_PER_DAY = 1_000
 #: The most worker processes.
 MAX_WORKERS = 256
-#: The default ceiling on the views one command simulates (``--max-views`` raises it).
-MAX_VIEWS = 10_000_000
-#: The highest ceiling ``--max-views`` may set.
-MAX_VIEWS_CEILING = 10**12
+#: The default ceiling on the work of one command, in the units of
+#: :func:`~ctxmem.sim.scenario.estimate_work` (views and learning trials, about 0.1 ms
+#: each on one core: roughly an hour of one core). ``--max-work`` raises it.
+MAX_WORK = 50_000_000
+#: The highest ceiling ``--max-work`` may set.
+MAX_WORK_CEILING = 10**12
 
 _SEEDS_RULE = f"A:B with 0 <= A < B <= 2**63 (seeds A..B-1), at most {MAX_SEEDS:,} of them"
 
 
-def _int(text: str, rule: str) -> int:
-    t = text.strip()
-    if not t or len(t) > 30 or not t.lstrip("+-").isdigit():
+def _int(part: str, rule: str, text: str) -> int:
+    """``part`` of the flag's ``text`` as an int (at most 30 digits), or a BadValue on ``text``."""
+    t = part.strip()
+    if not t or len(t) > 30 or not t.lstrip("+-").isdigit() or not t.isascii():
         raise BadValue(rule, text)
     return int(t)
 
@@ -84,7 +87,7 @@ def parse_seeds(text: str) -> range:
     a, sep, b = text.partition(":")
     if not sep:
         raise BadValue(_SEEDS_RULE, text)
-    lo, hi = _int(a, _SEEDS_RULE), _int(b, _SEEDS_RULE)
+    lo, hi = _int(a, _SEEDS_RULE, text), _int(b, _SEEDS_RULE, text)
     if lo < 0 or hi < 0:
         raise BadValue(_SEEDS_RULE + " (seeds are never negative)", text)
     if hi <= lo or hi > MAX_SEED + 1:
@@ -111,8 +114,8 @@ def parse_int_list(text: str, high: int = MAX_VISITS_PER_DAY) -> tuple[int, ...]
     out: list[int] = []
     for part in text.split(","):
         a, sep, b = part.partition("-")
-        lo = _int(a, rule)
-        hi = _int(b, rule) if sep else lo
+        lo = _int(a, rule, text)
+        hi = _int(b, rule, text) if sep else lo
         if lo < 1 or hi < lo or hi > high:
             raise BadValue(rule, text)
         if hi - lo + 1 + len(out) > MAX_GRID_VALUES:
@@ -163,36 +166,31 @@ def _address(text: str) -> str:
 
 _SEED = int_option(0, MAX_SEED)
 _WORKERS = int_option(1, MAX_WORKERS)
-_MAX_VIEWS = int_option(1, MAX_VIEWS_CEILING)
+_MAX_WORK = int_option(1, MAX_WORK_CEILING)
 
 
-def views_per_run(scenario: Scenario) -> int:
-    """The views one run of ``scenario`` takes: teaching, patrol and (at most) storage looks.
+def check_work(work: int, ceiling: int, what: str) -> None:
+    """Refuse a command whose estimated ``work`` exceeds ``ceiling``, before it starts.
 
-    Examples
-    --------
-    >>> from ctxmem.sim.scenario import builtin_scenario
-    >>> views_per_run(builtin_scenario(1))  # 3 contexts x 5 views, 3 weeks x 6 days x 3 visits
-    69
-    """
-    teach = len(scenario.all_contexts) * scenario.views_per_context
-    days = scenario.weeks * scenario.days_per_week
-    return teach + days * (scenario.visits_per_day + len(scenario.storage))
-
-
-def check_work(views: int, ceiling: int, what: str) -> None:
-    """Refuse a command whose estimated ``views`` exceed ``ceiling``, before it starts.
+    ``work`` is in the units of :func:`~ctxmem.sim.scenario.estimate_work`.
 
     Raises
     ------
     ValidationError
         Naming the estimate, the ceiling and how to raise it.
+
+    Examples
+    --------
+    >>> check_work(10, 5, "This run")
+    Traceback (most recent call last):
+    ...
+    ctxmem.exceptions.ValidationError: This run needs an estimated 10 units of work ...
     """
-    if views > ceiling:
+    if work > ceiling:
         raise ValidationError(
-            f"{what} would simulate about {views:,} views, above the ceiling of {ceiling:,} "
-            "views per command. Use fewer seeds or a smaller scenario, or raise the ceiling "
-            "with --max-views."
+            f"{what} needs an estimated {work:,} units of work (views and learning trials, "
+            f"about 0.1 ms each on one core), above the ceiling of {ceiling:,}. Use fewer "
+            "seeds, cells or arms, or raise the ceiling with --max-work."
         )
 
 
@@ -240,11 +238,12 @@ def _workers_and_ceiling(p: argparse.ArgumentParser) -> None:
         help=f"worker processes for many seeds, 1 to {MAX_WORKERS} (default: all cores)",
     )
     p.add_argument(
-        "--max-views",
-        type=_MAX_VIEWS,
-        default=MAX_VIEWS,
+        "--max-work",
+        type=_MAX_WORK,
+        default=MAX_WORK,
         metavar="N",
-        help=f"refuse to start above N simulated views (default {MAX_VIEWS:,})",
+        help=f"refuse to start above N units of estimated work (default {MAX_WORK:,}, "
+        "about an hour of one core)",
     )
 
 
@@ -267,7 +266,7 @@ def register(subparsers: Any) -> None:
     )
     sim.add_argument(
         "--stcm-days",
-        type=int_option(1, MAX_STCM_DAYS),
+        type=int_option(1, MAX_DAYS_PER_WEEK),
         metavar="N",
         help="STCM size in days",
     )
@@ -303,7 +302,7 @@ def register(subparsers: Any) -> None:
     )
     sw.add_argument(
         "--stcm-days",
-        type=_int_list(MAX_STCM_DAYS),
+        type=_int_list(MAX_DAYS_PER_WEEK),
         default=(1, 2, 3, 4, 5, 6),
         metavar="LIST",
         help="STCM sizes, e.g. 1-6 or 1,2,3,6 (default 1-6)",
@@ -374,7 +373,7 @@ def register(subparsers: Any) -> None:
         help="perception noise preset",
     )
     cmp.add_argument(
-        "--stcm-days", type=int_option(1, MAX_STCM_DAYS), metavar="N", help="STCM size in days"
+        "--stcm-days", type=int_option(1, MAX_DAYS_PER_WEEK), metavar="N", help="STCM size in days"
     )
     cmp.add_argument(
         "--visits-per-day",
@@ -426,7 +425,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         visits_per_day=args.visits_per_day,
     )
     n_seeds = 1 if args.seeds is None else len(args.seeds)
-    check_work(views_per_run(scenario) * n_seeds, args.max_views, "This simulation")
+    check_work(estimate_work(scenario, n_seeds), args.max_work, "This simulation")
     color = _color(args)
     if args.seeds is None:
         result = run_scenario(scenario, 0 if args.seed is None else args.seed)
@@ -452,7 +451,7 @@ SWEEP_FILES: tuple[str, ...] = ("sweep.csv", "sweep.json", "sweep.png")
 
 def _bad_out(out: Path, why: str) -> ValidationError:
     return ValidationError(
-        "The '--out' option of ctxmem sweep must be a folder, or a new folder inside an "
+        "The '--out' option must be a folder, or a new folder inside an "
         f"existing one, that can be written to. Got {str(out)!r} instead ({why})."
     )
 
@@ -489,16 +488,13 @@ def sweep_command(args: argparse.Namespace) -> int:
     from ctxmem.sim.sweep import connect_dask, plot_sweep, sweep
 
     scenario = _load(args, reasoner=args.reasoner, patrol=args.patrol, noise=args.noise)
-    for s in args.stcm_days:
-        for v in args.visits_per_day:
-            scenario.replace(stcm_days=s, visits_per_day=v)  # raises on a cell it cannot run
     cells = len(args.stcm_days) * len(args.visits_per_day)
-    views = (
-        len(args.stcm_days)
-        * len(args.seeds)
-        * sum(views_per_run(scenario.replace(visits_per_day=v)) for v in args.visits_per_day)
+    work = sum(  # building each cell's scenario also refuses a cell that cannot run
+        estimate_work(scenario.replace(stcm_days=s, visits_per_day=v), len(args.seeds))
+        for s in args.stcm_days
+        for v in args.visits_per_day
     )
-    check_work(views, args.max_views, f"This sweep ({cells} cells x {len(args.seeds)} seeds)")
+    check_work(work, args.max_work, f"This sweep ({cells} cells x {len(args.seeds)} seeds)")
     out: Path = args.out
     check_out_folder(out)
     if not args.no_plot:
@@ -554,10 +550,10 @@ def compare_command(args: argparse.Namespace) -> int:
     arms = [(r, p) for p in args.patrols for r in args.reasoners]
     for r, p in arms:
         apply_overrides(base, reasoner=r, patrol=p, **overrides)  # fails before any run
-    per_run = views_per_run(apply_overrides(base, **overrides))
+    per_arm = estimate_work(apply_overrides(base, **overrides), len(args.seeds))
     check_work(
-        per_run * len(args.seeds) * len(arms),
-        args.max_views,
+        per_arm * len(arms),
+        args.max_work,
         f"This comparison ({len(arms)} arms x {len(args.seeds)} seeds)",
     )
     result = compare(

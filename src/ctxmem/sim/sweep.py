@@ -33,7 +33,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ctxmem._optional import require
-from ctxmem._validation import describe, must
+from ctxmem._validation import describe
 from ctxmem.exceptions import ValidationError
 from ctxmem.sim.metrics import Spread, spread
 from ctxmem.sim.scenario import Scenario, resolve_scenario
@@ -78,8 +78,10 @@ def _stop_pool(pool: Any) -> None:
         proc.terminate()
 
 
-def connect_dask(address: str, timeout: float = DASK_CONNECT_TIMEOUT_S) -> Any:
+def connect_dask(address: str, timeout: float | None = None) -> Any:
     """A ``distributed.Client`` of the scheduler at ``address``, within ``timeout`` seconds.
+
+    ``timeout`` defaults to :data:`DASK_CONNECT_TIMEOUT_S`.
 
     Raises
     ------
@@ -90,10 +92,14 @@ def connect_dask(address: str, timeout: float = DASK_CONNECT_TIMEOUT_S) -> Any:
         or what answers is not a Dask scheduler.
     """
     distributed = require("distributed", "dask")
+    if timeout is None:
+        timeout = DASK_CONNECT_TIMEOUT_S
 
     def bad(why: str) -> ValidationError:
-        rule = "the address of a reachable Dask scheduler, like 'tcp://host:8786'"
-        return ValidationError(must("dask", "sweep", rule, address) + f" ({why})")
+        return ValidationError(
+            "The 'dask' parameter of sweep must be the address of a reachable Dask scheduler, "
+            f"like 'tcp://host:8786'. Got {describe(address)} instead: {why}."
+        )
 
     try:
         return distributed.Client(address, timeout=timeout)

@@ -1,0 +1,225 @@
+"""Every sub-command, every flag, bad values: each is one clear error line, never a traceback.
+
+Two shapes of error, both exit status 2 on stderr with nothing on stdout:
+
+* ``line``: a known flag got a bad value, or the input is bad: exactly one line,
+  ``ctxmem CMD: error: …``, naming the flag (or file) and the value;
+* ``usage``: the command line has the wrong shape (an unknown flag, a missing
+  value, flags that exclude each other): the usage of the sub-command at fault,
+  then one error line.
+
+``{file}`` in an argument is replaced by an existing plain file, ``{dir}`` by an
+existing folder, ``{missing}`` by a path that does not exist.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ctxmem.cli import main
+
+HUGE = "1" + "0" * 12
+# fmt: off
+LINE_ERRORS: list[tuple[str, str]] = [
+    # simulate: every flag
+    ("simulate -e 1 --seed -1", "'--seed'"),
+    ("simulate -e 1 --seed nan", "'nan'"),
+    ("simulate -e 1 --seed inf", "'inf'"),
+    ("simulate -e 1 --seed 1.5", "'1.5'"),
+    ("simulate -e 1 --seed x", "'x'"),
+    ("simulate -e 1 --seed=", "''"),
+    ("simulate -e 1 --seed " + "9" * 40, "'--seed'"),
+    ("simulate -e 1 --seeds -3:2", "never negative"),
+    ("simulate -e 1 --seeds 0:" + HUGE, "at most 10,000"),
+    ("simulate -e 1 --seeds 5:2", "'5:2'"),
+    ("simulate -e 1 --seeds 3:3", "'3:3'"),
+    ("simulate -e 1 --seeds 0", "A:B"),
+    ("simulate -e 1 --seeds a:b", "'a:b'"),
+    ("simulate -e 1 --seeds 0:nan", "'0:nan'"),
+    ("simulate -e 1 --seeds 0:inf", "'0:inf'"),
+    ("simulate -e 1 --seeds 1:2:3", "'1:2:3'"),
+    ("simulate -e 1 --seeds=", "''"),
+    ("simulate -e 1 --stcm-days 0", "'--stcm-days'"),
+    ("simulate -e 1 --stcm-days -1", "'-1'"),
+    ("simulate -e 1 --stcm-days " + HUGE, "[1, 31]"),
+    ("simulate -e 1 --stcm-days nan", "'nan'"),
+    ("simulate -e 1 --stcm-days 7", "'stcm_days'"),  # longer than the 6-day week
+    ("simulate -e 1 --visits-per-day 0", "'--visits-per-day'"),
+    ("simulate -e 1 --visits-per-day 201", "[1, 200]"),
+    ("simulate -e 1 --visits-per-day " + HUGE, "[1, 200]"),
+    ("simulate -e 1 --visits-per-day inf", "'inf'"),
+    ("simulate -e 1 --workers 0", "'--workers'"),
+    ("simulate -e 1 --workers -2", "'-2'"),
+    ("simulate -e 1 --workers 257", "[1, 256]"),
+    ("simulate -e 1 --workers many", "'many'"),
+    ("simulate -e 1 --max-work 0", "'--max-work'"),
+    ("simulate -e 1 --max-work " + HUGE + "0", "'--max-work'"),
+    ("simulate -e 1 --max-work 1", "ceiling of 1"),
+    ("simulate -e 1 --noise loud", "'default', 'counted'"),
+    ("simulate -e 1 --noise=", "'--noise'"),
+    ("simulate -e 1 --color sometimes", "'auto', 'always', 'never'"),
+    ("simulate -e 0", "'--experiment'"),
+    ("simulate -e 4", "one of 1, 2, 3"),
+    ("simulate -e one", "'one'"),
+    ("simulate -e=", "'--experiment'"),
+    ("simulate -e 1 --reasoner=", "'--reasoner'"),
+    ("simulate -e 1 --reasoner psychic", "'psychic'"),
+    ("simulate -e 1 --patrol=", "'--patrol'"),
+    ("simulate -e 1 --patrol teleport", "'teleport'"),
+    ("simulate", "exactly one"),
+    ("simulate {file} -e 1", "exactly one"),
+    ("simulate {missing}", "an existing file"),
+    ("simulate {dir}", "scenario file"),
+    ("simulate {file}", "scenario file"),
+    ("simulate ''", "'SCENARIO.json'"),
+    # sweep: every flag
+    ("sweep -e 1 --seeds 0:" + HUGE, "at most 10,000"),
+    ("sweep -e 1 --seeds -3:2", "never negative"),
+    ("sweep -e 1 --stcm-days 0", "'--stcm-days'"),
+    ("sweep -e 1 --stcm-days 1-1000000000", "[1, 31]"),
+    ("sweep -e 1 --stcm-days 3-1", "'3-1'"),
+    ("sweep -e 1 --stcm-days 1-", "'1-'"),
+    ("sweep -e 1 --stcm-days -3", "'-3'"),
+    ("sweep -e 1 --stcm-days 1,,2", "'1,,2'"),
+    ("sweep -e 1 --stcm-days nan", "'nan'"),
+    ("sweep -e 1 --stcm-days 1-7", "'stcm_days'"),  # 7 days in a 6-day week
+    ("sweep -e 1 --visits-per-day 1-1000000000", "[1, 200]"),
+    ("sweep -e 1 --visits-per-day 0", "'--visits-per-day'"),
+    ("sweep -e 1 --visits-per-day 201", "[1, 200]"),
+    ("sweep -e 1 --visits-per-day 1-60", "at most 50 values"),
+    ("sweep -e 1 --visits-per-day=", "''"),
+    ("sweep -e 1 --workers 0", "'--workers'"),
+    ("sweep -e 1 --max-work 1", "ceiling of 1"),
+    ("sweep -e 1 --noise loud", "'--noise'"),
+    ("sweep -e 1 --reasoner psychic", "'psychic'"),
+    ("sweep -e 1 --dask=", "'--dask'"),
+    ("sweep -e 1 --out=", "'--out'"),
+    ("sweep -e 1 --out {file}", "an existing file"),
+    ("sweep -e 1 --out {missing}/deeper", "does not exist"),
+    ("sweep {missing}", "an existing file"),
+    ("sweep {dir}", "scenario file"),
+    ("sweep -e 9", "'--experiment'"),
+    # compare: every flag
+    ("compare -e 1 --reasoners=", "'--reasoners'"),
+    ("compare -e 1 --reasoners ,", "','"),
+    ("compare -e 1 --reasoners psychic", "'psychic'"),
+    ("compare -e 1 --patrols teleport", "'teleport'"),
+    ("compare -e 1 --seeds -1:3", "never negative"),
+    ("compare -e 1 --seeds 0:" + HUGE, "at most 10,000"),
+    ("compare -e 1 --stcm-days 0", "'--stcm-days'"),
+    ("compare -e 1 --visits-per-day 0", "'--visits-per-day'"),
+    ("compare -e 1 --visits-per-day nan", "'nan'"),
+    ("compare -e 1 --workers 0", "'--workers'"),
+    ("compare -e 1 --max-work 1", "ceiling of 1"),
+    ("compare -e 1 --noise loud", "'--noise'"),
+    ("compare -e 5", "'--experiment'"),
+    ("compare", "exactly one"),
+    ("compare {missing}", "an existing file"),
+    ("compare {dir}", "scenario file"),
+    # demo
+    ("demo --seed -1", "'--seed'"),
+    ("demo --seed nan", "'nan'"),
+    ("demo --seeds -1", "'--seeds'"),
+    ("demo --seeds 10001", "[0, 10000]"),
+    ("demo --seeds inf", "'inf'"),
+    ("demo --workers 0", "'--workers'"),
+    # bench shj
+    ("bench shj --subjects 0", "'--subjects'"),
+    ("bench shj --subjects -5", "'-5'"),
+    ("bench shj --subjects " + HUGE, "[1, 100000]"),
+    ("bench shj --subjects nan", "'nan'"),
+    ("bench shj --seed -1", "'--seed'"),
+    ("bench shj --engine fast", "'batch', 'loop'"),
+    # check
+    ("check --db {missing}", "does not exist"),
+    ("check --db {dir}", "is a folder"),
+    ("check --db {file}", "not a ctxmem database"),
+]
+
+USAGE_ERRORS: list[tuple[str, str]] = [
+    ("", "ctxmem"),
+    ("bogus", "ctxmem"),
+    ("simulate --bogus", "ctxmem simulate"),
+    ("simulate -e 1 --seeds", "ctxmem simulate"),
+    ("simulate -e 1 --seed 1 --seeds 0:2", "ctxmem simulate"),
+    ("simulate -e 1 a.json b.json", "ctxmem simulate"),
+    ("sweep --bogus", "ctxmem sweep"),
+    ("sweep -e 1 --out", "ctxmem sweep"),
+    ("compare --bogus", "ctxmem compare"),
+    ("demo --bogus", "ctxmem demo"),
+    ("demo --json", "ctxmem demo"),
+    ("bench", "ctxmem bench"),
+    ("bench --bogus", "ctxmem bench"),
+    ("bench shj --bogus", "ctxmem bench shj"),
+    ("bench shj -x", "ctxmem bench shj"),
+    ("teach-objects --bogus", "ctxmem teach-objects"),
+    ("check", "ctxmem check"),
+    ("check --db", "ctxmem check"),
+]
+# fmt: on
+
+
+def _argv(line: str, tmp_path: Path) -> list[str]:
+    f = tmp_path / "plain.txt"
+    f.write_text("not a scenario", encoding="utf-8")
+    (tmp_path / "folder").mkdir(exist_ok=True)
+    subs = {"{file}": str(f), "{dir}": str(tmp_path / "folder"), "{missing}": str(tmp_path / "no")}
+    out = []
+    for word in line.split():
+        word = "" if word == "''" else word
+        for k, v in subs.items():
+            word = word.replace(k, v)
+        out.append(word)
+    return out
+
+
+def _command(argv: list[str]) -> str:
+    words = ["ctxmem"]
+    for w in argv:
+        if w.startswith("-") or w in ("", "a.json") or "/" in w:
+            break
+        words.append(w)
+        if w != "bench":
+            break
+    return " ".join(words)
+
+
+@pytest.mark.parametrize(("line", "says"), LINE_ERRORS, ids=[x for x, _ in LINE_ERRORS])
+def test_a_bad_value_is_one_error_line(
+    line: str, says: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = _argv(line, tmp_path)
+    code = main(argv)
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"{_command(argv)}: error: "), err
+    assert says in lines[0], err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(("line", "prog"), USAGE_ERRORS, ids=[x or "-" for x, _ in USAGE_ERRORS])
+def test_a_malformed_command_line_shows_its_subcommands_usage(
+    line: str, prog: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(_argv(line, tmp_path))
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert out == ""
+    assert err.startswith(f"usage: {prog} "), err
+    errors = [x for x in err.splitlines() if ": error: " in x]
+    assert errors == [err.splitlines()[-1]] and errors[0].startswith(f"{prog}: error: "), err
+
+
+def test_every_subcommand_is_in_the_table() -> None:
+    from ctxmem.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert sub.choices is not None
+    listed = {line.split()[0] for line, _ in LINE_ERRORS + USAGE_ERRORS if line}
+    assert set(sub.choices) <= listed
