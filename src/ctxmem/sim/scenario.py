@@ -142,7 +142,7 @@ MAX_NAME_LENGTH = 100
 MAX_DESCRIPTION_LENGTH = 10_000
 #: Largest mean number of clutter detections per view.
 MAX_SPURIOUS_PER_VISIT = 50.0
-#: Largest :func:`estimate_work` of one run (one seed) a scenario may need.
+#: Largest :func:`estimate_work` of one run (one seed) a scenario may need (about 100 s).
 MAX_WORK_PER_RUN = 1_000_000
 #: SUSTAIN epochs over the taught views in one run (``GroceryReminder``'s default,
 #: which the runner uses); :func:`estimate_work` counts them.
@@ -541,22 +541,26 @@ _FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Scenario))
 
 
 def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
-    """The work of running ``scenario`` over ``seeds`` seeds, in views and trials.
+    """The work of running ``scenario`` over ``seeds`` seeds, in units of about 0.1 ms.
 
-    One unit is one view the robot takes or one SUSTAIN learning trial; a unit
-    costs roughly 0.1 ms on one core. Per seed the count is
+    One unit is about 0.1 ms of one core (measured on a shared 2-core VM; the
+    estimate is good to a factor of about 10 either way, since SUSTAIN recruits
+    a number of clusters that depends on the views). Per seed it counts
 
-    * teaching: ``views_per_context`` views of every context, patrolled and
-      storage;
-    * learning: each teaching view is one SUSTAIN trial per epoch
-      (:data:`SUSTAIN_EPOCHS`);
-    * patrol: ``weeks × days_per_week × visits_per_day`` views;
-    * storage looks: one view of every storage context at each report, counted
-      as if a report were made every day (an upper bound).
+    * the **views** the robot takes: ``views_per_context`` teaching views of
+      every context, patrolled and storage; ``weeks × days_per_week ×
+      visits_per_day`` patrol views; one look into every storage context a
+      day (as if a report were made every day: an upper bound). A view costs
+      one unit per 10 object labels of the household, and at least one;
+    * the **SUSTAIN learning trials**: each teaching view once per epoch
+      (:data:`SUSTAIN_EPOCHS`). A trial compares the view with every cluster
+      on every pair of label dimensions; with up to one cluster per teaching
+      view, it costs ``teaching views × labels² / 25 000`` units, and at least
+      one.
 
-    A scenario refuses to need more than :data:`MAX_WORK_PER_RUN` per seed;
-    callers running many seeds can use the estimate to refuse or warn before
-    starting.
+    A scenario refuses to need more than :data:`MAX_WORK_PER_RUN` units per
+    seed; callers running many seeds use the estimate to refuse or warn
+    before starting.
 
     Parameters
     ----------
@@ -576,8 +580,11 @@ def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
 
     Examples
     --------
-    >>> s = builtin_scenario(1)   # 3 contexts x 5 views, 3 weeks x 6 days x 3 visits
-    >>> estimate_work(s), 15 + 15 * SUSTAIN_EPOCHS + 54
+    The paper's Exp. 1 (10 labels; 3 contexts x 5 teaching views, 150 trials;
+    3 weeks x 6 days x 3 visits) is about 22 ms a run:
+
+    >>> s = builtin_scenario(1)
+    >>> estimate_work(s), 15 + 54 + 150
     (219, 219)
     >>> estimate_work(s, seeds=100)
     21900
@@ -595,12 +602,28 @@ def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
     return _work(scenario) * seeds
 
 
-def _work(s: Scenario) -> int:
+# Cost model of estimate_work, calibrated on runs of 3 to 40 contexts and 12 to
+# 150 labels: a view's cost grows with the labels it is encoded over; a SUSTAIN
+# trial's with clusters x labels^2 (the distance of the view to each cluster goes
+# through a labels x labels membership matrix), clusters bounded by teaching views.
+_LABELS_PER_VIEW_UNIT = 10
+_TRIAL_OPS_PER_UNIT = 25_000
+
+
+def _work_parts(s: Scenario) -> tuple[int, int, int]:
+    """(views, SUSTAIN trials, labels) of one run."""
     teaching = s.views_per_context * len(s.all_contexts)
     days = s.weeks * s.days_per_week
-    return (
-        teaching * (1 + SUSTAIN_EPOCHS) + days * s.visits_per_day + days * len(s.storage_contexts)
-    )
+    views = teaching + days * s.visits_per_day + days * len(s.storage_contexts)
+    return views, teaching * SUSTAIN_EPOCHS, len(s.labels)
+
+
+def _work(s: Scenario) -> int:
+    views, trials, labels = _work_parts(s)
+    teaching = trials // SUSTAIN_EPOCHS
+    view_cost = max(1.0, labels / _LABELS_PER_VIEW_UNIT)
+    trial_cost = max(1.0, teaching * labels**2 / _TRIAL_OPS_PER_UNIT)
+    return math.ceil(views * view_cost + trials * trial_cost)
 
 
 # -- checking ----------------------------------------------------------------------
@@ -750,12 +773,12 @@ def _check(s: Scenario) -> None:
         raise _fail("window", s.name, "one of 'tumbling', 'sliding'", s.window)
     work = _work(s)
     if work > MAX_WORK_PER_RUN:
+        views, trials, labels = _work_parts(s)
         raise ScenarioError(
-            f"The {_who(s.name)} must need at most {MAX_WORK_PER_RUN:,} views and "
-            f"learning trials per run. Got {work:,} instead (teaching "
-            f"{s.views_per_context} views x {len(s.all_contexts)} contexts x "
-            f"{1 + SUSTAIN_EPOCHS}, patrol {s.weeks} weeks x {s.days_per_week} days x "
-            f"{s.visits_per_day} visits); lower weeks, visits_per_day or views_per_context."
+            f"The {_who(s.name)} must need at most {MAX_WORK_PER_RUN:,} units of work per run "
+            f"(about {MAX_WORK_PER_RUN // 10_000} s). Got {work:,} instead: {views:,} views "
+            f"and {trials:,} SUSTAIN learning trials over {labels} object labels. Lower weeks, "
+            "days_per_week, visits_per_day or views_per_context, or use fewer contexts or objects."
         )
     if not isinstance(s.events, tuple):
         raise _fail("events", s.name, "a tuple of Event", s.events)
