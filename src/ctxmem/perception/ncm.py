@@ -59,6 +59,7 @@ References
 from __future__ import annotations
 
 import json
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -681,7 +682,16 @@ class NearestClassMean:
 
 
 def save_classifier(path: str | Path, model: NearestClassMean, backbone_identity: str) -> Path:
-    """Write ``model`` and the identity of the backbone its features came from to an ``.npz``."""
+    """Write ``model`` and the identity of the backbone its features came from to an ``.npz``.
+
+    The file is written next to ``path`` under a temporary name and then moved
+    into place, so an existing file is never left half-written.
+
+    Raises
+    ------
+    ValidationError
+        If ``path`` is a folder or its folder does not exist.
+    """
     state = model.get_state()
     meta = {
         "version": state["version"],
@@ -690,16 +700,27 @@ def save_classifier(path: str | Path, model: NearestClassMean, backbone_identity
         "backbone": backbone_identity,
     }
     p = Path(path)
-    with p.open("wb") as f:
-        np.savez(
-            f,
-            meta=np.asarray(json.dumps(meta)),
-            sums=state["sums"],
-            counts=state["counts"],
-            sq_dev=state["sq_dev"],
-            distance_scores=state["distance_scores"],
-            ratio_scores=state["ratio_scores"],
+    if p.is_dir():
+        raise ValidationError(must("path", "save_classifier", "a file path, not a folder", str(p)))
+    if not p.parent.is_dir():
+        raise ValidationError(
+            must("path", "save_classifier", "a file in an existing folder", str(p))
         )
+    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("wb") as f:
+            np.savez(
+                f,
+                meta=np.asarray(json.dumps(meta)),
+                sums=state["sums"],
+                counts=state["counts"],
+                sq_dev=state["sq_dev"],
+                distance_scores=state["distance_scores"],
+                ratio_scores=state["ratio_scores"],
+            )
+        os.replace(tmp, p)
+    finally:
+        tmp.unlink(missing_ok=True)
     return p
 
 
@@ -715,6 +736,15 @@ def load_classifier(
         differs from the one saved (features of another backbone are meaningless).
     """
     p = Path(path)
+    if not p.is_file():
+        raise WeightsError(f"the classifier file {str(p)!r} does not exist or is not a file")
+    with p.open("rb") as f:
+        magic = f.read(4)
+    if magic != b"PK\x03\x04":
+        raise WeightsError(
+            f"the file {str(p)!r} is not a classifier file: those are .npz archives written by "
+            "ctxmem teach-objects or PerceptionPipeline.save"
+        )
     try:
         with np.load(p, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
@@ -732,7 +762,10 @@ def load_classifier(
     except WeightsError:
         raise
     except Exception as e:  # OSError, BadZipFile, KeyError, JSONDecodeError, ...
-        raise WeightsError(f"cannot read the classifier file {str(p)!r}: {e}") from e
+        raise WeightsError(
+            f"the file {str(p)!r} is not a readable classifier file (corrupt, truncated, or an "
+            f".npz of something else): {e}"
+        ) from e
     if backbone_identity is not None and saved != backbone_identity:
         raise WeightsError(
             f"the classifier file {str(p)!r} holds features of backbone {saved!r}, "

@@ -19,7 +19,6 @@ another backbone.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +33,7 @@ from ctxmem.encoding import Detection
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 from ctxmem.perception.backbone import Backbone
 from ctxmem.perception.detector import Detector
+from ctxmem.perception.folders import IMAGE_EXTENSIONS, check_image_files, find_category_images
 from ctxmem.perception.ncm import NearestClassMean, load_classifier, save_classifier
 from ctxmem.perception.preprocess import Image, check_image, check_images
 
@@ -46,9 +46,6 @@ __all__ = [
     "read_image",
     "teach_from_folder",
 ]
-
-#: File suffixes :func:`teach_from_folder` reads.
-IMAGE_EXTENSIONS: tuple[str, ...] = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff")
 
 
 class _Encodes(Protocol):
@@ -389,84 +386,6 @@ def read_image(path: str | Path) -> Image:
     return image
 
 
-def _shown(paths: Sequence[Path], base: Path, limit: int = 5) -> str:
-    names = ", ".join(repr(str(f.relative_to(base))) for f in paths[:limit])
-    more = len(paths) - limit
-    return names + (f" and {more} more" if more > 0 else "")
-
-
-def find_category_images(
-    root: str | Path,
-    extensions: Sequence[str] = IMAGE_EXTENSIONS,
-    *,
-    unknown_label: str = "unknown",
-) -> dict[str, list[Path]]:
-    """The image files of each category under ``root``, found without reading any image.
-
-    A category is a folder directly under ``root``; its images are the files
-    with one of ``extensions`` (any case) in it **and in every folder nested
-    inside it** (``root/milk/fridge/1.jpg`` is a "milk" image). Names starting
-    with ``.`` (hidden files and folders) are skipped; symbolic links to folders
-    are not followed. Categories and files are in sorted order.
-
-    Raises
-    ------
-    ValidationError
-        If ``root`` is not a folder; holds no category folder; holds image files
-        directly (they would belong to no category); has a category folder with
-        no image (the files of other types are named); or has a category named
-        ``unknown_label``.
-    """
-    owner = "teach_from_folder"
-    base = Path(root)
-    if not base.is_dir():
-        raise ValidationError(must("root", owner, "an existing folder", str(base)))
-    suffixes = {e.lower() for e in extensions}
-    entries = sorted(p for p in base.iterdir() if not p.name.startswith("."))
-    loose = [p for p in entries if p.is_file() and p.suffix.lower() in suffixes]
-    if loose:
-        raise ValidationError(
-            must(
-                "root",
-                owner,
-                "a folder with one sub-folder of images per category (images directly in it "
-                "belong to no category: move them into a folder named after their category)",
-                str(base),
-            )
-            + f" It holds {_shown(loose, base)}."
-        )
-    folders = [p for p in entries if p.is_dir()]
-    if not folders:
-        raise ValidationError(
-            must("root", owner, "a folder with one sub-folder of images per category", str(base))
-        )
-    plan: dict[str, list[Path]] = {}
-    for folder in folders:
-        files: list[Path] = []
-        others: list[Path] = []
-        for here, dirs, names in os.walk(folder):
-            dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-            for name in names:
-                if name.startswith("."):
-                    continue
-                f = Path(here) / name
-                (files if f.suffix.lower() in suffixes else others).append(f)
-        if not files:
-            extra = f" (it holds only {_shown(sorted(others), base)})" if others else ""
-            raise ValidationError(
-                must("root", owner, "a folder whose every category folder holds images", str(base))
-                + f" The folder {folder.name!r} holds none{extra}; image files end in "
-                + ", ".join(sorted(suffixes))
-                + "."
-            )
-        plan[folder.name] = sorted(files)
-    if unknown_label in plan:
-        raise ValidationError(
-            must("root", owner, f"free of a category named {unknown_label!r}", str(base))
-        )
-    return plan
-
-
 def teach_from_folder(
     pipeline: PerceptionPipeline,
     root: str | Path,
@@ -500,13 +419,7 @@ def teach_from_folder(
     plan = find_category_images(
         base, extensions, unknown_label=pipeline.classifier.params.unknown_label
     )
-    cv2 = require("cv2", "perception")
-    not_images = [f for files in plan.values() for f in files if not cv2.haveImageReader(str(f))]
-    if not_images:
-        raise ValidationError(
-            must("root", owner, "a folder of image files OpenCV can read", str(base))
-            + f" These are not: {_shown(not_images, base)}."
-        )
+    check_image_files(plan, base)
     features: dict[str, list[FloatArray]] = {}
     for label, files in plan.items():
         for start in range(0, len(files), batch_size):
