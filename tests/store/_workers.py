@@ -10,7 +10,9 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
+from collections.abc import Iterator
 from functools import lru_cache
+from itertools import islice
 from typing import Any
 
 import numpy as np
@@ -37,20 +39,24 @@ def _look(context: str) -> list[Detection]:
 
 @lru_cache(maxsize=4)
 def script(n: int, seed: int = 0) -> tuple[Call, ...]:
-    """The first ``n`` calls of one deterministic life: teaching, learning, then days of
+    """The first ``n`` calls of :func:`life`."""
+    return tuple(islice(life(seed), n))
+
+
+def life(seed: int = 0) -> Iterator[Call]:
+    """The calls of one deterministic life, without end: teaching, learning, then days of
     3 patrol views and an end of day, a user's list every 5th day, shopping every 8th.
 
     Every call succeeds and is recorded as exactly one event, so call ``i`` is event ``i + 1``.
     """
     rng = np.random.default_rng(seed)
-    calls: list[Call] = []
     for _ in range(4):
         for context, items in HOUSEHOLD.items():
-            calls.append(("teach", (context, [Detection(i) for i in items])))
-    calls.append(("learn", ()))
+            yield ("teach", (context, [Detection(i) for i in items]))
+    yield ("learn", ())
     patrolled = [c for c in HOUSEHOLD if c != "storage_space"]
     day = 0
-    while len(calls) < n:
+    while True:
         day += 1
         gone = {str(i) for i in rng.choice(HOUSEHOLD["kitchen"], 1)} if day % 3 else set()
         for _ in range(3):
@@ -60,13 +66,12 @@ def script(n: int, seed: int = 0) -> tuple[Call, ...]:
                 for i in HOUSEHOLD[context]
                 if i not in gone and rng.random() < 0.85
             ]
-            calls.append(("observe", (seen, context, day)))
-        calls.append(("end_day", (day,)))
+            yield ("observe", (seen, context, day))
+        yield ("end_day", (day,))
         if day % 5 == 0:
-            calls.append(("compare", (["milk", "bread"],)))
+            yield ("compare", (["milk", "bread"],))
         if day % 8 == 0:
-            calls.append(("reset", ()))
-    return tuple(calls[:n])
+            yield ("reset", ())
 
 
 def apply(reminder: GroceryReminder, call: Call) -> Any:
@@ -104,11 +109,10 @@ APPEND_PARAMS: dict[str, Any] = {"reasoner": "product", "stcm_days": 2}
 
 def crash_worker(db: str) -> None:
     """Go on with the script where the database ends, printing each call's seq once made."""
-    calls = script(SCRIPT_LENGTH)
     reminder = DurableReminder(db, **PARAMS)
     start = reminder.last_seq
     print(f"ready {start}", flush=True)
-    for call in calls[start:]:
+    for call in islice(life(), start, SCRIPT_LENGTH):
         apply(reminder, call)
         print(reminder.last_seq, flush=True)
 

@@ -165,8 +165,17 @@ def test_generators_numpy_days_and_float32_confidences_are_recorded_as_given(db:
         assert again.report == report
 
 
+def test_grocery_reminder_open_gives_a_durable_reminder(db: Path) -> None:
+    with GroceryReminder.open(db, stcm_days=3) as r:
+        assert isinstance(r, DurableReminder) and isinstance(r, GroceryReminder)
+        assert r.params["stcm_days"] == 3 and r.path == str(db)
+        taught(r)
+    with GroceryReminder.open(db) as again:
+        assert again.stcm.days == 3 and again.last_seq == 10
+
+
 def test_memory_database_works_and_keeps_nothing() -> None:
-    with DurableReminder(":memory:") as r:
+    with GroceryReminder.open(":memory:") as r:
         assert two_days(taught(r)) is not None
         assert len(r.history()) == 15
     with DurableReminder(":memory:") as fresh:
