@@ -644,7 +644,7 @@ def _name_problem(value: Any, max_length: int = MAX_NAME_LENGTH) -> str | None:
     if value != value.strip():
         return "a string without leading or trailing spaces"
     if any(unicodedata.category(ch) in ("Cc", "Cs") for ch in value):
-        return "a string without control characters"
+        return "a string without control characters or unpaired surrogates"
     return None
 
 
