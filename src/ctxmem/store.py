@@ -251,6 +251,8 @@ def _resolve_params(given: Mapping[str, Any]) -> dict[str, Any]:
                 )
             )
     out = {**known, **given}
+    if isinstance(out.get("storage"), str):  # one storage context, as GroceryReminder reads it
+        out["storage"] = (out["storage"],)
     for name, value in out.items():
         if isinstance(value, Iterable) and not isinstance(value, (str, bytes, Mapping)):
             out[name] = tuple(value)
