@@ -14,5 +14,11 @@ def test_demo_prints_the_three_tables_and_the_summary(capsys: pytest.CaptureFixt
     assert "ctxmem: probabilistic, active, mean of 2 seeds" in out
 
 
-def test_demo_rejects_negative_seeds() -> None:
+def test_demo_rejects_negative_seeds_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo", "--seeds", "-1"]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err == (
+        "ctxmem demo: error: The '--seeds' option must be an integer in [0, 10000]. "
+        "Got '-1' instead.\n"
+    )

@@ -137,7 +137,7 @@ class CommandParser(argparse.ArgumentParser):
 
 def _parse_int(text: str, constraint: str) -> int:
     t = text.strip().replace("_", "")
-    if not re.fullmatch(r"[+-]?\d{1,30}", t):
+    if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):  # \d would take other scripts' digits
         raise BadValue(constraint, text)
     return int(t)
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -65,7 +66,7 @@ _SEEDS_RULE = f"A:B with 0 <= A < B <= 2**63 (seeds A..B-1), at most {MAX_SEEDS:
 def _int(part: str, rule: str, text: str) -> int:
     """``part`` of the flag's ``text`` as an int (at most 30 digits), or a BadValue on ``text``."""
     t = part.strip()
-    if not t or len(t) > 30 or not t.lstrip("+-").isdigit() or not t.isascii():
+    if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):
         raise BadValue(rule, text)
     return int(t)
 
