@@ -431,3 +431,15 @@ def test_real_pipeline_on_the_coffee_photo() -> None:
     whole_frame = PerceptionPipeline(pipe.backbone, None, pipe.classifier)
     assert whole_frame.detect(np.asarray(data.astronaut())) == []
     assert [d.label for d in whole_frame.detect(cat[10:-50, 20:-80].copy())] == ["cat"]
+
+
+def test_pipeline_arguments_are_checked() -> None:
+    with pytest.raises(ValidationError, match="'params'"):
+        PerceptionPipeline(MeanColour(), params={"crop_margin": 0.1})  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'detector'"):
+        PerceptionPipeline(MeanColour(), detector="yolo")  # type: ignore[arg-type]
+    pipe = _taught(MeanColour())
+    with pytest.raises(ValidationError, match="'encoder'"):
+        pipe.observe(_patch(RED), ["red"])  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'backbone'"):
+        PerceptionPipeline.load("objects.npz", "efficientnet-lite0")  # type: ignore[arg-type]

@@ -10,8 +10,14 @@ this package loads neither: each name below is imported on first use, so
 - detectors (:mod:`~ctxmem.perception.detector`): the :class:`Detector` protocol,
   NMS, letterboxing; :class:`DarknetDetector` (YOLOv2/v3/v3-tiny cfg + weights,
   run by torch) and :class:`OnnxYoloDetector` (onnxruntime);
-- :class:`NearestClassMean`, the open-set NCM classifier;
-- :class:`PerceptionPipeline`: RGB frame → ``list[Detection]`` for the encoder.
+- :class:`NearestClassMean`, the open-set NCM classifier (numpy only);
+- :class:`PerceptionPipeline`: RGB frame → ``list[Detection]`` for the encoder;
+  :func:`crop_boxes`, :func:`read_image`, :func:`teach_from_folder` and
+  :func:`find_category_images` (the teaching folder's layout, without torch).
+
+Without torch, every name except :class:`NearestClassMean`, its save/load
+functions and :func:`find_category_images` raises
+:class:`~ctxmem.exceptions.MissingDependencyError` naming the extra to install.
 
 See ``docs/perception.md`` for the guide.
 """
@@ -38,11 +44,14 @@ if TYPE_CHECKING:
         nms,
     )
     from ctxmem.perception.efficientnet import EfficientNetLite0
+    from ctxmem.perception.folders import find_category_images
     from ctxmem.perception.ncm import NearestClassMean, load_classifier, save_classifier
     from ctxmem.perception.onnx_yolo import OnnxYoloDetector
     from ctxmem.perception.pipeline import (
         PerceptionPipeline,
         PipelineParams,
+        crop_boxes,
+        read_image,
         teach_from_folder,
     )
     from ctxmem.perception.preprocess import imagenet_preprocess
@@ -63,12 +72,15 @@ _EXPORTS: dict[str, str] = {
     "letterbox": "detector",
     "nms": "detector",
     "EfficientNetLite0": "efficientnet",
+    "find_category_images": "folders",
     "NearestClassMean": "ncm",
     "load_classifier": "ncm",
     "save_classifier": "ncm",
     "OnnxYoloDetector": "onnx_yolo",
     "PerceptionPipeline": "pipeline",
     "PipelineParams": "pipeline",
+    "crop_boxes": "pipeline",
+    "read_image": "pipeline",
     "teach_from_folder": "pipeline",
     "imagenet_preprocess": "preprocess",
     "ResNet18": "resnet",
@@ -89,23 +101,30 @@ __all__ = [
     "ResNet18",
     "TorchBackbone",
     "available_backbones",
+    "crop_boxes",
+    "find_category_images",
     "imagenet_preprocess",
     "letterbox",
     "load_backbone",
     "load_classifier",
     "nms",
     "parse_cfg",
+    "read_image",
     "register_backbone",
     "save_classifier",
     "teach_from_folder",
 ]
 
 
+#: Modules that work without torch (numpy only; OpenCV only when an image is sniffed).
+_TORCH_FREE = frozenset({"ncm", "folders"})
+
+
 def __getattr__(name: str) -> Any:
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module 'ctxmem.perception' has no attribute {name!r}")
-    if module != "ncm":
+    if module not in _TORCH_FREE:
         from ctxmem._optional import require
 
         require("torch", "perception")

@@ -198,6 +198,8 @@ class PerceptionPipeline:
             raise ValidationError(
                 must("classifier", "PerceptionPipeline", "a NearestClassMean", classifier)
             )
+        if params is not None and not isinstance(params, PipelineParams):
+            raise ValidationError(must("params", "PerceptionPipeline", "a PipelineParams", params))
         self.backbone = backbone
         self.detector = detector
         self.classifier = classifier if classifier is not None else NearestClassMean()
@@ -301,7 +303,17 @@ class PerceptionPipeline:
     __call__ = detect
 
     def observe(self, image: Image, encoder: _Encodes) -> Any:
-        """``encoder.encode(self.detect(image), ignore_unknown=True)``: the frame's LV."""
+        """``encoder.encode(self.detect(image), ignore_unknown=True)``: the frame's LV.
+
+        Raises
+        ------
+        ValidationError
+            If ``encoder`` has no ``encode`` method, or ``image`` is invalid (see :meth:`detect`).
+        """
+        if not callable(getattr(encoder, "encode", None)):
+            raise ValidationError(
+                must("encoder", "PerceptionPipeline.observe", "an Encoder", encoder)
+            )
         return encoder.encode(self.detect(image), ignore_unknown=True)
 
     # -- saving ------------------------------------------------------------------------
@@ -323,7 +335,13 @@ class PerceptionPipeline:
         ------
         WeightsError
             If the file is unreadable or was made with another backbone.
+        ValidationError
+            If ``backbone`` is not a :class:`Backbone`.
         """
+        if not isinstance(backbone, Backbone):
+            raise ValidationError(
+                must("backbone", "PerceptionPipeline.load", "a Backbone", backbone)
+            )
         classifier, _ = load_classifier(path, backbone.identity)
         return cls(backbone, detector, classifier, params)
 
