@@ -238,9 +238,10 @@ def test_contexts_must_not_be_empty() -> None:
 @pytest.mark.parametrize(
     ("contexts", "fragment"),
     [
-        ({"kitchen": ["milk"], "Kitchen": ["tea"]}, "differs from 'kitchen' only by case"),
+        ({"kitchen": ["milk"], "Kitchen": ["tea"]}, "differs from 'kitchen' only by case, spacing"),
         ({"kitchen": ["milk", "Milk"]}, "spelt like 'milk' elsewhere"),
         ({"kitchen": ["caf\u00e9"], "desk": ["cafe\u0301"]}, "spelt like"),
+        ({"kitchen": ["orange juice", "orange  juice"]}, "spelt like 'orange juice'"),
         ({"kitchen": [" milk"]}, "without leading or trailing spaces"),
         ({"kitchen ": ["milk"]}, "without leading or trailing spaces"),
         ({"kitchen": ["mi\nlk"]}, "without control characters"),
@@ -251,6 +252,7 @@ def test_contexts_must_not_be_empty() -> None:
         "context case",
         "item case",
         "unicode forms",
+        "inner spacing",
         "item space",
         "context space",
         "newline",

@@ -61,6 +61,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import ScenarioError, ValidationError
 
 __all__ = [
@@ -270,8 +271,8 @@ def _check_keys(
 
 
 def _fold(name: str) -> str:
-    """The form two names must not share: Unicode NFC, case-folded."""
-    return unicodedata.normalize("NFC", name).casefold()
+    """The form two names must not share: the one the runtime compares names by."""
+    return normalize_name(name)
 
 
 @dataclass(frozen=True, slots=True)
@@ -687,7 +688,9 @@ def _check_layout(s: Scenario) -> None:
             if _fold(ctx) in seen:
                 first = seen[_fold(ctx)]
                 what = "a context named only once" + (
-                    "" if first == ctx else f" (it differs from {first!r} only by case)"
+                    ""
+                    if first == ctx
+                    else f" (it differs from {first!r} only by case, spacing or Unicode form)"
                 )
                 raise _fail(f"{group}.{ctx}", s.name, what, ctx)
             seen[_fold(ctx)] = ctx
@@ -698,8 +701,8 @@ def _check_layout(s: Scenario) -> None:
                     raise _fail(
                         f"{group}.{ctx}[{i}]",
                         s.name,
-                        f"spelt like {other!r} elsewhere (names that differ only by case "
-                        "are one item)",
+                        f"spelt like {other!r} elsewhere (names that differ only by case, "
+                        "spacing or Unicode form are one item)",
                         o,
                     )
     if not any(objs for _, objs in s.contexts):
