@@ -368,6 +368,21 @@ def test_installed_script_into_a_pipe_closed_early_exits_quietly() -> None:
     assert code == EXIT_BROKEN_PIPE and err == b""
 
 
+@installed
+def test_ctrl_c_during_a_pool_run_exits_130_quietly_and_ends_the_workers() -> None:
+    import signal
+    import time
+
+    argv = [str(CTXMEM), "simulate", "-e", "1", "--seeds", "0:5000", "--workers", "2"]
+    with subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+    ) as p:
+        time.sleep(3)  # let the pool start: the run takes far longer than this
+        os.killpg(p.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+        out, err = p.communicate(timeout=60)  # EOF only once every worker is gone too
+    assert p.returncode == EXIT_INTERRUPTED and err == b"" and out == b""
+
+
 # -- the modules' own examples -------------------------------------------------------------
 
 

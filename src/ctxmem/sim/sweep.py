@@ -69,13 +69,15 @@ def _ignore_interrupts() -> None:
 
 
 def _stop_pool(pool: Any) -> None:
-    """Cancel what has not started and end the workers now (after Ctrl-C or an error)."""
-    pool.shutdown(wait=False, cancel_futures=True)
-    # The executor keeps no public handle on its processes; without this the interpreter
-    # would wait, at exit, for every chunk already started.
-    processes = getattr(pool, "_processes", None) or {}
-    for proc in list(processes.values()):
+    """End the workers now and drop what has not started (after Ctrl-C or an error)."""
+    # The executor keeps no public handle on its processes (and forgets them on shutdown);
+    # without ending them here, each would finish its chunk after the command has exited.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in processes:
         proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.join(timeout=5)
 
 
 def connect_dask(address: str, timeout: float | None = None) -> Any:
