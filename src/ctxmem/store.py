@@ -796,7 +796,13 @@ class DurableReminder(GroceryReminder):
         observers = list(self._store_observers)
         self._store_inside += 1
         try:
-            GroceryReminder.__init__(self, **self.params)
+            try:
+                GroceryReminder.__init__(self, **self.params)
+            except ValidationError as e:
+                raise StoreError(
+                    f"{self._store_where}: this ctxmem refuses the parameters the database "
+                    f"was created with ({e})."
+                ) from e
             self._store_seq = 0
             self._store_snap_seq = 0
             self._store_broken = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import doctest
 import hashlib
 import inspect
 import sqlite3
@@ -646,3 +647,18 @@ def test_integrity_check_of_a_sound_database_finds_nothing(db: Path) -> None:
     with DurableReminder(db) as r:
         two_days(taught(r))
         assert r.integrity_check() == ()
+
+
+def test_the_modules_examples_run() -> None:
+    result = doctest.testmod(store, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_stored_parameters_this_ctxmem_refuses_are_a_store_error(db: Path) -> None:
+    DurableReminder(db).close()
+    conn = sqlite3.connect(db)
+    conn.execute("UPDATE meta SET value = '{\"stcm_days\": 0}' WHERE key = 'params'")
+    conn.commit()
+    conn.close()
+    with pytest.raises(StoreError, match="refuses the parameters the database was created with"):
+        DurableReminder(db)
