@@ -383,6 +383,28 @@ def test_ctrl_c_during_a_pool_run_exits_130_quietly_and_ends_the_workers() -> No
     assert p.returncode == EXIT_INTERRUPTED and err == b"" and out == b""
 
 
+def test_the_guide_states_the_limits_the_code_applies() -> None:
+    from ctxmem.bench import MAX_SUBJECTS
+    from ctxmem.sim.cli import MAX_GRID_VALUES, MAX_WORK_CEILING, MAX_WORKERS
+    from ctxmem.sim.scenario import MAX_DAYS_PER_WEEK, MAX_VISITS_PER_DAY
+
+    text = (Path(__file__).parents[1] / "docs" / "simulator.md").read_text(encoding="utf-8")
+    guide = " ".join(text.split())
+    assert MAX_WORK_CEILING == 10**12 and "1 to 10¹²" in guide
+    for text in (
+        f"at most {MAX_SEEDS:,} seeds (`ctxmem.sim.cli.MAX_SEEDS`)",
+        f"1 to {MAX_DAYS_PER_WEEK} (`MAX_DAYS_PER_WEEK`)",
+        f"1 to {MAX_VISITS_PER_DAY} (`MAX_VISITS_PER_DAY`)",
+        f"at most {MAX_GRID_VALUES} values (`MAX_GRID_VALUES`)",
+        f"1 to {MAX_WORKERS} (`MAX_WORKERS`)",
+        f"(default {MAX_WORK:,}, `MAX_WORK`)",
+        f"Above\n{MAX_WORK:,} units",
+        f"`bench shj --subjects N` | 1 to {MAX_SUBJECTS:,}",
+        f"`demo --seeds N` | 0 to {MAX_SEEDS:,}",
+    ):
+        assert text in guide, text
+
+
 # -- the modules' own examples -------------------------------------------------------------
 
 
