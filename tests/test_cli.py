@@ -398,7 +398,7 @@ def test_the_guide_states_the_limits_the_code_applies() -> None:
         f"at most {MAX_GRID_VALUES} values (`MAX_GRID_VALUES`)",
         f"1 to {MAX_WORKERS} (`MAX_WORKERS`)",
         f"(default {MAX_WORK:,}, `MAX_WORK`)",
-        f"Above\n{MAX_WORK:,} units",
+        f"Above {MAX_WORK:,} units",
         f"`bench shj --subjects N` | 1 to {MAX_SUBJECTS:,}",
         f"`demo --seeds N` | 0 to {MAX_SEEDS:,}",
     ):
