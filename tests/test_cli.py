@@ -188,6 +188,14 @@ def test_a_huge_range_is_refused_without_being_built() -> None:
         parse_seeds("0:" + "9" * 31)
 
 
+def test_the_sweep_function_refuses_a_huge_axis_without_building_it() -> None:
+    from ctxmem.exceptions import ValidationError
+
+    for axis in ({"visits_per_day": range(1, 10**12)}, {"stcm_days": iter(int, 1)}):
+        with pytest.raises(ValidationError, match="1 to 50 integers"):
+            SWEEP_MODULE.sweep(3, seeds=range(1), workers=1, **axis)
+
+
 def _big_scenario(tmp_path: Path) -> Path:
     doc = builtin_scenario(1).to_dict() | {"name": "big", "weeks": 100, "visits_per_day": 50}
     doc["events"] = []

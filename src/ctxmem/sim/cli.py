@@ -31,6 +31,7 @@ from ctxmem.sim.scenario import (
     Scenario,
     estimate_work,
 )
+from ctxmem.sim.sweep import MAX_GRID_VALUES
 
 __all__ = [
     "MAX_GRID_VALUES",
@@ -49,8 +50,6 @@ __all__ = [
 MAX_SEEDS = 10_000
 #: The largest seed: seeds are integers in ``[0, MAX_SEED]``.
 MAX_SEED = 2**63 - 1
-#: The most values in one of ``sweep``'s lists (``--stcm-days``, ``--visits-per-day``).
-MAX_GRID_VALUES = 50
 #: The most worker processes.
 MAX_WORKERS = 256
 #: The default ceiling on the work of one command, in the units of

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import math
 import os
 import signal
@@ -40,6 +41,7 @@ from ctxmem.sim.scenario import Scenario, resolve_scenario
 
 __all__ = [
     "DASK_CONNECT_TIMEOUT_S",
+    "MAX_GRID_VALUES",
     "SweepCell",
     "SweepResult",
     "connect_dask",
@@ -51,6 +53,9 @@ __all__ = [
 T = TypeVar("T")
 
 _FIGURES: tuple[str, ...] = ("recall", "precision", "f1", "false_alarms_per_week")
+
+#: The most values in one of the grid's axes (``stcm_days``, ``visits_per_day``).
+MAX_GRID_VALUES = 50
 
 #: Seconds to wait for a Dask scheduler to answer before giving up.
 DASK_CONNECT_TIMEOUT_S = 5.0
@@ -311,11 +316,13 @@ def _cell_task(scenario: Scenario, seed: int) -> tuple[float, float, float, floa
 
 
 def _check_values(name: str, values: Iterable[int]) -> tuple[int, ...]:
-    out = tuple(values)
-    if not out or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in out):
+    # islice: a huge range is refused without being built
+    out = tuple(itertools.islice(values, MAX_GRID_VALUES + 1))
+    bad = any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in out)
+    if not out or bad or len(out) > MAX_GRID_VALUES:
         raise ValidationError(
-            f"The {name!r} parameter of sweep must be a non-empty list of integers >= 1. "
-            f"Got {describe(out)} instead."
+            f"The {name!r} parameter of sweep must be a list of 1 to {MAX_GRID_VALUES} "
+            f"integers >= 1. Got {describe(values)} instead."
         )
     return out
 
