@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
-import math
 import os
 import re
 import sys
@@ -186,25 +185,6 @@ def choice(options: Sequence[str]) -> Callable[[str], str]:
         return text
 
     parse.__name__ = "choice"
-    return parse
-
-
-def finite_float(low: float | None = None, high: float | None = None) -> Callable[[str], float]:
-    """The type of a real-valued flag in ``[low, high]``; NaN and infinities are refused."""
-    lo = "-inf" if low is None else f"{low:g}"
-    hi = "inf" if high is None else f"{high:g}"
-    constraint = f"a finite number in [{lo}, {hi}]"
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise BadValue(constraint, text) from None
-        if not math.isfinite(v) or (low is not None and v < low) or (high is not None and v > high):
-            raise BadValue(constraint, text)
-        return v
-
-    parse.__name__ = "number"
     return parse
 
 

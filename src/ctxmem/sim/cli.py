@@ -6,9 +6,14 @@ Examples
 
     ctxmem simulate --experiment 1 --seed 0          # tables like the paper's Table I
     ctxmem simulate --experiment 1 --seeds 0:100     # mean ± sd over 100 seeds
-    ctxmem simulate my-house.json --seed 3 --json    # one JSON document
+    ctxmem simulate docs/examples/my-house.json --seed 3 --json   # one JSON document
     ctxmem sweep --experiment 1 --seeds 0:100 --out sweep/   # heat map + CSV
     ctxmem compare --experiment 2 --seeds 0:100 --reasoners product,probabilistic
+
+Every flag is checked when the command line is read (the limits are this module's
+``MAX_*`` constants and the scenario's), and every command estimates its work
+(:func:`~ctxmem.sim.scenario.estimate_work`) and checks its outputs before any run
+starts, so a mistake costs a line on stderr, not an hour of computing.
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ __all__ = [
     "MAX_WORK",
     "MAX_WORKERS",
     "MAX_WORK_CEILING",
+    "SWEEP_FILES",
+    "check_out_folder",
     "check_work",
     "parse_int_list",
     "parse_seeds",
