@@ -154,3 +154,128 @@ def spelling_variants(draw: Any) -> tuple[str, str]:
         return draw(edge) + unicodedata.normalize(form, joined) + draw(edge)
 
     return spell(words), spell(words)
+
+
+# --------------------------------------------------------------------------- scenarios
+
+#: Letters of scenario names: plain, accented (composed) and ones whose case folds oddly.
+_SCENARIO_LETTERS = "abcdexyz_-éßΣ"
+
+
+def _scenario_name() -> st.SearchStrategy[str]:
+    """A valid context or object name: 1 to 8 letters, an inner space allowed."""
+    word = st.text(alphabet=_SCENARIO_LETTERS, min_size=1, max_size=5)
+    return st.one_of(word, st.builds(lambda a, b: f"{a} {b}", word, word))
+
+
+@st.composite
+def scenario_documents(draw: Any) -> dict[str, Any]:
+    """A valid scenario as a JSON document, every key drawn, its events applicable.
+
+    The events are drawn by playing them through the layout, as the loader does: each
+    is one that can apply to what the earlier events of its week left.
+    """
+    from collections import Counter
+
+    from ctxmem.encoding import normalize_name
+
+    names = st.lists(_scenario_name(), min_size=1, max_size=7, unique_by=normalize_name)
+    n_patrolled = draw(st.integers(1, 3))
+    n_storage = draw(st.integers(0, 2))
+    ctx_names = draw(
+        st.lists(
+            _scenario_name(),
+            min_size=n_patrolled + n_storage,
+            max_size=n_patrolled + n_storage,
+            unique_by=normalize_name,
+        )
+    )
+    patrolled, storage = ctx_names[:n_patrolled], ctx_names[n_patrolled:]
+    pool = draw(names)
+    objects = st.lists(st.sampled_from(pool), max_size=4)
+    layout = {c: draw(objects) for c in patrolled}
+    if not any(layout.values()):
+        layout[patrolled[0]] = [pool[0]]
+    stored = {c: draw(objects) for c in storage}
+    weeks = draw(st.integers(1, 3))
+    days = draw(st.integers(1, 7))
+    miss = draw(st.floats(0.0, 1.0))
+    doc: dict[str, Any] = {
+        "name": draw(_scenario_name()),
+        "contexts": layout,
+        "storage": stored,
+        "weeks": weeks,
+        "days_per_week": days,
+        "visits_per_day": draw(st.integers(1, 5)),
+        "stcm_days": draw(st.integers(1, days)),
+        "views_per_context": draw(st.integers(1, 5)),
+        "perception": {
+            "miss": miss,
+            "confuse": draw(st.floats(0.0, 1.0 - miss)),
+            "spurious_per_visit": draw(st.floats(0.0, 3.0)),
+        },
+        "patrol": draw(st.sampled_from(["random", "cyclic", "active"])),
+        "reasoner": draw(st.sampled_from(["product", "probabilistic"])),
+        "window": draw(st.sampled_from(["tumbling", "sliding"])),
+    }
+    if draw(st.booleans()):
+        doc["description"] = draw(st.text(max_size=30).filter(lambda s: s.isprintable()))
+    home = {o for objs in layout.values() for o in objs}
+    labels = sorted(home | {o for objs in stored.values() for o in objs})
+    every = patrolled + storage
+    events: list[dict[str, Any]] = []
+    for week in range(1, weeks + 1):
+        state = {c: Counter(objs) for c, objs in {**layout, **stored}.items()}
+        for day in sorted(draw(st.lists(st.integers(1, days), max_size=4))):
+            held = {o: [c for c in patrolled if state[c][o]] for o in labels}
+            options: list[dict[str, Any]] = [{"remove": o} for o in labels if held[o]] + [
+                {"remove": o, "from": c} for c in every for o in labels if state[c][o]
+            ]
+            options += [
+                {"move": o, "to": c} for o in labels if held[o] for c in every if held[o] != [c]
+            ]
+            options += [{"restock": o, "to": c} for o in labels for c in every]
+            options += [{"restock": o} for o in sorted(home)]
+            event = {"week": week, "day": day, **draw(st.sampled_from(options))}
+            events.append(event)
+            item = next(event[k] for k in ("remove", "move", "restock") if k in event)
+            if "remove" in event:
+                for c in [event["from"]] if "from" in event else patrolled:
+                    state[c][item] = 0
+            elif "move" in event:
+                n = sum(state[c][item] for c in patrolled)
+                for c in patrolled:
+                    state[c][item] = 0
+                state[event["to"]][item] += n
+            else:
+                to = event.get("to") or next(c for c in patrolled if item in layout[c])
+                state[to][item] += 1
+    doc["events"] = events
+    if draw(st.booleans()):
+        doc["user_list"] = {
+            "week": draw(st.integers(1, weeks)),
+            "items": draw(st.lists(_scenario_name(), max_size=3)),
+        }
+    return doc
+
+
+def json_values(max_leaves: int = 6) -> st.SearchStrategy[Any]:
+    """Any JSON-shaped value, with the awkward ones: huge integers, non-finite floats,
+    booleans, empty and nested containers, long and odd strings."""
+    leaves = st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(),
+        st.sampled_from([0, -1, 10**12]),
+        st.integers(4400, 5000).map(lambda n: 10**n),  # too long for int -> str
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.text(max_size=12),
+        st.sampled_from(["", " ", "x" * 500, "\ud800", "milk"]),
+    )
+    return st.recursive(
+        leaves,
+        lambda inner: st.one_of(
+            st.lists(inner, max_size=3), st.dictionaries(st.text(max_size=6), inner, max_size=3)
+        ),
+        max_leaves=max_leaves,
+    )
