@@ -247,3 +247,35 @@ def test_perception_checks() -> None:
         Perception(miss=0.7, confuse=0.5)
     with pytest.raises(ScenarioError, match="'confuse'"):
         Perception(confuse=float("nan"))
+
+
+def test_replace_refuses_an_unknown_field_and_wrong_shapes() -> None:
+    s = builtin_scenario(1)
+    with pytest.raises(ScenarioError, match="'visits_perday' field.*did you mean 'visits_per_day'"):
+        s.replace(visits_perday=4)
+    with pytest.raises(ScenarioError, match="'events'.*a tuple of Event"):
+        s.replace(events=list(s.events))
+    with pytest.raises(ScenarioError, match="'contexts'.*pairs"):
+        s.replace(contexts={"kitchen": ("milk",)})
+    with pytest.raises(ScenarioError, match=r"'events\[0\]'.*an Event"):
+        s.replace(events=({"week": 1, "day": 1, "remove": "milk"},))
+    with pytest.raises(ScenarioError, match="'user_list'.*a UserList"):
+        s.replace(user_list={"week": 1, "items": ["milk"]})
+    with pytest.raises(ScenarioError, match="'perception'.*a Perception"):
+        s.replace(perception="counted")
+    assert s.replace(visits_per_day=4).visits_per_day == 4  # s itself is unchanged
+    assert s.visits_per_day == 3
+
+
+def test_a_missing_required_key_says_so() -> None:
+    d = base()
+    del d["contexts"]
+    with pytest.raises(ScenarioError, match="'contexts' key of scenario 't' must be given. Got no"):
+        scenario_from_dict(d)
+
+
+def test_resolve_scenario_with_a_long_digit_string() -> None:
+    with pytest.raises(ScenarioError, match="'experiment'"):
+        resolve_scenario("9" * 5000)
+    with pytest.raises(ScenarioError, match="'experiment'"):
+        resolve_scenario("4")

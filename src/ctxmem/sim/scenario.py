@@ -893,7 +893,7 @@ def _event(name: str, i: int, value: Any) -> Event:
     kind = kinds[0]
     for k in ("week", "day"):
         if k not in value:
-            raise _fail(f"{key}.{k}", name, "given", None)
+            raise _fail_text(f"{key}.{k}", name, "given", "no such key")
     for k in ("to", "from"):
         if k in value and not isinstance(value[k], str):
             raise _fail(f"{key}.{k}", name, "a context name", value[k])
@@ -943,7 +943,7 @@ def _user_list(name: str, ul: Any) -> UserList:
     _check_keys(name, "user_list", ul, _USER_LIST_KEYS, "a key of a user list")
     for k in _USER_LIST_KEYS:
         if k not in ul:
-            raise _fail(f"user_list.{k}", name, "given", None)
+            raise _fail_text(f"user_list.{k}", name, "given", "no such key")
     items = ul["items"]
     if not isinstance(items, list):
         raise _fail("user_list.items", name, "a list of item names", items)
@@ -991,7 +991,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         )
     _check_keys(name, "", data, SCENARIO_KEYS, "a key of a scenario")
     if "contexts" not in data:
-        raise _fail("contexts", name, "given", None)
+        raise _fail_text("contexts", name, "given", "no such key")
     kw: dict[str, Any] = {"name": name}
     if "description" in data:
         kw["description"] = data["description"]
