@@ -11,7 +11,6 @@ import hashlib
 import json
 import sys
 from collections.abc import Iterator
-from functools import lru_cache
 from itertools import islice
 from typing import Any
 
@@ -37,10 +36,24 @@ def _look(context: str) -> list[Detection]:
     return [Detection(label) for label in HOUSEHOLD[context]]
 
 
-@lru_cache(maxsize=4)
-def script(n: int, seed: int = 0) -> tuple[Call, ...]:
+_MADE: list[Call] = []
+_LIFE: list[Iterator[Call]] = []
+
+
+def call_at(i: int) -> Call:
+    """Call ``i`` of :func:`life` (from 0); the calls are made once and kept."""
+    if not _LIFE:
+        _LIFE.append(life())
+    while len(_MADE) <= i:
+        _MADE.append(next(_LIFE[0]))
+    return _MADE[i]
+
+
+def script(n: int) -> list[Call]:
     """The first ``n`` calls of :func:`life`."""
-    return tuple(islice(life(seed), n))
+    if n:
+        call_at(n - 1)
+    return _MADE[:n]
 
 
 def life(seed: int = 0) -> Iterator[Call]:
@@ -101,8 +114,6 @@ def fingerprint(reminder: GroceryReminder) -> str:
     return hashlib.sha256(json.dumps(state, sort_keys=True).encode()).hexdigest()
 
 
-#: Calls the crash worker's script holds (far more than one life between kills reaches).
-SCRIPT_LENGTH = 8_000
 #: The parameters of the two-process test's database.
 APPEND_PARAMS: dict[str, Any] = {"reasoner": "product", "stcm_days": 2}
 
@@ -112,22 +123,29 @@ def crash_worker(db: str) -> None:
     reminder = DurableReminder(db, **PARAMS)
     start = reminder.last_seq
     print(f"ready {start}", flush=True)
-    for call in islice(life(), start, SCRIPT_LENGTH):
+    for call in islice(life(), start, None):
         apply(reminder, call)
         print(reminder.last_seq, flush=True)
 
 
 def append_worker(db: str, worker: int, n: int, total: int) -> None:
-    """``n`` patrol views on day 1; then wait for ``total`` events and print the state."""
+    """``n`` patrol views on day 1; then wait for ``total`` events and print the state.
+
+    Half-way, the worker waits until the other one has written a view, so the two
+    certainly interleave, however the system schedules them.
+    """
     rng = np.random.default_rng(100 + worker)
+    setup = total - 2 * n  # the events before either worker's first view
     reminder = DurableReminder(db)
     print("ready", flush=True)
     contexts = ["kitchen", "home_office"]
-    for _ in range(n):
+    for own in range(1, n + 1):
         context = contexts[int(rng.integers(2))]
         seen = [Detection(i) for i in HOUSEHOLD[context] if rng.random() < 0.7]
         reminder.observe(seen, context, 1)
         print(reminder.last_seq, flush=True)
+        while own == n // 2 and reminder.last_seq - setup - own < 1:
+            reminder.refresh()
     while reminder.last_seq < total:
         reminder.refresh()
     print(f"final {reminder.last_seq} {fingerprint(reminder)}", flush=True)

@@ -53,7 +53,7 @@ def test_two_processes_appending_lose_nothing_and_agree(tmp_path: Path) -> None:
     assert all(len(s) == VIEWS for s in seqs)
     assert set(seqs[0]).isdisjoint(seqs[1])
     assert sorted(seqs[0] + seqs[1]) == list(range(setup + 1, total + 1))
-    # The processes really interleaved (neither wrote all its views in one block).
+    # The processes interleaved (each waits half-way for the other's first view).
     assert max(seqs[0]) > min(seqs[1]) and max(seqs[1]) > min(seqs[0])
 
     with DurableReminder(db) as r:

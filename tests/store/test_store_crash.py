@@ -21,7 +21,7 @@ import pytest
 
 from ctxmem.household import GroceryReminder
 from ctxmem.store import DurableReminder
-from store._workers import PARAMS, SCRIPT_LENGTH, apply, script
+from store._workers import PARAMS, apply, call_at
 
 WORKER = Path(__file__).with_name("_workers.py")
 KILLS = 50
@@ -52,20 +52,19 @@ def next_report(
 
     Returns the index after that call and the durable reminder's report (checked equal).
     """
-    calls = script(SCRIPT_LENGTH)
     i = start
     while True:
-        got, want = apply(durable, calls[i]), apply(memory, calls[i])
-        assert got == want, f"call {i} ({calls[i][0]}) differs"
+        call = call_at(i)
+        got, want = apply(durable, call), apply(memory, call)
+        assert got == want, f"call {i} ({call[0]}) differs"
         i += 1
-        if calls[i - 1][0] == "end_day" and got is not None:
+        if call[0] == "end_day" and got is not None:
             return i, got
 
 
 @pytest.mark.slow
 def test_sigkill_at_random_moments_loses_no_returned_call(tmp_path: Path) -> None:
     db = tmp_path / "robot.db"
-    calls = script(SCRIPT_LENGTH)
     rng = random.Random(20261215)
     memory = GroceryReminder(**PARAMS)  # never crashes: gets the calls the log holds
     applied = 0
@@ -87,8 +86,8 @@ def test_sigkill_at_random_moments_loses_no_returned_call(tmp_path: Path) -> Non
             assert last <= found <= last + 1, f"kill {kill}: reported {last}, found {found}"
             assert durable.integrity_check() == ()
             assert [e.seq for e in durable.history()] == list(range(1, found + 1))
-            for call in calls[applied:found]:
-                apply(memory, call)
+            for i in range(applied, found):
+                apply(memory, call_at(i))
             applied, report = next_report(durable, memory, found)
             assert report == durable.report.to_dict()  # type: ignore[union-attr]
     # The kills fell at many places of the script: several days of patrol were lived.
