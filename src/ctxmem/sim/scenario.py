@@ -753,7 +753,8 @@ def _check(s: Scenario) -> None:
     problem = _name_problem(s.name)
     if problem is not None:
         raise ScenarioError(
-            f"The 'name' key of a scenario must be {problem}. Got {_show(s.name)} instead."
+            f"The 'name' key of a scenario{_in_file()} must be {problem}. "
+            f"Got {_show(s.name)} instead."
         )
     desc = s.description
     if not isinstance(desc, str) or len(desc) > MAX_DESCRIPTION_LENGTH:
