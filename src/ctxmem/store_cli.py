@@ -26,8 +26,9 @@ def _cmd_check(args: Any) -> int:
     result = check_database(args.db)
     counts = ", ".join(f"{n} {kind}" for kind, n in result.counts.items())
     last = "no day yet" if result.last_day is None else f"last day {result.last_day}"
+    reports = f"{result.reports} report{'' if result.reports == 1 else 's'}"
     print(
         f"OK {result.path}: schema version {result.schema_version}, {result.events} events "
-        f"({counts}), {last}, {result.reports} reports reproduced"
+        f"({counts}), {last}, {reports} reproduced"
     )
     return 0

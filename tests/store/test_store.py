@@ -627,7 +627,7 @@ def test_check_prints_ok_and_the_counts(db: Path, capsys: pytest.CaptureFixture[
     assert main(["check", "--db", str(db)]) == 0
     out = capsys.readouterr().out
     assert out.startswith(f"OK {db}: schema version {SCHEMA_VERSION}, 15 events")
-    assert "9 teach, 1 learn, 3 observe, 2 end_day" in out and "1 reports reproduced" in out
+    assert "9 teach, 1 learn, 3 observe, 2 end_day" in out and "1 report reproduced" in out
     assert digest(db) == before
     result = check_database(db)
     assert result.counts["observe"] == 3 and result.last_day == 2 and result.reports == 1
@@ -662,3 +662,20 @@ def test_stored_parameters_this_ctxmem_refuses_are_a_store_error(db: Path) -> No
     conn.close()
     with pytest.raises(StoreError, match="refuses the parameters the database was created with"):
         DurableReminder(db)
+
+
+def test_a_write_that_waits_too_long_for_another_process_changes_nothing(db: Path) -> None:
+    with DurableReminder(db, busy_timeout=0.05) as r:
+        taught(r)
+        n, state = r.last_seq, fingerprint(r)
+        other = sqlite3.connect(db, isolation_level=None)
+        other.execute("BEGIN IMMEDIATE")  # another process holds the write lock
+        try:
+            with pytest.raises(StoreError, match="cannot start a write.*locked"):
+                r.observe([D("apple")], "kitchen", 1)
+        finally:
+            other.execute("ROLLBACK")
+            other.close()
+        assert (r.last_seq, fingerprint(r)) == (n, state)
+        r.observe([D("apple")], "kitchen", 1)
+        assert r.last_seq == n + 1
