@@ -430,7 +430,9 @@ class GroceryReminder:
 
     def _learn_if_stale(self) -> None:
         if self._stale:
-            self.learn_contexts()
+            # This class's own learning, not an override's: a subclass that records calls
+            # (the durable store) records the observe or end_day, which replays it.
+            GroceryReminder.learn_contexts(self)
 
     def _due(self, day: int) -> bool:
         """Whether the memory will be processed at the end of ``day`` (no state change)."""
