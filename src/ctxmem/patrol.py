@@ -72,7 +72,8 @@ class PatrolPolicy(Protocol):
         reminder : GroceryReminder
             The robot's own knowledge (never the world's state).
         day : int
-            The logical day (1-based within the week).
+            The logical day the robot is patrolling (as given to
+            :meth:`~ctxmem.household.GroceryReminder.observe`).
         visits_left : int
             Visits left today, this one included (>= 1).
         rng : numpy.random.Generator
