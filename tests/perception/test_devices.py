@@ -111,3 +111,21 @@ def test_embed_takes_a_list_of_images(tiny: TorchBackbone) -> None:
 def test_features_refuse_malformed_batches(tiny: TorchBackbone, batch: object, error: type) -> None:
     with pytest.raises(error, match="'batch'"):
         tiny.features(batch)  # type: ignore[arg-type]
+
+
+def test_backbone_parts_are_checked_when_built() -> None:
+    from ctxmem.perception.backbone import register_backbone
+    from ctxmem.perception.preprocess import Normalization
+
+    with pytest.raises(ValidationError, match="'std'"):
+        Normalization((0.5, 0.5, 0.5), (0.5, float("nan"), 0.5))
+    with pytest.raises(ValidationError, match="'mean'"):
+        Normalization((0.5, 0.5), (0.5, 0.5, 0.5))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'normalization'"):
+        Preprocess(normalization="imagenet")  # type: ignore[arg-type]
+    kwargs = {"name": "r", "identity": "r:0", "feature_dim": 512, "preprocess": Preprocess()}
+    for key, bad in (("feature_dim", "512"), ("identity", ""), ("preprocess", None)):
+        with pytest.raises(ValidationError, match=f"'{key}'"):
+            TorchBackbone(ResNet18(), **{**kwargs, key: bad}, device="cpu")  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="'factory'"):
+        register_backbone("broken", "not callable")  # type: ignore[arg-type]

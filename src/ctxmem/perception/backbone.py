@@ -238,9 +238,14 @@ class TorchBackbone:
             raise ValidationError(
                 must("module", "TorchBackbone", "a torch module with a features() method", module)
             )
+        owner = "TorchBackbone"
+        if not isinstance(identity, str) or not identity:
+            raise ValidationError(must("identity", owner, "a non-empty str", identity))
+        if not isinstance(preprocess, Preprocess):
+            raise ValidationError(must("preprocess", owner, "a Preprocess", preprocess))
         self.name = name
         self._identity = identity
-        self._feature_dim = int(feature_dim)
+        self._feature_dim = check_int(feature_dim, "feature_dim", owner, low=1)
         self.preprocess = preprocess
         self.device = resolve_device(device, owner="TorchBackbone")
         self.channels_last = bool(channels_last)
@@ -328,6 +333,12 @@ def register_backbone(name: str, factory: BackboneFactory, *, replace: bool = Fa
     """
     if not isinstance(name, str) or not name:
         raise ValidationError(must("name", "register_backbone", "a non-empty str", name))
+    if not callable(factory):
+        raise ValidationError(
+            must(
+                "factory", "register_backbone", "a callable (weights, device) -> Backbone", factory
+            )
+        )
     if name in _REGISTRY and not replace:
         raise ValidationError(
             must("name", "register_backbone", "a name not registered yet (or replace=True)", name)

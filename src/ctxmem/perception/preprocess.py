@@ -66,10 +66,13 @@ class Normalization:
     std: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        if len(self.mean) != 3 or len(self.std) != 3:
-            raise ValidationError(
-                must("mean/std", "Normalization", "3 values each", (self.mean, self.std))
-            )
+        for name, values in (("mean", self.mean), ("std", self.std)):
+            try:
+                floats = [float(v) for v in values]
+            except (TypeError, ValueError) as e:
+                raise ValidationError(must(name, "Normalization", "3 real numbers", values)) from e
+            if len(floats) != 3 or not all(math.isfinite(v) for v in floats):
+                raise ValidationError(must(name, "Normalization", "3 finite numbers", values))
         if min(self.std) <= 0:
             raise ValidationError(must("std", "Normalization", "positive", self.std))
 
@@ -120,6 +123,10 @@ class Preprocess:
         check_int(self.crop, "crop", "Preprocess", low=8)
         check_int(self.resize, "resize", "Preprocess", low=self.crop)
         check_in(self.mode, "mode", "Preprocess", ("center", "squash"))
+        if not isinstance(self.normalization, Normalization):
+            raise ValidationError(
+                must("normalization", "Preprocess", "a Normalization", self.normalization)
+            )
 
     def __call__(self, image: Image, device: torch.device | None = None) -> torch.Tensor:
         """One image (H, W, 3) uint8 → a float32 tensor (3, crop, crop).
