@@ -42,3 +42,13 @@ def test_reset_after_shopping() -> None:
     assert len(g.history) == 1
     with pytest.raises(ValidationError):
         g.update(["milk"])  # type: ignore[arg-type]
+
+
+def test_compare_normalises_both_lists_and_keeps_the_robots_spelling() -> None:
+    g = GroceryList()
+    g.update(report(2, " Milk", "Crème fraîche", "orange juice"))
+    assert g.compare(["milk", "CRE\u0300ME FRAI\u0302CHE"]) == ("orange juice",)
+    assert g.compare(["Orange  Juice "]) == (" Milk", "Crème fraîche")
+    for blank in ("", "  ", "\t"):
+        with pytest.raises(ValidationError, match="non-blank"):
+            g.compare(["milk", blank])

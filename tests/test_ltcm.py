@@ -95,3 +95,20 @@ def test_failed_learn_keeps_previous_model() -> None:
     with pytest.raises(EmptyMemoryError):
         m.learn()
     np.testing.assert_array_equal(m.centroids_, before)
+
+
+def test_a_learned_state_can_be_put_back() -> None:
+    m = LongTermMemory(Vocabulary(["milk", "book"]), storage=())
+    empty = m.learned_state()
+    assert empty == {}
+    m.teach("kitchen", [1.0, 0.0])
+    m.learn()
+    state = m.learned_state()
+    assert set(state) >= {"model_", "centroids_", "lambdas_", "cluster_contexts_"}
+    m.teach("office", [0.0, 1.0])
+    m.learn()
+    assert "office" in m.cluster_contexts_
+    m.restore_learned(state)
+    assert m.cluster_contexts_ == ("kitchen",) and m.centroids_ is state["centroids_"]
+    m.restore_learned(empty)
+    assert not m.is_learned()
