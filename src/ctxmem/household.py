@@ -301,7 +301,11 @@ class GroceryReminder:
             callback(obs)
 
     def add_observer(self, callback: Callable[[Observation], None]) -> None:
-        """Call ``callback(observation)`` after every stored patrol view (e.g. a GUI, a policy)."""
+        """Call ``callback(observation)`` after every stored patrol view (e.g. a GUI, a policy).
+
+        Callbacks run once the view is stored: an error a callback raises reaches
+        the caller of :meth:`observe`, but the view stays stored.
+        """
         if not callable(callback):
             raise ValidationError(
                 must("callback", "GroceryReminder.add_observer", "callable", callback)
