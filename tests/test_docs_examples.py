@@ -44,7 +44,7 @@ RUN_LANGUAGES = {"python": "python", "py": "python", "sh": "sh", "bash": "sh", "
 TIMEOUT_S = 300
 SLOW_TIMEOUT_S = 900
 
-_FENCE = re.compile(r"^(?P<indent> {0,3})(?P<fence>`{3,}|~{3,})(?P<info>[^`]*)$")
+_FENCE = re.compile(r"^(?P<indent> *)(?P<fence>`{3,}|~{3,})(?P<info>[^`]*)$")
 _MARKER = re.compile(r"^\s*<!--\s*docs-test:(?P<body>.*?)-->\s*$")
 _SKIP = re.compile(r"^skip\s*\((?P<reason>.*)\)$")
 
@@ -111,7 +111,7 @@ def parse_blocks(text: str, page: str) -> list[Block]:
             skip, slow = _parse_marker(marker["body"], f"{page}:{i + 1}")
             pending = (i + 1, skip, slow)
         elif fence:
-            opening = fence["fence"]
+            opening, indent = fence["fence"], len(fence["indent"])
             info = fence["info"].strip()
             language = info.split()[0].lower() if info else ""
             body: list[str] = []
@@ -125,7 +125,10 @@ def parse_blocks(text: str, page: str) -> list[Block]:
                     and not close["info"].strip()
                 ):
                     break
-                body.append(lines[j])
+                # A block inside a list item is indented with its fence: remove that indent.
+                text_line = lines[j]
+                strip = min(indent, len(text_line) - len(text_line.lstrip(" ")))
+                body.append(text_line[strip:])
                 j += 1
             else:
                 raise MarkerError(f"{page}:{i + 1}: the code block is never closed.")
@@ -425,6 +428,12 @@ def test_parser_refuses_a_marker_that_marks_no_block(text: str) -> None:
         parse_blocks(text, "p.md")
 
 
+def test_a_block_inside_a_list_item_loses_its_indent() -> None:
+    text = "1. Run:\n\n   ```python\n   if True:\n       x = 1\n   ```\n"
+    (block,) = parse_blocks(text, "p.md")
+    assert block.code == "if True:\n    x = 1\n"
+
+
 def test_parser_refuses_an_unclosed_block() -> None:
     with pytest.raises(MarkerError, match="never closed"):
         parse_blocks("```python\nx = 1\n", "p.md")
@@ -463,11 +472,18 @@ def test_a_failing_line_of_an_sh_block_fails_it(tmp_path: Path) -> None:
     assert "still here" not in done.stdout
 
 
-def test_the_sandbox_holds_the_examples_and_the_venv() -> None:
+def test_the_sandbox_holds_the_examples_and_the_venv_and_keeps_writes_out_of_the_repo() -> None:
     box = _make_sandbox()
+    name = f"written-by-a-block-{box.name}"
     try:
         assert (box / "docs" / "core.md").is_file()
         assert (box / ".venv" / "bin").is_dir()
         assert (box / "README.md").is_file()
+        (block,) = parse_blocks(f"```sh\ntouch docs/{name} {name}\n```\n", "p.md")
+        done = PageSession("p.md", sandbox=box).run_sh(block)
+        assert done.returncode == 0, done.stderr
+        assert (box / "docs" / name).exists() and (box / name).exists()
+        assert not (ROOT / "docs" / name).exists() and not (ROOT / name).exists()
     finally:
         shutil.rmtree(box)
+    assert VENV_BIN.is_dir()  # removing the sandbox leaves the linked environment
