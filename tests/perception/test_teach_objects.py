@@ -142,8 +142,17 @@ def test_the_folder_is_checked_before_the_backbone(
     if layout == "not_an_image":
         (root / "red" / "0.png").write_text("not a PNG")
     out = tmp_path / "objects.npz"
-    _fails(["teach-objects", str(root), "-o", str(out)], capsys, match)
+    err = _fails(["teach-objects", str(root), "-o", str(out)], capsys, match)
+    assert "The 'DIR' parameter of ctxmem teach-objects" in err
     assert not out.exists()
+
+
+def test_missing_weights_are_refused_before_the_backbone(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], no_backbone: None
+) -> None:
+    root = _folder(tmp_path / "objects", {"red": RED})
+    argv = ["teach-objects", str(root), "--weights", str(tmp_path / "resnet18.pth")]
+    _fails(argv, capsys, "'--weights' parameter of ctxmem teach-objects must be an existing file")
 
 
 @torch_needed

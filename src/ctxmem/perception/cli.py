@@ -114,8 +114,10 @@ def run_teach_objects(args: argparse.Namespace) -> int:
                     must(flag, _OWNER, f"{saved!r}, as in the file --append adds to", given)
                 )
     unknown = previous.params.unknown_label if previous is not None else "unknown"
-    plan = find_category_images(args.dir, unknown_label=unknown)
-    check_image_files(plan, args.dir)  # needs OpenCV; reads signatures only
+    plan = find_category_images(args.dir, unknown_label=unknown, name="DIR", owner=_OWNER)
+    check_image_files(plan, args.dir, name="DIR", owner=_OWNER)  # OpenCV reads signatures only
+    if args.weights is not None and not Path(args.weights).is_file():
+        raise ValidationError(must("--weights", _OWNER, "an existing file", args.weights))
     require("torch", "perception")
 
     from ctxmem.perception.backbone import load_backbone, resolve_device

@@ -31,6 +31,8 @@ def find_category_images(
     extensions: Sequence[str] = IMAGE_EXTENSIONS,
     *,
     unknown_label: str = "unknown",
+    name: str = "root",
+    owner: str = "teach_from_folder",
 ) -> dict[str, list[Path]]:
     """The image files of each category under ``root``, found without reading any image.
 
@@ -38,7 +40,8 @@ def find_category_images(
     with one of ``extensions`` (any case) in it **and in every folder nested
     inside it** (``root/milk/fridge/1.jpg`` is a "milk" image). Names starting
     with ``.`` (hidden files and folders) are skipped; symbolic links to folders
-    are not followed. Categories and files are in sorted order.
+    are not followed. Categories and files are in sorted order. ``name`` and
+    ``owner`` are the argument and the caller named in error messages.
 
     Raises
     ------
@@ -48,17 +51,16 @@ def find_category_images(
         no image (the files of other types are named); or has a category named
         ``unknown_label``.
     """
-    owner = "teach_from_folder"
     base = Path(root)
     if not base.is_dir():
-        raise ValidationError(must("root", owner, "an existing folder", str(base)))
+        raise ValidationError(must(name, owner, "an existing folder", str(base)))
     suffixes = {e.lower() for e in extensions}
     entries = sorted(p for p in base.iterdir() if not p.name.startswith("."))
     loose = [p for p in entries if p.is_file() and p.suffix.lower() in suffixes]
     if loose:
         raise ValidationError(
             must(
-                "root",
+                name,
                 owner,
                 "a folder with one sub-folder of images per category (images directly in it "
                 "belong to no category: move them into a folder named after their category)",
@@ -69,7 +71,7 @@ def find_category_images(
     folders = [p for p in entries if p.is_dir()]
     if not folders:
         raise ValidationError(
-            must("root", owner, "a folder with one sub-folder of images per category", str(base))
+            must(name, owner, "a folder with one sub-folder of images per category", str(base))
         )
     plan: dict[str, list[Path]] = {}
     for folder in folders:
@@ -77,15 +79,15 @@ def find_category_images(
         others: list[Path] = []
         for here, dirs, names in os.walk(folder):
             dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-            for name in names:
-                if name.startswith("."):
+            for entry in names:
+                if entry.startswith("."):
                     continue
-                f = Path(here) / name
+                f = Path(here) / entry
                 (files if f.suffix.lower() in suffixes else others).append(f)
         if not files:
             extra = f" (it holds only {_shown(sorted(others), base)})" if others else ""
             raise ValidationError(
-                must("root", owner, "a folder whose every category folder holds images", str(base))
+                must(name, owner, "a folder whose every category folder holds images", str(base))
                 + f" The folder {folder.name!r} holds none{extra}; image files end in "
                 + ", ".join(sorted(suffixes))
                 + "."
@@ -93,12 +95,18 @@ def find_category_images(
         plan[folder.name] = sorted(files)
     if unknown_label in plan:
         raise ValidationError(
-            must("root", owner, f"free of a category named {unknown_label!r}", str(base))
+            must(name, owner, f"free of a category named {unknown_label!r}", str(base))
         )
     return plan
 
 
-def check_image_files(plan: Mapping[str, Sequence[Path]], root: str | Path) -> None:
+def check_image_files(
+    plan: Mapping[str, Sequence[Path]],
+    root: str | Path,
+    *,
+    name: str = "root",
+    owner: str = "teach_from_folder",
+) -> None:
     """Check that every file of ``plan`` starts like an image OpenCV decodes (no decoding).
 
     Raises
@@ -113,6 +121,6 @@ def check_image_files(plan: Mapping[str, Sequence[Path]], root: str | Path) -> N
     not_images = [f for files in plan.values() for f in files if not cv2.haveImageReader(str(f))]
     if not_images:
         raise ValidationError(
-            must("root", "teach_from_folder", "a folder of image files OpenCV can read", str(base))
+            must(name, owner, "a folder of image files OpenCV can read", str(base))
             + f" These are not: {_shown(not_images, base)}."
         )
