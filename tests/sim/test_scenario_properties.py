@@ -73,14 +73,13 @@ def test_a_file_written_from_a_scenario_loads_equal(doc: dict[str, Any]) -> None
         assert load_scenario(p) == s
 
 
-def _objects(doc: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    """Every object of ``doc`` with a fixed set of keys, with its kind."""
-    out: list[tuple[str, dict[str, Any]]] = [("top", doc)]
-    out += [("event", e) for e in doc["events"]]
-    if isinstance(doc.get("perception"), dict):
-        out.append(("perception", doc["perception"]))
-    if isinstance(doc.get("user_list"), dict):
-        out.append(("user_list", doc["user_list"]))
+def _objects(doc: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
+    """Every object of ``doc`` with a fixed set of keys: (kind, key path, object)."""
+    out: list[tuple[str, str, dict[str, Any]]] = [("top", "", doc)]
+    out += [("event", f"events[{i}]", e) for i, e in enumerate(doc["events"])]
+    for kind in ("perception", "user_list"):
+        if isinstance(doc.get(kind), dict):
+            out.append((kind, kind, doc[kind]))
     return out
 
 
@@ -100,9 +99,9 @@ def _misspell(draw: Any, key: str) -> str:
 
 @given(scenario_documents(), st.data())
 def test_a_renamed_or_inserted_key_is_always_refused(doc: dict[str, Any], data: Any) -> None:
-    kind, obj = data.draw(st.sampled_from(_objects(doc)))
     mutated = copy.deepcopy(doc)
-    target = next(o for k, o in _objects(mutated) if k == kind and o == obj)
+    objects = _objects(mutated)
+    kind, where, target = objects[data.draw(st.integers(0, len(objects) - 1))]
     if data.draw(st.booleans()) and target:
         key = data.draw(st.sampled_from(sorted(target)))
         new = _misspell(data.draw, key)
@@ -115,7 +114,8 @@ def test_a_renamed_or_inserted_key_is_always_refused(doc: dict[str, Any], data: 
     try:
         scenario_from_dict(mutated)
     except ScenarioError as e:
-        assert f"Got {new!r} instead" in str(e), str(e)  # the unknown key, named
+        path = f"{where}.{new}" if where else new
+        assert f"The {path!r} key" in str(e), str(e)  # the unknown key, named by its path
     else:
         raise AssertionError(f"the unknown key {new!r} of {kind} was accepted")
 
