@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from ctxmem.exceptions import ScenarioError, ValidationError
 from ctxmem.sim.scenario import (
@@ -226,3 +229,20 @@ def test_file_errors_of_scenario_checks_name_the_file(tmp_path: Path) -> None:
 def test_builtin_scenarios_go_through_the_same_strict_reader() -> None:
     for n in (1, 2, 3):
         assert builtin_scenario(n).description  # the shipped files carry a description
+
+
+@given(
+    st.one_of(
+        st.binary(max_size=200),
+        st.text(max_size=200).map(lambda s: s.encode("utf-8", "surrogatepass")),
+        st.text(alphabet='{}[]":,0123456789.eE-+ ntrufalsNI\\', max_size=120).map(str.encode),
+    )
+)
+def test_any_bytes_load_or_are_a_scenario_error(content: bytes) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "fuzz.json"
+        p.write_bytes(content)
+        try:
+            load_scenario(p)
+        except ScenarioError as e:
+            assert str(p) in str(e)
