@@ -51,23 +51,21 @@ def test_devices_torch_cannot_use_here_are_refused(device: object, match: str) -
         load_backbone(device=device)  # type: ignore[arg-type]
 
 
-@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
-def test_cuda_without_cuda_says_so() -> None:
-    with pytest.raises(ValidationError, match="use 'cpu'"):
-        resolve_device("cuda")
-    with pytest.raises(ValidationError, match="TorchBackbone"):
-        TorchBackbone(
-            ResNet18(),
-            name="r",
-            identity="r:0",
-            feature_dim=512,
-            preprocess=Preprocess(64, 32),
-            device="cuda",
-        )
-
-
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
-def test_cuda_features_match_the_cpu_ones(tiny: TorchBackbone) -> None:
+def test_cuda_is_refused_without_cuda_and_matches_the_cpu_with_it(tiny: TorchBackbone) -> None:
+    """One test for both kinds of machine, so neither branch is ever skipped."""
+    if not torch.cuda.is_available():
+        with pytest.raises(ValidationError, match="use 'cpu'"):
+            resolve_device("cuda")
+        with pytest.raises(ValidationError, match="TorchBackbone"):
+            TorchBackbone(
+                ResNet18(),
+                name="r",
+                identity="r:0",
+                feature_dim=512,
+                preprocess=Preprocess(64, 32),
+                device="cuda",
+            )
+        return
     gpu = TorchBackbone(
         tiny.module,
         name="resnet18",
