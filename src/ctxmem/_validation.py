@@ -31,7 +31,14 @@ def describe(value: Any) -> str:
     """A short printable description of ``value`` for error messages."""
     if isinstance(value, np.ndarray):
         return f"an array of shape {value.shape} and dtype {value.dtype}"
-    text = repr(value)
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 256:
+        # repr() of an int past Python's 4300-digit limit raises ValueError.
+        digits = math.floor(value.bit_length() * math.log10(2)) + 1
+        return f"an integer of about {digits:,} digits"
+    try:
+        text = repr(value)
+    except Exception:  # a user object whose __repr__ fails must not hide the real error
+        return f"an object of type {type(value).__name__}"
     return text if len(text) <= 80 else text[:77] + "..."
 
 

@@ -26,20 +26,26 @@ from ctxmem.sim.runner import (
     summarise,
 )
 from ctxmem.sim.scenario import (
+    EXAMPLE_SCENARIO,
+    LIMITS,
     NOISE_PRESETS,
     Event,
     Perception,
     Scenario,
     UserList,
     builtin_scenario,
+    estimate_work,
     load_scenario,
     resolve_scenario,
     scenario_from_dict,
+    scenario_to_dict,
 )
 from ctxmem.sim.sweep import SweepCell, SweepResult, plot_sweep, sweep
 from ctxmem.sim.world import Truth, World
 
 __all__ = [
+    "EXAMPLE_SCENARIO",
+    "LIMITS",
     "NOISE_PRESETS",
     "Event",
     "NoiseCounts",
@@ -63,6 +69,7 @@ __all__ = [
     "World",
     "apply_overrides",
     "builtin_scenario",
+    "estimate_work",
     "format_run",
     "format_summary",
     "load_scenario",
@@ -72,6 +79,7 @@ __all__ = [
     "run_scenario",
     "run_seeds",
     "scenario_from_dict",
+    "scenario_to_dict",
     "score",
     "summarise",
     "sweep",
