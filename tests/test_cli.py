@@ -263,18 +263,24 @@ def test_out_onto_a_file_or_into_a_missing_folder_is_refused_first(
     assert no_sweep == [] and f.read_text(encoding="utf-8") == "keep me"
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
-def test_out_in_a_read_only_folder_is_refused_first(
+def test_out_in_a_folder_that_cannot_be_written_is_refused_first(
     tmp_path: Path, no_sweep: list[Any], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        code, _, err = run(capsys, "sweep", "-e", "3", "--out", str(ro / "new"))
-    finally:
-        ro.chmod(0o700)
-    assert code == 2 and "cannot be written to" in one_error_line(err, "ctxmem sweep")
+    # Nobody, root included, can create files in /proc: the check tries, it does not guess.
+    code, _, err = run(capsys, "sweep", "-e", "3", "--out", "/proc/ctxmem-sweep")
+    assert code == 2 and "'/proc' cannot be written to" in one_error_line(err, "ctxmem sweep")
+    code, _, err = run(capsys, "sweep", "-e", "3", "--out", "/proc")
+    assert code == 2 and "cannot write to" in one_error_line(err, "ctxmem sweep")
+    if os.geteuid() != 0:  # permission bits stop everyone but root
+        ro = tmp_path / "ro"
+        ro.mkdir()
+        ro.chmod(0o500)
+        try:
+            code, _, err = run(capsys, "sweep", "-e", "3", "--out", str(ro / "new"))
+        finally:
+            ro.chmod(0o700)
+        assert code == 2 and "cannot be written to" in one_error_line(err, "ctxmem sweep")
+    assert no_sweep == [] and list(tmp_path.iterdir()) in ([], [tmp_path / "ro"])
 
 
 def _free_port() -> int:

@@ -21,8 +21,13 @@ def register(subparsers: Any) -> None:
 
 
 def _cmd_check(args: Any) -> int:
-    from ctxmem.store import check_database  # late: numpy and the reminder load only here
+    from ctxmem.exceptions import ValidationError
+    from ctxmem.store import MEMORY, check_database  # late: numpy and the reminder load here
 
+    if not args.db.strip() or args.db == MEMORY:
+        raise ValidationError(
+            f"The '--db' option must be a database file. Got {args.db!r} instead."
+        )
     result = check_database(args.db)
     counts = ", ".join(f"{n} {kind}" for kind, n in result.counts.items())
     last = "no day yet" if result.last_day is None else f"last day {result.last_day}"

@@ -641,6 +641,10 @@ def test_check_refuses_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["check", "--db", str(tmp_path / "absent.db")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert not (tmp_path / "absent.db").exists()
+    for bad in ("", " ", ":memory:"):
+        assert main(["check", "--db", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "The '--db' option must be a database file" in err
 
 
 def test_integrity_check_of_a_sound_database_finds_nothing(db: Path) -> None:

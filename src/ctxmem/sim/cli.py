@@ -19,10 +19,12 @@ starts, so a mistake costs a line on stderr, not an hour of computing.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -463,6 +465,21 @@ def _bad_out(out: Path, why: str) -> ValidationError:
     )
 
 
+def _can_write_in(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, not guessed from permission bits.
+
+    ``os.access`` says yes to root everywhere, also on a read-only file system or ``/proc``.
+    """
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".ctxmem-probe-")
+    except OSError:
+        return False
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return True
+
+
 def check_out_folder(out: Path) -> None:
     """Refuse an ``--out`` that the sweep's files could not be written to, before it runs.
 
@@ -474,7 +491,7 @@ def check_out_folder(out: Path) -> None:
     if out.exists():
         if not out.is_dir():
             raise _bad_out(out, "an existing file")
-        if not os.access(out, os.W_OK | os.X_OK):
+        if not _can_write_in(out):
             raise _bad_out(out, "a folder this user cannot write to")
         for name in SWEEP_FILES:
             target = out / name
@@ -484,7 +501,7 @@ def check_out_folder(out: Path) -> None:
     parent = out.parent
     if not parent.is_dir():
         raise _bad_out(out, f"the folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not _can_write_in(parent):
         raise _bad_out(out, f"the folder {str(parent)!r} cannot be written to")
 
 
