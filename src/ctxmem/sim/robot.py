@@ -22,11 +22,19 @@ Teaching happens once, before the first week: the household's layout does
 not change between weeks (each week starts again from the initial layout),
 so the robot keeps what it learned and only empties its short-term memory
 and list after shopping.
+
+The robot is the real robot's patrol loop (:class:`ctxmem.robot.fetch_adapter.PatrolLoop`)
+with a :class:`SimulatedNavigator` that arrives at once, a :class:`SimulatedCamera`
+whose frames carry the simulated detections, and a perceiver that passes them
+through: one implementation serves the robot and the simulator. Simulated time
+starts at 2000-01-01 UTC and only moves when the loop waits for the camera to
+settle or the camera takes a frame.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from datetime import UTC, datetime, timedelta
 
 import numpy as np
 
@@ -34,11 +42,67 @@ from ctxmem.encoding import Detection
 from ctxmem.household import GroceryReminder
 from ctxmem.patrol import PatrolPolicy
 from ctxmem.predict import MissingReport
+from ctxmem.robot.fetch_adapter import Frame, PatrolLoop, teach_context
 
-__all__ = ["Camera", "SimulatedRobot"]
+__all__ = ["Camera", "SimulatedCamera", "SimulatedClock", "SimulatedNavigator", "SimulatedRobot"]
 
-#: What the robot's camera gives for a view of a context.
+#: What the simulator's camera gives for a view of a context.
 Camera = Callable[[str], Sequence[Detection]]
+
+_BLANK = np.zeros((1, 1, 3), dtype=np.uint8)
+_BLANK.flags.writeable = False
+
+
+class SimulatedClock:
+    """Simulated time: moves only when told to (``sleep``) or when a frame is taken."""
+
+    def __init__(self, start: datetime = datetime(2000, 1, 1, tzinfo=UTC)) -> None:
+        self.time = start
+
+    def now(self) -> datetime:
+        """The current simulated time."""
+        return self.time
+
+    def sleep(self, seconds: float) -> None:
+        """Let ``seconds`` of simulated time pass (at once)."""
+        self.time += timedelta(seconds=seconds)
+
+
+class SimulatedNavigator:
+    """Arrives at once wherever it is sent, and remembers where it is."""
+
+    def __init__(self) -> None:
+        self.context: str | None = None
+
+    def go_to(self, context: str) -> bool:
+        """Be at ``context``; always arrives."""
+        self.context = context
+        return True
+
+
+class SimulatedCamera:
+    """A camera whose frames carry ``view(context)`` of the navigator's context.
+
+    Each frame is a blank 1 × 1 image one thirtieth of a second after the
+    previous one, with the detections in :attr:`Frame.data`.
+    """
+
+    def __init__(self, view: Camera, navigator: SimulatedNavigator, clock: SimulatedClock) -> None:
+        self.view = view
+        self.navigator = navigator
+        self.clock = clock
+
+    def frame(self, timeout: float) -> Frame | None:
+        """One frame of where the navigator is (``None`` before it went anywhere)."""
+        if self.navigator.context is None:
+            return None
+        self.clock.sleep(1 / 30)
+        return Frame(_BLANK, self.clock.now(), list(self.view(self.navigator.context)))
+
+
+def pass_through(frame: Frame) -> list[Detection]:
+    """The perceiver of simulated frames: the detections they carry."""
+    return list(frame.data)
 
 
 class SimulatedRobot:
@@ -62,6 +126,8 @@ class SimulatedRobot:
     ----------
     visits : list of (int, str)
         Every patrol visit so far: (logical day, context).
+    loop : PatrolLoop
+        The patrol loop the robot runs (one frame per visit, one second to settle).
     """
 
     def __init__(
@@ -78,6 +144,21 @@ class SimulatedRobot:
         self.rng = rng
         self.storage_camera = storage_camera if storage_camera is not None else camera
         self.visits: list[tuple[int, str]] = []
+        self.clock = SimulatedClock()
+        self.navigator = SimulatedNavigator()
+        self.loop = PatrolLoop(
+            reminder,
+            SimulatedCamera(self.camera, self.navigator, self.clock),
+            self.navigator,
+            pass_through,
+            patrol,
+            frames=1,
+            settle=1.0,
+            rng=rng,
+            sleep=self.clock.sleep,
+            now=self.clock.now,
+            storage_camera=SimulatedCamera(self.storage_camera, self.navigator, self.clock),
+        )
 
     def teach(
         self, contexts: Sequence[str], views_per_context: int, camera: Camera | None = None
@@ -87,26 +168,23 @@ class SimulatedRobot:
         ``camera`` defaults to the patrol camera (the runner passes one with
         its own noise stream, so teaching and patrol noise are counted apart).
         """
-        cam = self.camera if camera is None else camera
+        cam = SimulatedCamera(self.camera if camera is None else camera, self.navigator, self.clock)
         for context in contexts:
-            for _ in range(views_per_context):
-                self.reminder.teach(context, cam(context))
+            self.navigator.go_to(context)
+            teach_context(self.reminder, cam, pass_through, context, views_per_context)
         self.reminder.learn_contexts()
 
     def patrol_day(self, day: int, visits: int) -> list[str]:
         """Spend the day's ``visits``; returns the contexts visited, in order."""
-        seen: list[str] = []
-        for v in range(visits):
-            context = self.patrol.next_context(self.reminder, day, visits - v, self.rng)
-            self.reminder.observe(self.camera(context), context, day)
-            self.visits.append((day, context))
-            seen.append(context)
-        return seen
+        before = self.loop.open_day
+        done = len(before.visited) if before is not None and before.day == day else 0
+        seen = self.loop.patrol_day(day, visits).visited[done:]
+        self.visits.extend((day, c) for c in seen)
+        return list(seen)
 
     def end_day(self, day: int) -> MissingReport | None:
         """Close ``day``; the report when the short-term memory was processed."""
-        look = self.storage_camera if self.reminder.storage_contexts else None
-        return self.reminder.end_day(day, look=look)
+        return self.loop.end_day(day).report
 
     def hand_over(self, user_list: Sequence[str] | None = None) -> tuple[str, ...] | None:
         """The end of the week: the robot's suggestions against ``user_list`` (if any)."""
