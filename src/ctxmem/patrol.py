@@ -27,7 +27,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
@@ -45,6 +45,7 @@ __all__ = [
     "CyclicPatrol",
     "PatrolPolicy",
     "RandomPatrol",
+    "ScheduledPatrol",
     "make_patrol",
     "register_patrol",
 ]
@@ -190,6 +191,69 @@ class ActivePatrol:
             choice = max(contexts, key=lambda c: (values.get(c, 0.0), -contexts.index(c)))
         self._generation = reminder.generation_
         self._last_visit[choice] = day
+        return choice
+
+
+class ScheduledPatrol:
+    """The user's schedule: each day the same tour of contexts, in order.
+
+    The day's first visit goes to ``schedule[0]``, the next to ``schedule[1]``
+    and so on, starting again from the first when the day has more visits
+    than the schedule has entries.
+
+    Parameters
+    ----------
+    schedule : sequence of str
+        Patrolled contexts, in visiting order (a context may appear several times).
+
+    Raises
+    ------
+    ValidationError
+        ``schedule`` is empty or holds something other than non-blank strings.
+    UnknownContextError
+        (from ``next_context``) a scheduled context is not a patrolled one.
+    """
+
+    name = "scheduled"
+
+    def __init__(self, schedule: Sequence[str]) -> None:
+        from ctxmem._validation import must
+
+        if isinstance(schedule, str) or not isinstance(schedule, Sequence) or not schedule:
+            raise ValidationError(
+                must("schedule", "ScheduledPatrol", "a non-empty list of context names", schedule)
+            )
+        for c in schedule:
+            if not isinstance(c, str) or not c.strip():
+                raise ValidationError(
+                    must("schedule", "ScheduledPatrol", "a list of non-blank context names", c)
+                )
+        self.schedule = tuple(schedule)
+        self._day: int | None = None
+        self._index = 0
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        from ctxmem._validation import must
+        from ctxmem.exceptions import UnknownContextError
+
+        contexts = reminder.patrolled_contexts
+        unknown = [c for c in self.schedule if c not in contexts]
+        if unknown:
+            shown = ", ".join(repr(c) for c in contexts)
+            raise UnknownContextError(
+                must(
+                    "schedule",
+                    "ScheduledPatrol",
+                    f"made of patrolled contexts {{{shown}}}",
+                    unknown[0],
+                )
+            )
+        if day != self._day:
+            self._day, self._index = day, 0
+        choice = self.schedule[self._index % len(self.schedule)]
+        self._index += 1
         return choice
 
 

@@ -7,4 +7,38 @@ numpy alone.
 
 from __future__ import annotations
 
-__all__: list[str] = []
+from ctxmem.robot.fetch_adapter import (
+    FAILURE_KINDS,
+    Camera,
+    DayRecord,
+    Frame,
+    HeadControl,
+    ManualControl,
+    Navigator,
+    PatrolLoop,
+    Perceiver,
+    Pose,
+    as_perceiver,
+    install_stop_handlers,
+    load_poses,
+    merge_views,
+    teach_context,
+)
+
+__all__: list[str] = [
+    "FAILURE_KINDS",
+    "Camera",
+    "DayRecord",
+    "Frame",
+    "HeadControl",
+    "ManualControl",
+    "Navigator",
+    "PatrolLoop",
+    "Perceiver",
+    "Pose",
+    "as_perceiver",
+    "install_stop_handlers",
+    "load_poses",
+    "merge_views",
+    "teach_context",
+]
