@@ -279,3 +279,57 @@ def json_values(max_leaves: int = 6) -> st.SearchStrategy[Any]:
         ),
         max_leaves=max_leaves,
     )
+
+
+# --------------------------------------------------------------------------- the clock
+
+#: Zones with the awkward changes of the clocks: DST in both hemispheres, a 30-minute DST
+#: (Lord Howe), a whole calendar date skipped (Apia, 30 December 2011), no DST at all.
+CLOCK_ZONES = (
+    "UTC",
+    "Europe/London",
+    "America/New_York",
+    "Australia/Lord_Howe",
+    "America/Santiago",
+    "Pacific/Apia",
+    "Asia/Kolkata",
+)
+
+
+def day_change_times() -> st.SearchStrategy[Any]:
+    """Day-change times: any wall-clock time, often one inside an hour the clocks skip
+    or repeat somewhere (00:00, 00:30, 01:30, 02:30)."""
+    from datetime import time
+
+    return st.one_of(
+        st.sampled_from([time(0), time(0, 30), time(1, 30), time(2, 30), time(4)]),
+        st.times().map(lambda t: t.replace(fold=0)),
+    )
+
+
+@st.composite
+def clocks(draw: Any) -> Any:
+    """A :class:`ctxmem.robot.clock.Clock` in one of :data:`CLOCK_ZONES`, starting on a
+    date between 1995 and 2035."""
+    from datetime import date
+
+    from ctxmem.robot.clock import Clock
+
+    start = draw(st.dates(date(1995, 1, 1), date(2035, 12, 31)))
+    return Clock(start, draw(st.sampled_from(CLOCK_ZONES)), draw(day_change_times()))
+
+
+def moments_after(clock: Any, max_days: int = 1200) -> st.SearchStrategy[Any]:
+    """Timezone-aware moments (in UTC or the clock's zone) from the start of ``clock``'s
+    day 1 to ``max_days`` days later, to the microsecond."""
+    from datetime import UTC, timedelta
+
+    begin = clock.bounds(1)[0]
+    return st.integers(0, max_days * 86_400 * 10**6).flatmap(
+        lambda us: st.sampled_from(
+            [
+                (begin + timedelta(microseconds=us)).astimezone(UTC),
+                (begin + timedelta(microseconds=us)).astimezone(clock.zone),
+            ]
+        )
+    )

@@ -399,6 +399,15 @@ class GroceryReminder:
         found = self.reasoner.spares(views, [i.name for i in report.items])
         return report.with_storage(found)
 
+    @property
+    def last_closed_day(self) -> int | None:
+        """The last day :meth:`end_day` closed in this shopping period.
+
+        ``None`` before any, and after :meth:`reset`; the next day closed or
+        observed must come after it.
+        """
+        return self._last_day
+
     # -- the list --------------------------------------------------------------------------
     @property
     def report(self) -> MissingReport | None:
