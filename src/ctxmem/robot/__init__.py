@@ -7,6 +7,7 @@ numpy alone.
 
 from __future__ import annotations
 
+from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, catch_up, system_timezone
 from ctxmem.robot.fetch_adapter import (
     FAILURE_KINDS,
     Camera,
@@ -26,8 +27,10 @@ from ctxmem.robot.fetch_adapter import (
 )
 
 __all__: list[str] = [
+    "DEFAULT_DAY_CHANGE",
     "FAILURE_KINDS",
     "Camera",
+    "Clock",
     "DayRecord",
     "Frame",
     "HeadControl",
@@ -37,8 +40,10 @@ __all__: list[str] = [
     "Perceiver",
     "Pose",
     "as_perceiver",
+    "catch_up",
     "install_stop_handlers",
     "load_poses",
     "merge_views",
+    "system_timezone",
     "teach_context",
 ]
