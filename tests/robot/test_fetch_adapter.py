@@ -645,3 +645,32 @@ def test_sigterm_ends_the_loop_with_exit_zero_and_state_committed(tmp_path: Path
     with GroceryReminder.open(db) as r:
         ended = [e.day for e in r.history() if e.kind == "end_day"]
         assert ended == closed
+
+
+@pytest.mark.parametrize(
+    "bad", [[Detection("milk", 1.5)], [Detection(" ", 0.5)], [Detection("milk", float("nan"))]]
+)
+def test_detections_the_reminder_would_refuse_are_a_perception_error(
+    bad: list[Detection],
+) -> None:
+    clock = FakeClock()
+    nav = FakeNavigator(clock)
+    r = taught()
+    loop = PatrolLoop(r, FakeCamera(clock, nav), nav, lambda f: bad, ScheduledPatrol(["kitchen"]),
+                      visits_per_day=1, sleep=clock.sleep, now=clock.now)  # fmt: skip
+    rec = loop.patrol_day(1)
+    assert rec.failures == {"perception_error": 2} and len(r.stcm) == 0
+
+
+def test_an_end_day_that_raised_records_nothing() -> None:
+    loop, _, _, _ = make_loop(taught(), unreachable=())
+    loop.run([1, 2])
+    before = [dict(vars(r)) for r in loop.records]
+    with pytest.raises(ValidationError, match="'day' parameter of GroceryReminder.end_day"):
+        loop.end_day(2)
+    assert [dict(vars(r)) for r in loop.records] == before and loop.open_day is None
+    loop.patrol_day(3)
+    with pytest.raises(ValidationError, match="'day' parameter of GroceryReminder.end_day"):
+        loop.end_day(1)
+    assert loop.open_day is not None and loop.open_day.day == 3
+    assert loop.end_day(3).closed and len(loop.records) == 3

@@ -345,7 +345,17 @@ def _detections(value: Any) -> list[Detection] | None:
     if isinstance(value, str | bytes) or not isinstance(value, Sequence | list | tuple):
         return None
     out = list(value)
-    return out if all(isinstance(d, Detection) for d in out) else None
+    for d in out:
+        if (
+            not isinstance(d, Detection)
+            or not isinstance(d.label, str)
+            or not d.label.strip()
+            or isinstance(d.confidence, bool)
+            or not isinstance(d.confidence, int | float)
+            or not 0.0 <= d.confidence <= 1.0
+        ):
+            return None
+    return out
 
 
 # -- the day's record --------------------------------------------------------------------
@@ -623,7 +633,9 @@ class PatrolLoop:
         """
         owner = "PatrolLoop.end_day"
         day = check_int(day, "day", owner, low=0)
-        record = self._record(day)
+        previous = self._open
+        record = previous if previous is not None and previous.day == day else DayRecord(day)
+        saved = (record.frames, dict(record.failures), list(record.storage_seen))
 
         def look(context: str) -> list[Detection]:
             view = self.look(context, record, self.storage_camera)
@@ -632,9 +644,16 @@ class PatrolLoop:
             record.storage_seen.append(context)
             return view
 
-        record.report = self.reminder.end_day(
-            day, look=look if self.reminder.storage_contexts else None
-        )
+        try:
+            report = self.reminder.end_day(
+                day, look=look if self.reminder.storage_contexts else None
+            )
+        except BaseException:
+            record.frames, record.failures, record.storage_seen = saved  # closed nothing
+            raise
+        if previous is not None and previous is not record:
+            self.records.append(previous)  # left open by a stop request
+        record.report = report
         record.closed = True
         self.records.append(record)
         self._open = None
