@@ -674,3 +674,29 @@ def test_an_end_day_that_raised_records_nothing() -> None:
         loop.end_day(1)
     assert loop.open_day is not None and loop.open_day.day == 3
     assert loop.end_day(3).closed and len(loop.records) == 3
+
+
+def test_yaml_poses_with_pyyaml_and_a_clear_error_without(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("yaml")
+    from ctxmem.exceptions import MissingDependencyError
+
+    p = write(tmp_path, "kitchen: {x: 1.0, y: 2, yaw: -1.5}\n", "poses.yaml")
+    assert load_poses(p) == {"kitchen": Pose(1.0, 2.0, -1.5)}
+    bad = write(tmp_path, "kitchen: [1, 2\n", "bad.yml")
+    with pytest.raises(ValidationError, match="bad.yml.*not valid YAML"):
+        load_poses(bad)
+    monkeypatch.setitem(sys.modules, "yaml", None)
+    with pytest.raises(MissingDependencyError, match="poses.yaml.*PyYAML"):
+        load_poses(p)
+
+
+def test_the_adapter_imports_no_middleware() -> None:
+    code = (
+        "import sys, ctxmem.robot, ctxmem.robot.fetch_adapter, ctxmem.sim.robot;"
+        "bad = [m for m in sys.modules if m.split('.')[0] in "
+        "('rospy', 'roslib', 'rclpy', 'actionlib', 'sensor_msgs', 'cv_bridge')];"
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
