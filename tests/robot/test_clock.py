@@ -108,6 +108,30 @@ def test_a_fixed_offset_tzinfo_is_accepted() -> None:
     assert clock.bounds(1)[0] == at("2026-01-01T02:00+00:00")
 
 
+def test_any_pep_495_tzinfo_gives_the_same_days() -> None:
+    dateutil_tz = pytest.importorskip("dateutil.tz")
+    for day_change in (time(1, 30), time(2, 30), time(4)):
+        ours = Clock(date(2026, 1, 1), timezone="America/New_York", day_change=day_change)
+        theirs = Clock(date(2026, 1, 1), dateutil_tz.gettz("America/New_York"), day_change)
+        assert [ours.bounds(d) for d in range(1, 400)] == [theirs.bounds(d) for d in range(1, 400)]
+
+
+class _PytzLike(tzinfo):
+    """Shaped like a pytz zone: attached directly it gives its first (LMT) offset."""
+
+    zone = "Europe/London"
+
+    def utcoffset(self, dt: datetime | None) -> timedelta | None:
+        return timedelta(minutes=-1)
+
+    def localize(self, dt: datetime) -> datetime:
+        raise AssertionError("not used")
+
+
+def test_a_pytz_zone_is_used_by_its_name() -> None:
+    assert Clock(date(2026, 1, 1), timezone=_PytzLike()).zone == LONDON
+
+
 @pytest.mark.parametrize(
     ("zone", "day", "day_change", "begins", "ends", "hours"),
     [
