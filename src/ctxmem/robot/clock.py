@@ -249,9 +249,9 @@ class Clock:
     Raises
     ------
     ValidationError
-        A parameter is of the wrong type, ``start`` or ``day_change`` is naive
-        where it must not be, or carries a zone where it must not; the zone
-        name is unknown.
+        A parameter is of the wrong type; ``start`` is a naive datetime;
+        ``day_change`` carries a zone (or ``fold=1``); the zone name is
+        unknown, or no zone was given and the machine's cannot be found.
 
     Attributes
     ----------
@@ -273,6 +273,16 @@ class Clock:
     The clock never restarts: with :meth:`GroceryReminder.reset
     <ctxmem.household.GroceryReminder.reset>` after shopping, day numbers go on
     counting, which the reminder allows (a new period may start at any day).
+
+    Examples
+    --------
+    >>> from datetime import UTC, date, datetime, time
+    >>> clock = Clock(date(2026, 10, 31), timezone="America/New_York", day_change=time(1, 30))
+    >>> first, second = (datetime(2026, 11, 1, h, 15, tzinfo=UTC) for h in (5, 6))
+    >>> clock.day_of(first), clock.day_of(second)  # both read 01:15 on the night clocks go back
+    (1, 2)
+    >>> clock.bounds(2)[0].isoformat()  # the first 01:30 (EDT): where day 2 begins
+    '2026-11-01T05:30:00+00:00'
     """
 
     start: date
@@ -519,6 +529,22 @@ def catch_up(
 
     If closing a day raises (``look`` fails), the days before it stay closed
     (committed, for a durable reminder) and that day stays open: call again.
+
+    Examples
+    --------
+    >>> from datetime import UTC, date, datetime
+    >>> from ctxmem.encoding import Detection as D
+    >>> from ctxmem.household import GroceryReminder
+    >>> r = GroceryReminder(storage=())
+    >>> for _ in range(3):
+    ...     r.teach("kitchen", [D("milk"), D("apple")])
+    >>> r.learn_contexts()
+    >>> clock = Clock(date(2026, 3, 1), timezone="UTC")
+    >>> r.observe([D("apple")], "kitchen", day=clock.day_of(datetime(2026, 3, 1, 9, tzinfo=UTC)))
+    >>> [report.day for report in catch_up(r, clock, datetime(2026, 3, 6, 9, tzinfo=UTC))]
+    [2, 4]
+    >>> r.last_closed_day, catch_up(r, clock, datetime(2026, 3, 6, 9, tzinfo=UTC))
+    (5, [])
     """
     from ctxmem.household import GroceryReminder  # late: the runtime needs numpy and more
     from ctxmem.store import DurableReminder
