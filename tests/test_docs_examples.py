@@ -228,6 +228,7 @@ class PageSession:
     sandbox: Path = field(default_factory=_make_sandbox)
     namespace: dict[str, Any] = field(default_factory=dict)
     outcomes: dict[int, BaseException | None] = field(default_factory=dict)
+    registered: list[tuple[dict[str, Any], dict[str, Any]]] = field(default_factory=list)
 
     def run_python(self, block: Block) -> None:
         """Run ``block`` after every earlier Python block of the page (each once, in order)."""
@@ -259,7 +260,7 @@ class PageSession:
         self.namespace.setdefault("__name__", "__main__")
         limit = SLOW_TIMEOUT_S if block.slow else TIMEOUT_S
         try:
-            with _inside(self.sandbox), _time_limit(limit, block.id):
+            with _inside(self.sandbox), _time_limit(limit, block.id), self._own_registries():
                 exec(code, self.namespace)
         except BaseException as e:  # recorded, re-raised by the block's own test
             if isinstance(e, KeyboardInterrupt):
@@ -267,6 +268,27 @@ class PageSession:
             self.outcomes[block.line] = e
         else:
             self.outcomes[block.line] = None
+
+    @contextmanager
+    def _own_registries(self) -> Iterator[None]:
+        """What a page registers (a patrol policy, a reasoner) stays on that page.
+
+        The page's earlier registrations are in force while its blocks run; afterwards every
+        registry is put back as it was, so no other test sees a policy a guide made up.
+        """
+        saved = [(registry, dict(registry)) for registry in _registries()]
+        for registry, added in self.registered:
+            registry.update(added)
+        try:
+            yield
+        finally:
+            self.registered = [
+                (registry, {k: v for k, v in registry.items() if before.get(k) is not v})
+                for registry, before in saved
+            ]
+            for registry, before in saved:
+                registry.clear()
+                registry.update(before)
 
     def run_sh(self, block: Block) -> subprocess.CompletedProcess[str]:
         env = {
@@ -293,6 +315,20 @@ class PageSession:
             proc.communicate()
             pytest.fail(f"{block.id} ran longer than {limit} s", pytrace=False)
         return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def _registries() -> list[dict[str, Any]]:
+    """The registries a guide may add to by name (each a plain dict)."""
+    from ctxmem.patrol import PATROL_POLICIES
+    from ctxmem.predict import REASONERS
+
+    found: list[dict[str, Any]] = [PATROL_POLICIES, REASONERS]  # type: ignore[list-item]
+    try:
+        from ctxmem.perception import backbone
+    except ImportError:  # a core-only install: no backbone can be registered anyway
+        return found
+    found.append(backbone._REGISTRY)  # type: ignore[arg-type]
+    return found
 
 
 _SESSIONS: dict[str, PageSession] = {}
@@ -437,6 +473,26 @@ def test_a_block_inside_a_list_item_loses_its_indent() -> None:
 def test_parser_refuses_an_unclosed_block() -> None:
     with pytest.raises(MarkerError, match="never closed"):
         parse_blocks("```python\nx = 1\n", "p.md")
+
+
+def test_what_a_page_registers_stays_on_that_page(tmp_path: Path) -> None:
+    from ctxmem.patrol import PATROL_POLICIES
+
+    before = dict(PATROL_POLICIES)
+    register, use = (
+        Block("x.md", 1, "python", "from ctxmem.patrol import *\nregister_patrol('mine', object)"),
+        Block("x.md", 5, "python", "from ctxmem.patrol import PATROL_POLICIES as P\nP['mine']"),
+    )
+    session = PageSession("x.md", sandbox=tmp_path)
+    session._exec(register)
+    assert before == PATROL_POLICIES  # put back after the block
+    session._exec(use)
+    assert session.outcomes == {1: None, 5: None}  # yet the page's next block still sees it
+    other = PageSession("y.md", sandbox=tmp_path)
+    other._exec(
+        Block("y.md", 1, "python", "from ctxmem.patrol import PATROL_POLICIES as P\nP['mine']")
+    )
+    assert isinstance(other.outcomes[1], KeyError) and before == PATROL_POLICIES
 
 
 def test_python_blocks_share_one_namespace_and_report_their_page_line(tmp_path: Path) -> None:
