@@ -700,3 +700,13 @@ def test_the_adapter_imports_no_middleware() -> None:
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_look_returns_a_view_without_observing() -> None:
+    r = taught()
+    loop, nav, _, _ = make_loop(r, frames=2)
+    assert loop.look("kitchen") == dets(NOW["kitchen"])
+    assert loop.look("dining_area") is None and nav.calls == ["kitchen", "dining_area"]
+    assert len(r.stcm) == 0 and loop.records == []
+    with pytest.raises(ValidationError, match="'context' parameter of PatrolLoop.look"):
+        loop.look("")

@@ -542,9 +542,17 @@ class PatrolLoop:
         return since
 
     def look(
-        self, context: str, record: DayRecord, camera: Camera | None = None
+        self, context: str, record: DayRecord | None = None, camera: Camera | None = None
     ) -> list[Detection] | None:
-        """Visit ``context`` and return its view, or ``None`` when it could not be seen."""
+        """Visit ``context`` and return its view, or ``None`` when it could not be seen.
+
+        Nothing is observed. Failures are counted in ``record`` when one is
+        given; ``camera`` defaults to the patrol camera.
+        """
+        if not isinstance(context, str) or not context.strip():
+            raise ValidationError(must("context", "PatrolLoop.look", "a non-blank string", context))
+        if record is None:
+            record = DayRecord(-1)
         since = self._arrive(context, record)
         if since is None:
             return None
