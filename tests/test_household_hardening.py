@@ -323,3 +323,18 @@ def test_the_stcm_counts_from_the_first_day_used() -> None:
     m = ShortTermMemory(days=3)
     m.add(Observation(np.ones(1), "kitchen", 4))
     assert m.due(4)  # a bare memory counts from its start_day (1), the runtime from day 4
+
+
+def test_a_window_without_a_single_view_reports_nothing_with_the_product_rule() -> None:
+    """Days the robot was off close with no views: no view is no evidence of absence."""
+    r = GroceryReminder(storage=(), reasoner="product")
+    for _ in range(3):
+        r.teach("kitchen", [Detection("milk"), Detection("apple")])
+        r.teach("office", [Detection("book")])
+    r.learn_contexts()
+    assert r.end_day(1) is None
+    empty = r.end_day(2)
+    assert empty is not None and empty.items == ()  # processed, and nothing accused
+    r.observe([Detection("apple")], "kitchen", day=3)
+    assert r.end_day(3) is None
+    assert r.end_day(4).missing == ("book", "milk")  # type: ignore[union-attr]

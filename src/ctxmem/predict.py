@@ -424,7 +424,11 @@ class ProductReasoner:
         centroids, lambdas, contexts = ltcm.patrolled_model()
         d = centroids.shape[1]
         window = stcm.window_of(day)
-        lvs = stcm.lvs(day, size=d) if window else np.zeros((0, d))
+        if not window:
+            # No view since the last processing (the robot was off, or every visit failed):
+            # the empty product would flag every item, yet nothing was seen gone.
+            return MissingReport(day, self.name, ())
+        lvs = stcm.lvs(day, size=d)
         # Seen is seen: a count or confidence below the taught one still zeroes the factor.
         missing, strength = window_missing(saturate_seen(lvs, centroids), centroids, lambdas)
         labels = ltcm.vocabulary.labels

@@ -493,7 +493,9 @@ def test_look_runs_once_per_storage_context_per_call() -> None:
 
     reports = catch_up(robot, clock, noon(7), look=look)
     assert [r.day for r in reports] == [2, 4, 6]
-    assert all(r.in_storage == ("milk",) for r in reports)
+    assert reports[0].in_storage == ("milk",)
+    # Days 3-6 had no view at all: no evidence that anything is gone, so nothing to look for.
+    assert [r.items for r in reports[1:]] == [(), ()]
     assert looked == ["storage_space"]
 
 
