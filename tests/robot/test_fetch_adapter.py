@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ctxmem.encoding import Detection
@@ -710,3 +710,34 @@ def test_look_returns_a_view_without_observing() -> None:
     assert len(r.stcm) == 0 and loop.records == []
     with pytest.raises(ValidationError, match="'context' parameter of PatrolLoop.look"):
         loop.look("")
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    script=st.dictionaries(st.integers(0, 40), st.sampled_from(["none", "moving"]), max_size=15),
+    raise_on=st.sets(st.integers(0, 30), max_size=8),
+    unreachable=st.sets(st.sampled_from([*TOUR, "storage_space"])),
+    frames=st.integers(1, 3),
+)
+def test_any_mix_of_failures_is_counted_and_the_report_uses_only_what_was_seen(
+    script: dict[int, str], raise_on: set[int], unreachable: set[str], frames: int
+) -> None:
+    loop, nav, cam, perceiver = make_loop(
+        taught(), unreachable=sorted(unreachable), script=script, raise_on=sorted(raise_on),
+        frames=frames,
+    )  # fmt: skip
+    records = loop.run([1, 2])
+    assert all(r.closed for r in records)
+    total: dict[str, int] = {}
+    for r in records:
+        for k, v in r.failures.items():
+            total[k] = total.get(k, 0) + v
+    expected = {
+        "navigation_failed": sum(c in unreachable for c in nav.calls),
+        "no_frame": cam.injected.get("none", 0),
+        "moving_frame": cam.injected.get("moving", 0),
+        "perception_error": perceiver.raised,
+    }
+    assert total == {k: v for k, v in expected.items() if v}
+    assert sum(r.frames for r in records) == len(perceiver.seen)
+    assert reports(records) == reference(records)
