@@ -741,3 +741,9 @@ def test_any_mix_of_failures_is_counted_and_the_report_uses_only_what_was_seen(
     assert total == {k: v for k, v in expected.items() if v}
     assert sum(r.frames for r in records) == len(perceiver.seen)
     assert reports(records) == reference(records)
+
+
+def test_frames_compare_by_identity() -> None:
+    t = datetime(2026, 1, 1, tzinfo=UTC)
+    a, b = Frame(IMAGE, t), Frame(IMAGE, t)
+    assert a == a and a != b and len({a, b}) == 2

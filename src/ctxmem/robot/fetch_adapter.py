@@ -79,9 +79,9 @@ FAILURE_KINDS = (
 
 
 # -- frames and protocols ----------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Frame:
-    """One camera image.
+    """One camera image (frames compare by identity: their images are arrays).
 
     Parameters
     ----------
