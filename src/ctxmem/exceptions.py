@@ -13,6 +13,7 @@ Every error ctxmem raises on purpose derives from :class:`CtxmemError`, so
     ├── EmptyMemoryError (also RuntimeError)   learning with nothing taught
     ├── WeightsError (also ValueError)         a corrupt, truncated or mismatched weight file
     ├── StoreError (also RuntimeError)         the durable store cannot be read or written
+    ├── RobotError (also RuntimeError)         the robot's middleware cannot be reached
     └── MissingDependencyError (also ImportError) an optional extra is not installed
 
     CtxmemWarning (also UserWarning)           something works but probably not as meant
@@ -30,6 +31,7 @@ __all__ = [
     "MissingDependencyError",
     "NearDuplicateViewsWarning",
     "NotFittedError",
+    "RobotError",
     "ScenarioError",
     "ShapeError",
     "StoreError",
@@ -84,6 +86,10 @@ class WeightsError(CtxmemError, ValueError):
 
 class StoreError(CtxmemError, RuntimeError):
     """The durable store cannot be opened, read or written."""
+
+
+class RobotError(CtxmemError, RuntimeError):
+    """The robot's middleware (a ROS master, say) cannot be reached or refused a request."""
 
 
 class MissingDependencyError(CtxmemError, ImportError):
