@@ -136,6 +136,10 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("check --db {missing}", "does not exist"),
     ("check --db {dir}", "is a folder"),
     ("check --db {file}", "not a ctxmem database"),
+    # replay
+    ("replay {missing} --db {missing} --context-topic /c --perceiver m:f", "taught reminder"),
+    ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "MODULE:CALLABLE"),
+    ("replay {missing} --db {file} --context-topic /c --perceiver m:f --frames 0", "'--frames'"),
 ]
 
 USAGE_ERRORS: list[tuple[str, str]] = [
@@ -157,6 +161,9 @@ USAGE_ERRORS: list[tuple[str, str]] = [
     ("teach-objects --bogus", "ctxmem teach-objects"),
     ("check", "ctxmem check"),
     ("check --db", "ctxmem check"),
+    ("replay", "ctxmem replay"),
+    ("replay a.bag --db x --perceiver m:f", "ctxmem replay"),
+    ("replay a.bag --db x --perceiver m:f --contexts c --context-topic t", "ctxmem replay"),
 ]
 # fmt: on
 

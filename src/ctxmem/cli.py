@@ -64,6 +64,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "ctxmem.perception.cli",
     "ctxmem.bench",
     "ctxmem.store_cli",
+    "ctxmem.robot.cli",
 )
 
 #: Set this environment variable to see the traceback of an unexpected failure.

@@ -518,3 +518,111 @@ def test_image_to_array_refuses_bad_fields() -> None:
     # the last row's padding may be left out
     out = image_to_array(bytes(range(6)) + b"\0\0" + bytes(range(6)), 2, 2, "rgb8", 8)
     assert out[1, 1].tolist() == [3, 4, 5]
+
+
+# -- the command -------------------------------------------------------------------------
+PERCEIVER_MODULE = """
+import numpy as np
+from ctxmem.encoding import Detection
+
+COLOURS = {"milk": (250, 10, 10), "apple": (10, 250, 10), "bread": (10, 10, 250)}
+
+
+def perceive(frame):
+    flat = frame.image.reshape(-1, 3)
+    return [Detection(k) for k, rgb in COLOURS.items() if (flat == np.array(rgb)).all(1).any()]
+
+
+NOT_CALLABLE = 3
+"""
+
+
+@pytest.fixture()
+def command(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Path]:
+    (tmp_path / "replay_perceiver.py").write_text(PERCEIVER_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    db = tmp_path / "memory.db"
+    with GroceryReminder.open(db, storage=()) as r:
+        _teach(r)
+    return write_bag(tmp_path / "run.bag", script()), db
+
+
+def test_the_replay_command(command: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    from ctxmem.cli import main
+
+    bag, db = command
+    args = [str(bag), "--db", str(db), "--context-topic", CONTEXT, "--start", "2026-03-01"]
+    args += ["--timezone", "UTC", "--perceiver", "replay_perceiver:perceive", "--frames", "2"]
+    assert main(["replay", *args, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["frames_read"] == 25
+    assert out["reports"] == [
+        {"day": 2, "missing": [], "in_storage": []},
+        {"day": 4, "missing": ["milk"], "in_storage": []},
+    ]
+    with GroceryReminder.open(db) as r:
+        assert r.last_closed_day == 4
+        before = len(r.history())
+    # the same bag again comes before what the database holds: refused, nothing written
+    assert main(["replay", *args]) == 2
+    err = capsys.readouterr().err
+    assert "must begin after what the reminder already holds" in err
+    assert err.count("\n") == 1
+    with GroceryReminder.open(db) as r:
+        assert len(r.history()) == before
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--perceiver", "replay_perceiver"], "must be MODULE:CALLABLE"),
+        (["--perceiver", "no_such_module_here:f"], "an importable module"),
+        (["--perceiver", "replay_perceiver:nothing"], "which it does not have"),
+        (["--perceiver", "replay_perceiver:NOT_CALLABLE"], "which is not"),
+        (["--perceiver", "replay_perceiver:perceive", "--camera-topic", "/x"], "which has:"),
+        (["--perceiver", "replay_perceiver:perceive", "--timezone", "UTC"], "'--start'"),
+        (["--perceiver", "replay_perceiver:perceive", "--start", "1 March"], "YYYY-MM-DD"),
+        (["--perceiver", "replay_perceiver:perceive", "--day-change", "4h"], "HH:MM"),
+    ],
+)
+def test_the_replay_command_refuses_bad_input(
+    command: tuple[Path, Path],
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+    match: str,
+) -> None:
+    from ctxmem.cli import main
+
+    bag, db = command
+    assert main(["replay", str(bag), "--db", str(db), "--context-topic", CONTEXT, *extra]) == 2
+    assert match in capsys.readouterr().err
+    with GroceryReminder.open(db) as r:
+        assert observed(r) == []
+
+
+def test_the_replay_command_needs_an_existing_database(
+    command: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ctxmem.cli import main
+
+    bag, db = command
+    missing = db.parent / "none.db"
+    args = ["replay", str(bag), "--db", str(missing), "--context-topic", CONTEXT]
+    assert main([*args, "--perceiver", "replay_perceiver:perceive"]) == 2
+    assert "database file of a taught reminder" in capsys.readouterr().err
+    assert not missing.exists()
+
+
+def test_the_progress_bar_redraws_per_percent() -> None:
+    import io
+
+    from ctxmem.robot.cli import _ProgressBar
+
+    stream = io.StringIO()
+    bar = _ProgressBar(stream)
+    for done in (1, 1, 2, 4):
+        bar(done, 4)
+    bar.close()
+    lines = stream.getvalue().split("\r")[1:]
+    assert [line.split("]")[1].split()[0] for line in lines] == ["25%", "50%", "100%\n"[:4]]
+    assert stream.getvalue().endswith("4/4 frames\n")
