@@ -461,6 +461,15 @@ def test_a_bag_before_what_the_reminder_holds_is_refused(tmp_path: Path, durable
     assert len(durable.history()) == before
 
 
+def test_a_clock_starting_after_the_bag_is_refused(tmp_path: Path) -> None:
+    bag = write_bag(tmp_path / "run.bag", script())
+    late = Clock(date(2026, 3, 3), timezone="UTC")
+    r = household()
+    with pytest.raises(ValidationError, match="'clock' parameter of replay_bag must begin"):
+        replay_bag(bag, r, perceive, clock=late, context_topic=CONTEXT)
+    assert observed(r) == []
+
+
 def test_a_failing_perceiver_is_counted_and_skipped(tmp_path: Path) -> None:
     bag = write_bag(tmp_path / "run.bag", script())
 

@@ -603,7 +603,14 @@ def replay_bag(
         return report
     if clock is None:
         clock = Clock(_ns_to_datetime(visits[0][0]))
-    timed = [(clock.day_of(_ns_to_datetime(ns)), ns, c, v, n) for ns, c, v, n in visits]
+    try:
+        timed = [(clock.day_of(_ns_to_datetime(ns)), ns, c, v, n) for ns, c, v, n in visits]
+    except ValidationError as e:
+        raise ValidationError(
+            f"The 'clock' parameter of replay_bag must begin no later than the bag "
+            f"{str(path)!r}, whose first visit is at {_ns_to_datetime(visits[0][0]).isoformat()}. "
+            f"Got a clock whose day 1 begins at {clock.bounds(1)[0].isoformat()} instead."
+        ) from e
     report.days = (timed[0][0], timed[-1][0])
     first_day = timed[0][0]
     last_closed = reminder.last_closed_day
