@@ -26,9 +26,10 @@ import logging
 import math
 import os
 import threading
+import time
 import types
 import xmlrpc.client
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -376,6 +377,9 @@ class RosCamera:
             self._count += 1
             self._cond.notify_all()
 
+    def _newer_than(self, count: int) -> Callable[[], bool]:
+        return lambda: self._count > count
+
     @property
     def received(self) -> int:
         """How many images arrived so far."""
@@ -383,7 +387,14 @@ class RosCamera:
             return self._count
 
     def frame(self, timeout: float) -> Frame | None:
-        """The first image that arrives after this call, or ``None`` after ``timeout`` seconds.
+        """The first image taken after this call, or ``None`` after ``timeout`` seconds.
+
+        An image counts when it arrives after the call and its stamp is not
+        earlier than the call (ROS time): one taken before and still in flight
+        is skipped. When only such images came within ``timeout``, the newest
+        is returned, so its stamp tells the patrol loop it is old (this
+        happens for every frame when the camera's clock runs behind this
+        computer's: keep the robot's clocks in sync).
 
         Raises
         ------
@@ -391,12 +402,23 @@ class RosCamera:
             The image's encoding or sizes cannot be read (:func:`image_to_array`).
         """
         timeout = check_number(timeout, "timeout", "RosCamera.frame", low=0.0)
+        called = _stamp_to_datetime(self._rospy.get_rostime())
+        deadline = time.monotonic() + timeout
         with self._cond:
             seen = self._count
-            if not self._cond.wait_for(lambda: self._count > seen, timeout):
-                return None
-            msg, received = self._msg, self._received
-        assert received is not None
+            msg: Any = None
+            received: datetime | None = None
+            while True:
+                left = deadline - time.monotonic()
+                if not self._cond.wait_for(self._newer_than(seen), max(left, 0.0)):
+                    break
+                seen = self._count
+                msg, received = self._msg, self._received
+                stamp = _stamp_to_datetime(getattr(getattr(msg, "header", None), "stamp", None))
+                if stamp is None or called is None or stamp >= called:
+                    break
+        if msg is None or received is None:
+            return None
         image = image_to_array(msg)
         stamp = _stamp_to_datetime(getattr(getattr(msg, "header", None), "stamp", None))
         return Frame(image, received if stamp is None else stamp)
