@@ -552,6 +552,29 @@ def _open_database(
     return conn
 
 
+def _open_read_only(where: str, busy_timeout: float) -> sqlite3.Connection:
+    """A read-only connection to an existing ctxmem database: nothing is created or migrated."""
+    if where == MEMORY:
+        raise ValidationError(
+            must("path", "DurableReminder", "a database file when read_only=True", where)
+        )
+    path = Path(where)
+    if not path.exists():
+        raise StoreError(f"{path} does not exist. Nothing was created.")
+    _refuse_foreign(path)
+    _probe(path)
+    try:
+        return sqlite3.connect(
+            _uri(path, "ro"),
+            uri=True,
+            isolation_level=None,
+            timeout=busy_timeout,
+            check_same_thread=False,  # a lock in DurableReminder serialises every use
+        )
+    except sqlite3.Error as e:
+        raise StoreError(f"{where} cannot be opened: {e}. Nothing was written.") from e
+
+
 def _read_params(conn: sqlite3.Connection, where: str) -> dict[str, Any]:
     row = conn.execute("SELECT value FROM meta WHERE key = 'params'").fetchone()
     if row is None:
@@ -678,6 +701,10 @@ class DurableReminder(GroceryReminder):
         ``":memory:"`` keeps it in memory.
     busy_timeout : float, default 30.0
         Seconds a call waits for another process's write to finish.
+    read_only : bool, default False
+        Open an existing database through a read-only connection: nothing is
+        created, migrated or snapshotted, and a recorded call raises
+        :class:`~ctxmem.exceptions.StoreError` (what ``ctxmem status`` uses).
     **params
         :class:`GroceryReminder`'s parameters. A new database stores them;
         reopening one with no parameters uses the stored ones, and with a
@@ -710,7 +737,12 @@ class DurableReminder(GroceryReminder):
     """
 
     def __init__(
-        self, path: str | os.PathLike[str], *, busy_timeout: float = 30.0, **params: Any
+        self,
+        path: str | os.PathLike[str],
+        *,
+        busy_timeout: float = 30.0,
+        read_only: bool = False,
+        **params: Any,
     ) -> None:
         where = _path_text(path)
         timeout = check_number(busy_timeout, "busy_timeout", _OWNER, low=0.0)
@@ -723,13 +755,20 @@ class DurableReminder(GroceryReminder):
         self._store_broken: StoreError | None = None
         self._store_observers: list[Callable[[Observation], None]] = []
         self._store_closed = True
+        self._store_read_only = bool(read_only)
         # Build (and so validate) the reminder before a file is touched.
         GroceryReminder.__init__(self, **given)
         self._store_inside = 0
         given_json = {name: _param_to_json(name, value) for name, value in given.items()}
-        conn = _open_database(where, given_json, timeout)
+        if read_only:
+            conn = _open_read_only(where, timeout)
+        else:
+            conn = _open_database(where, given_json, timeout)
         try:
-            stored = _read_params(conn, where)
+            try:
+                stored = _read_params(conn, where)
+            except sqlite3.DatabaseError as e:
+                raise StoreError(f"{where} is not a whole ctxmem database ({e}).") from e
             defaults = _reminder_parameters()
             for name in params:
                 want = stored.get(name, _param_to_json(name, defaults[name]))
@@ -747,7 +786,7 @@ class DurableReminder(GroceryReminder):
             self._store_conn = conn
             self._store_closed = False
             self._store_rebuild()
-            if self._store_seq - self._store_snap_seq >= SNAPSHOT_EVERY:
+            if not read_only and self._store_seq - self._store_snap_seq >= SNAPSHOT_EVERY:
                 self._store_snapshot_now()
         except BaseException:
             conn.close()
@@ -872,6 +911,10 @@ class DurableReminder(GroceryReminder):
             if self._store_inside:  # called by the reminder's own code, or by a replay
                 return call()
             conn = self._store_usable()
+            if self._store_read_only:
+                raise StoreError(
+                    f"{self._store_where} was opened read-only: the {kind} was not recorded."
+                )
             try:
                 conn.execute("BEGIN IMMEDIATE")
             except sqlite3.Error as e:

@@ -1,14 +1,37 @@
-"""``ctxmem check --db FILE``: check a durable reminder's database without changing it."""
+"""The commands on a durable reminder's database.
+
+``ctxmem check --db FILE`` checks it, ``ctxmem status --db FILE`` shows the current list and
+why, ``ctxmem history --db FILE`` what was seen day by day, and ``ctxmem learn --db FILE``
+learns the taught contexts. ``check``, ``status`` and ``history`` open the file read-only:
+they never change it.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+import difflib
+import json
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-__all__ = ["register"]
+if TYPE_CHECKING:
+    from ctxmem.store import DurableReminder, Event
+
+__all__ = ["EVENT_KINDS", "HISTORY_FORMAT", "STATUS_FORMAT", "register"]
+
+#: The kinds ``ctxmem history --kind`` takes (those of :data:`ctxmem.store.KINDS`; kept here
+#: so that ``ctxmem --help`` does not load the store).
+EVENT_KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
+#: The ``format`` field of ``ctxmem status --json``.
+STATUS_FORMAT = "ctxmem.status/1"
+#: The ``format`` field of ``ctxmem history --json``.
+HISTORY_FORMAT = "ctxmem.history/1"
 
 
 def register(subparsers: Any) -> None:
-    """Add ``ctxmem check`` to the ``ctxmem`` parser."""
+    """Add ``ctxmem check``, ``status``, ``history`` and ``learn`` to the ``ctxmem`` parser."""
+    from ctxmem.cli import choice, int_option
+
     check = subparsers.add_parser(
         "check",
         help="check a ctxmem database",
@@ -18,6 +41,92 @@ def register(subparsers: Any) -> None:
     )
     check.add_argument("--db", required=True, metavar="FILE", help="the database file")
     check.set_defaults(func=_cmd_check)
+
+    status = subparsers.add_parser(
+        "status",
+        help="the current list of a ctxmem database, and why",
+        description="Show the current grocery list of a ctxmem database and, for each item, "
+        "why: its P(gone) or strength, where and when it was last seen, where it is expected, "
+        "a spare in storage; then the contexts and whether they are learned. Read-only.",
+    )
+    status.add_argument("--db", required=True, metavar="FILE", help="the database file")
+    status.add_argument("--json", action="store_true", help=f"print a {STATUS_FORMAT} document")
+    status.set_defaults(func=_cmd_status)
+
+    history = subparsers.add_parser(
+        "history",
+        help="what a ctxmem database saw, day by day",
+        description="List the recorded events of a ctxmem database in order: each patrol "
+        "view (day, context, detections) and each end of day (its report). --item keeps the "
+        "views that saw the item or should have (of contexts where it is expected) and the "
+        "reports naming it. Read-only.",
+    )
+    history.add_argument("--db", required=True, metavar="FILE", help="the database file")
+    history.add_argument("--item", metavar="NAME", help="only what concerns this item")
+    history.add_argument(
+        "--kind",
+        type=choice(EVENT_KINDS),
+        help=f"only events of this kind ({', '.join(EVENT_KINDS)})",
+    )
+    history.add_argument("--day", type=int_option(low=0), metavar="N", help="only day N")
+    history.add_argument("--json", action="store_true", help=f"print a {HISTORY_FORMAT} document")
+    history.set_defaults(func=_cmd_history)
+
+    learn = subparsers.add_parser(
+        "learn",
+        help="learn the taught contexts of a ctxmem database",
+        description="Learn the contexts taught into a ctxmem database (SUSTAIN) and record "
+        "it; prints the contexts and the clusters learned.",
+    )
+    learn.add_argument("--db", required=True, metavar="FILE", help="the database file")
+    learn.set_defaults(func=_cmd_learn)
+
+
+# -- shared ---------------------------------------------------------------------------------
+
+
+def _database(db: str) -> str:
+    """``db`` if it names an existing file, else :class:`ValidationError` (nothing created)."""
+    from ctxmem.exceptions import ValidationError
+    from ctxmem.store import MEMORY
+
+    if not db.strip() or db == MEMORY:
+        raise ValidationError(f"The '--db' option must be a database file. Got {db!r} instead.")
+    if not Path(db).exists():
+        raise ValidationError(
+            f"The '--db' option must name an existing database file. Got {db!r}, which does "
+            "not exist, instead."
+        )
+    if Path(db).is_file() and Path(db).stat().st_size == 0:
+        raise ValidationError(
+            f"The '--db' option must name a ctxmem database. Got {db!r}, an empty file, instead."
+        )
+    return db
+
+
+def _open_read_only(db: str) -> DurableReminder:
+    from ctxmem.store import DurableReminder
+
+    return DurableReminder(_database(db), read_only=True)
+
+
+def _print_json(document: Mapping[str, Any]) -> None:
+    print(json.dumps(document, indent=2, ensure_ascii=False))
+
+
+def _print_lines(lines: Iterable[str]) -> None:
+    from ctxmem._html import WIDTH
+
+    for line in lines:
+        text = "".join(ch if ch.isprintable() else " " for ch in line)
+        print(text if len(text) <= WIDTH else text[: WIDTH - 1] + "…")
+
+
+def _names(items: Sequence[str]) -> str:
+    return ", ".join(items) if items else "—"
+
+
+# -- ctxmem check -----------------------------------------------------------------------------
 
 
 def _cmd_check(args: Any) -> int:
@@ -36,4 +145,297 @@ def _cmd_check(args: Any) -> int:
         f"OK {result.path}: schema version {result.schema_version}, {result.events} events "
         f"({counts}), {last}, {reports} reproduced"
     )
+    return 0
+
+
+# -- ctxmem status ----------------------------------------------------------------------------
+
+
+def _seen_labels(event: Event, keys: set[str] | None = None) -> set[str]:
+    """The normalised labels an ``observe`` or ``teach`` event detected."""
+    from ctxmem.encoding import normalize_name
+
+    found = {normalize_name(d["label"]) for d in event.payload.get("detections", [])}
+    return found if keys is None else found & keys
+
+
+def _last_seen(events: Sequence[Event], min_confidence: float) -> dict[str, dict[str, Any]]:
+    """Per normalised label: the day and context of the last patrol view that detected it."""
+    from ctxmem.encoding import normalize_name
+
+    out: dict[str, dict[str, Any]] = {}
+    for e in events:
+        if e.kind == "observe":
+            for d in e.payload.get("detections", []):
+                if d["confidence"] >= min_confidence:
+                    out[normalize_name(d["label"])] = {
+                        "day": e.day,
+                        "context": e.payload["context"],
+                    }
+    return out
+
+
+def status_document(reminder: DurableReminder) -> dict[str, Any]:
+    """What ``ctxmem status --json`` prints (see the guide, "Commands")."""
+    from ctxmem.encoding import normalize_name
+
+    events = reminder.history()
+    seen = _last_seen(events, float(reminder.params.get("min_confidence", 0.0)))
+    report = reminder.report
+    items = []
+    for i in () if report is None else report.items:
+        why = dict(i.explanation)
+        last = why.get("last_seen", seen.get(normalize_name(i.name)))
+        items.append(
+            {
+                "name": i.name,
+                "to_do": "fetch" if i.in_storage else "buy",
+                "probability": i.probability,
+                "strength": i.strength,
+                "last_seen": last,
+                "expected_in": list(why.get("expected_in", [])),
+                "in_storage": i.in_storage,
+                "spare_in": why.get("spare_in"),
+                "explanation": why,
+            }
+        )
+    return {
+        "format": STATUS_FORMAT,
+        "database": reminder.path,
+        "events": reminder.last_seq,
+        "reasoner": reminder.params.get("reasoner"),
+        "learned": reminder.ltcm.is_learned(),
+        "contexts": {
+            "patrolled": list(reminder.patrolled_contexts),
+            "storage": list(reminder.storage_contexts),
+        },
+        "last_closed_day": reminder.last_closed_day,
+        "last_day": max((e.day for e in events if e.day is not None), default=None),
+        "report_day": None if report is None else report.day,
+        "to_buy": [] if report is None else list(report.missing),
+        "in_storage": [] if report is None else list(report.in_storage),
+        "items": items,
+    }
+
+
+def _status_lines(doc: Mapping[str, Any]) -> list[str]:
+    from ctxmem._html import text, text_table
+
+    contexts = doc["contexts"]
+    learned = "learned" if doc["learned"] else "not learned (run 'ctxmem learn --db FILE')"
+    closed = doc["last_closed_day"]
+    lines = [
+        f"database: {doc['database']}",
+        f"{doc['events']} events · {doc['reasoner']} reasoner · contexts {learned}",
+        f"patrolled: {_names(contexts['patrolled'])} · storage: {_names(contexts['storage'])}",
+        "last closed day: " + ("none" if closed is None else str(closed)),
+    ]
+    if doc["report_day"] is None:
+        lines.append("list: empty (no report since the last shopping)")
+        return lines
+    lines.append(
+        f"list of day {doc['report_day']}: to buy {_names(doc['to_buy'])} · "
+        f"in storage {_names(doc['in_storage'])}"
+    )
+    if not doc["items"]:
+        return lines
+    probabilistic = any(i["probability"] is not None for i in doc["items"])
+    head = ["item", "P(gone)" if probabilistic else "strength", "to do", "last seen", "expected in"]
+    rows = []
+    for i in doc["items"]:
+        value = i["probability"] if i["probability"] is not None else i["strength"]
+        todo = f"fetch: {i['spare_in']}" if i["in_storage"] and i["spare_in"] else i["to_do"]
+        last = "never" if i["last_seen"] is None else text(i["last_seen"])
+        rows.append([i["name"], f"{value:.3g}", todo, last, text(i["expected_in"])])
+    return [*lines, *text_table(head, rows).splitlines()]
+
+
+def _cmd_status(args: Any) -> int:
+    with _open_read_only(args.db) as reminder:
+        doc = status_document(reminder)
+    if args.json:
+        _print_json(doc)
+    else:
+        _print_lines(_status_lines(doc))
+    return 0
+
+
+# -- ctxmem history ---------------------------------------------------------------------------
+
+
+def _item_key(reminder: DurableReminder, item: str) -> tuple[str, str]:
+    """The normalised key and the taught spelling of ``item``, or :class:`ValidationError`."""
+    from ctxmem.encoding import normalize_name
+    from ctxmem.exceptions import ValidationError
+
+    key = normalize_name(item)
+    if not key:
+        raise ValidationError(f"The '--item' option must be an item name. Got {item!r} instead.")
+    labels = {normalize_name(label): label for label in reminder.vocabulary.labels}
+    if key not in labels:
+        close = difflib.get_close_matches(key, list(labels), n=3, cutoff=0.6)
+        hint = (
+            f"; did you mean {', '.join(repr(labels[c]) for c in close)}?"
+            if close
+            else f" (it knows {len(labels)})"
+        )
+        raise ValidationError(
+            f"The '--item' option must be an item the household was taught. Got {item!r}, "
+            f"which it does not know, instead{hint}"
+        )
+    return key, labels[key]
+
+
+def _expected_contexts(reminder: DurableReminder, events: Sequence[Event], key: str) -> set[str]:
+    """The patrolled contexts where the item is expected: the learned model's, else the
+    contexts taught with it."""
+    from ctxmem.encoding import normalize_name
+
+    if reminder.ltcm.is_learned():
+        return {
+            c
+            for c in reminder.patrolled_contexts
+            if key in {normalize_name(n) for n in reminder.ltcm.items_of(c)}
+        }
+    return {
+        e.payload["context"]
+        for e in events
+        if e.kind == "teach"
+        and _seen_labels(e, {key})
+        and e.payload["context"] not in reminder.storage_contexts
+    }
+
+
+def _report_names(event: Event) -> set[str]:
+    from ctxmem.encoding import normalize_name
+
+    report = event.payload.get("report") or {}
+    return {normalize_name(i["name"]) for i in report.get("items", [])}
+
+
+def _event_entry(event: Event, key: str | None) -> dict[str, Any]:
+    entry: dict[str, Any] = {
+        "seq": event.seq,
+        "kind": event.kind,
+        "day": event.day,
+        "time": event.time.isoformat(),
+        "payload": event.payload,
+    }
+    if key is not None and event.kind == "observe":
+        entry["saw_item"] = bool(_seen_labels(event, {key}))
+    return entry
+
+
+def history_document(
+    reminder: DurableReminder,
+    item: str | None = None,
+    kind: str | None = None,
+    day: int | None = None,
+) -> dict[str, Any]:
+    """What ``ctxmem history --json`` prints (see the guide, "Commands")."""
+    key = label = None
+    if item is not None:
+        key, label = _item_key(reminder, item)
+    events = reminder.history(kind=kind, day=day)
+    if key is not None:
+        expected = _expected_contexts(reminder, reminder.history(kind="teach"), key)
+        events = tuple(
+            e
+            for e in events
+            if (
+                e.kind == "observe" and (_seen_labels(e, {key}) or e.payload["context"] in expected)
+            )
+            or (e.kind == "end_day" and key in _report_names(e))
+        )
+    return {
+        "format": HISTORY_FORMAT,
+        "database": reminder.path,
+        "item": label,
+        "kind": kind,
+        "day": day,
+        "events": [_event_entry(e, key) for e in events],
+    }
+
+
+def _detections_text(detections: Sequence[Mapping[str, Any]]) -> str:
+    if not detections:
+        return "nothing"
+    return ", ".join(
+        d["label"] if d["confidence"] >= 1.0 else f"{d['label']} ({d['confidence']:.2f})"
+        for d in detections
+    )
+
+
+def _entry_line(entry: Mapping[str, Any], item: str | None) -> str:
+    p = entry["payload"]
+    head = f"  #{entry['seq']} {entry['kind']}"
+    kind = entry["kind"]
+    if kind in ("teach", "observe"):
+        mark = ""
+        if item is not None and kind == "observe":
+            mark = f" [{'saw' if entry['saw_item'] else 'did not see'} {item}]"
+        return f"{head} {p['context']}: {_detections_text(p['detections'])}{mark}"
+    if kind == "end_day":
+        report = p.get("report")
+        if report is None:
+            return f"{head}: no report"
+        looked = "" if p.get("looks") is None else f" · looked into {_names(sorted(p['looks']))}"
+        return (
+            f"{head}: report · to buy {_names(report['missing'])} · "
+            f"in storage {_names(report['in_storage'])}{looked}"
+        )
+    if kind == "user_list":
+        return f"{head}: {_names(p['user_list'])} · suggested {_names(p['result'])}"
+    return head
+
+
+def _history_lines(doc: Mapping[str, Any]) -> list[str]:
+    what = f" about {doc['item']}" if doc["item"] is not None else ""
+    entries = doc["events"]
+    lines = [f"{doc['database']}: {len(entries)} events{what}"]
+    current: object = object()
+    for entry in entries:
+        day = entry["day"]
+        if day != current:
+            lines.append("(no day)" if day is None else f"day {day}")
+            current = day
+        lines.append(_entry_line(entry, doc["item"]))
+    return lines
+
+
+def _cmd_history(args: Any) -> int:
+    with _open_read_only(args.db) as reminder:
+        doc = history_document(reminder, args.item, args.kind, args.day)
+    if args.json:
+        _print_json(doc)
+    else:
+        _print_lines(_history_lines(doc))
+    return 0
+
+
+# -- ctxmem learn -----------------------------------------------------------------------------
+
+
+def _cmd_learn(args: Any) -> int:
+    from collections import Counter
+
+    from ctxmem.store import DurableReminder
+
+    with DurableReminder(_database(args.db)) as reminder:
+        reminder.learn_contexts()
+        clusters = Counter(reminder.ltcm.cluster_contexts_)
+        views = reminder.ltcm.n_examples()
+        lines = [
+            f"learned {len(reminder.contexts)} contexts, {sum(clusters.values())} clusters, "
+            f"{len(reminder.vocabulary)} items (recorded as event {reminder.last_seq})"
+        ]
+        for context in reminder.contexts:
+            role = "storage" if context in reminder.storage_contexts else "patrolled"
+            n = clusters.get(context, 0)
+            held = _names(reminder.ltcm.items_of(context))
+            lines.append(
+                f"  {context} ({role}): {views.get(context, 0)} views, "
+                f"{n} cluster{'' if n == 1 else 's'}, items {held}"
+            )
+    _print_lines(lines)
     return 0
