@@ -185,7 +185,7 @@ def status_document(reminder: DurableReminder) -> dict[str, Any]:
     items = []
     for i in () if report is None else report.items:
         why = dict(i.explanation)
-        last = why.get("last_seen", seen.get(normalize_name(i.name)))
+        last = seen.get(normalize_name(i.name))  # now, not as of the report (the explanation's)
         items.append(
             {
                 "name": i.name,
