@@ -470,7 +470,7 @@ class MoveBaseNavigator:
             raise ValidationError(must("poses", owner, "a mapping of contexts to Poses", poses))
         for name, pose in poses.items():
             if not isinstance(pose, Pose):
-                raise ValidationError(must(f"poses[{name!r}]", owner, "a Pose", pose))
+                raise ValidationError(must(f"poses.{name}", owner, "a Pose", pose))
         for name, value in (("action", action), ("cmd_vel", cmd_vel)):
             if not isinstance(value, str) or not value.strip():
                 raise ValidationError(must(name, owner, "a non-blank name", value))
