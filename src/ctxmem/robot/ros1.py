@@ -325,6 +325,9 @@ def connect(
                     f"a process has one node, so it cannot also start {node_name!r} on {uri}."
                 )
             return str(ros.rospy.get_name())
+        if ros.rospy.core.is_initialized():  # the program started its node itself
+            _node = (node_name, uri)
+            return str(ros.rospy.get_name())
         probe_master(uri, timeout)
         os.environ["ROS_MASTER_URI"] = uri
         ros.rospy.init_node(node_name, anonymous=bool(anonymous), disable_signals=True)
@@ -351,7 +354,7 @@ class RosCamera:
     Notes
     -----
     A frame's timestamp is its header's stamp (when the image was taken);
-    a message with a zero stamp gets the time it was received.
+    a message with a zero stamp gets the ROS time it was received.
     """
 
     def __init__(self, topic: str = DEFAULT_CAMERA_TOPIC, *, buff_size: int = 64 << 20) -> None:
@@ -371,7 +374,7 @@ class RosCamera:
         )
 
     def _on_image(self, msg: Any) -> None:
-        received = datetime.now(UTC)
+        received = _stamp_to_datetime(self._rospy.get_rostime()) or datetime.now(UTC)
         with self._cond:
             self._msg, self._received = msg, received
             self._count += 1

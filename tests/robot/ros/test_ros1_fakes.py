@@ -183,12 +183,11 @@ def test_when_only_old_images_come_the_newest_is_returned(fake_ros: FakeRospy) -
 def test_an_image_without_a_stamp_gets_its_receive_time(fake_ros: FakeRospy) -> None:
     camera = RosCamera()
     callback = fake_ros.subscribers[0]["callback"]
-    before = datetime.now(UTC)
     t = deliver_while_waiting(camera, callback, [image(0)])
     frame = camera.frame(10.0)
     t.join()
     assert frame is not None
-    assert before <= frame.timestamp <= datetime.now(UTC)
+    assert frame.timestamp == datetime.fromtimestamp(fake_ros.secs, UTC)  # ROS time, received
     assert camera.received == 1
 
 
