@@ -98,11 +98,14 @@ def main() -> None:
     # stop() from another thread (the GUI's stop button) cancels a goal in flight.
     patient = MoveBaseNavigator(far, timeout=30.0)
     result: list[bool] = []
+    sent = len(rospy.get_param("/fake_robot/goals"))
     worker = threading.Thread(target=lambda: result.append(patient.go_to("garage")))
     worker.start()
-    time.sleep(0.5)
+    deadline = time.monotonic() + 20.0
+    while len(rospy.get_param("/fake_robot/goals")) == sent and time.monotonic() < deadline:
+        time.sleep(0.05)  # until the fake move_base works on the goal
     patient.stop()
-    worker.join(10.0)
+    worker.join(20.0)
     out["stop_result"] = result
     # Manual driving reaches /cmd_vel (a publisher needs a moment to connect).
     deadline = time.monotonic() + 10.0
