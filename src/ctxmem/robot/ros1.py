@@ -45,6 +45,8 @@ from ctxmem.exceptions import (
     ValidationError,
 )
 from ctxmem.robot.fetch_adapter import Frame, Pose, load_poses
+from ctxmem.robot.replay import IMAGE_ENCODINGS
+from ctxmem.robot.replay import image_to_array as fields_to_array
 
 __all__ = [
     "APT_COMMAND",
@@ -70,18 +72,7 @@ APT_COMMAND = (
 DEFAULT_CAMERA_TOPIC = "/head_camera/rgb/image_raw"
 
 #: Encodings :func:`image_to_array` reads: channels, bytes per channel, and the RGB order.
-ENCODINGS: dict[str, tuple[int, int, tuple[int, ...]]] = {
-    "rgb8": (3, 1, (0, 1, 2)),
-    "bgr8": (3, 1, (2, 1, 0)),
-    "rgba8": (4, 1, (0, 1, 2)),
-    "bgra8": (4, 1, (2, 1, 0)),
-    "mono8": (1, 1, (0, 0, 0)),
-    "rgb16": (3, 2, (0, 1, 2)),
-    "bgr16": (3, 2, (2, 1, 0)),
-    "rgba16": (4, 2, (0, 1, 2)),
-    "bgra16": (4, 2, (2, 1, 0)),
-    "mono16": (1, 2, (0, 0, 0)),
-}
+ENCODINGS = IMAGE_ENCODINGS  # the one table, shared with bag replay
 
 _GOAL_STATES = {
     0: "pending",
@@ -153,7 +144,7 @@ def image_to_array(msg: Any) -> np.ndarray[Any, Any]:
         raise ValidationError(
             must("encoding", owner, f"one of {shown} (convert it on the robot)", encoding)
         )
-    channels, depth, order = ENCODINGS[encoding.lower()]
+    channels, depth, _ = ENCODINGS[encoding.lower()]
     height = getattr(msg, "height", None)
     width = getattr(msg, "width", None)
     step = getattr(msg, "step", None)
@@ -179,14 +170,10 @@ def image_to_array(msg: Any) -> np.ndarray[Any, Any]:
         raise ShapeError(
             must("data", owner, f"step x height = {step * height} bytes", f"{size} bytes")
         )
-    rows = np.frombuffer(data, dtype=np.uint8).reshape(height, step)[:, :row]
-    if depth == 2:
-        dtype = np.dtype(">u2" if getattr(msg, "is_bigendian", 0) else "<u2")
-        wide = np.ascontiguousarray(rows).view(dtype).reshape(height, width, channels)
-        pixels = (wide >> 8).astype(np.uint8)
-    else:
-        pixels = rows.reshape(height, width, channels)
-    return np.ascontiguousarray(pixels[:, :, list(order)])
+    # The message is checked; the pixels are read by the one conversion bag replay uses too.
+    return fields_to_array(
+        data, height, width, encoding.lower(), step, bool(getattr(msg, "is_bigendian", 0))
+    )
 
 
 def _stamp_to_datetime(stamp: Any) -> datetime | None:
