@@ -307,13 +307,7 @@ class Clock:
         object.__setattr__(self, "zone", zone)
         start = self.start
         if isinstance(start, datetime):
-            _checked_moment(start, "start", _OWNER)
-            try:
-                first = self._date_holding(start)
-            except OverflowError as e:
-                raise ValidationError(
-                    must("start", _OWNER, "a moment between the years 1 and 9999", start)
-                ) from e
+            first = self._checked_date(start, "start", _OWNER)
         elif isinstance(start, date):
             first = start
         else:
@@ -348,6 +342,16 @@ class Clock:
                 lo = mid
         return hi
 
+    def _checked_date(self, t: Any, name: str, owner: str) -> date:
+        """:meth:`_date_holding` of a user's argument, checked and named in any error."""
+        _checked_moment(t, name, owner)
+        try:
+            return self._date_holding(t)
+        except OverflowError as e:
+            raise ValidationError(
+                must(name, owner, "a moment between the years 1 and 9999", t)
+            ) from e
+
     def _date_holding(self, t: datetime) -> date:
         """The calendar date whose logical day holds the moment ``t``."""
         local = t.astimezone(self.zone).replace(tzinfo=None)
@@ -380,13 +384,7 @@ class Clock:
             ``t`` is not a timezone-aware datetime, or is before day 1 begins.
         """
         owner = "Clock.day_of"
-        _checked_moment(t, "t", owner)
-        try:
-            d = self._date_holding(t)
-        except OverflowError as e:
-            raise ValidationError(
-                must("t", owner, "a moment between the years 1 and 9999", t)
-            ) from e
+        d = self._checked_date(t, "t", owner)
         day = (d - self._first).days + 1
         if day < 1:
             raise ValidationError(
