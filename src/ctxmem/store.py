@@ -685,6 +685,18 @@ def _apply(reminder: GroceryReminder, event: Event, where: str) -> None:
 # -- the durable reminder ------------------------------------------------------------------
 
 
+_SETTING_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.")
+
+
+def _setting_key(key: Any, owner: str) -> str:
+    """The meta-table key of the setting ``key`` (kept apart from the store's own keys)."""
+    if not isinstance(key, str) or not key or len(key) > 100 or not set(key) <= _SETTING_CHARS:
+        raise ValidationError(
+            must("key", owner, "a name of letters, digits, '_' and '.' (at most 100)", key)
+        )
+    return f"setting.{key}"
+
+
 class DurableReminder(GroceryReminder):
     """A :class:`GroceryReminder` bound to a SQLite database that records every change.
 
@@ -1003,6 +1015,74 @@ class DurableReminder(GroceryReminder):
             conn = self._store_usable()
             self._store_catch_up(conn)
             return tuple(_read_events(conn, self._store_where, 0, kinds, day))
+
+    def setting(self, key: str) -> Any:
+        """The value recorded under ``key`` by :meth:`record_setting`, or ``None``."""
+        key = _setting_key(key, "DurableReminder.setting")
+        with self._store_lock:
+            conn = self._store_usable()
+            try:
+                row = conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+            except sqlite3.Error as e:
+                raise StoreError(f"{self._store_where}: its settings cannot be read ({e}).") from e
+        return None if row is None else json.loads(row[0])
+
+    def record_setting(self, key: str, value: Any) -> Any:
+        """Record a setting the database keeps for good (the robot's clock, say); returns it.
+
+        A setting is written once: recording the value already stored does
+        nothing, and recording another one is refused, so every program that
+        opens the database uses the same one.
+
+        Parameters
+        ----------
+        key : str
+            A name of letters, digits, ``_`` and ``.``.
+        value : JSON-serialisable
+
+        Raises
+        ------
+        StoreError
+            Another value is stored under ``key``, or the database is read-only.
+        ValidationError
+            ``key`` is malformed or ``value`` cannot be written as JSON.
+        """
+        owner = "DurableReminder.record_setting"
+        name = _setting_key(key, owner)
+        try:
+            text = _dumps(value)
+        except (TypeError, ValueError):
+            raise ValidationError(
+                must("value", owner, "a JSON-serialisable value", value)
+            ) from None
+        with self._store_lock:
+            conn = self._store_usable()
+            if self._store_read_only:
+                raise StoreError(
+                    f"{self._store_where} was opened read-only: the setting {key!r} was not "
+                    "recorded."
+                )
+            try:
+                conn.execute("BEGIN IMMEDIATE")
+                try:
+                    row = conn.execute("SELECT value FROM meta WHERE key = ?", (name,)).fetchone()
+                    if row is None:
+                        conn.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (name, text))
+                    conn.execute("COMMIT")
+                except BaseException:
+                    conn.execute("ROLLBACK")
+                    raise
+            except sqlite3.Error as e:
+                raise StoreError(
+                    f"{self._store_where}: the setting {key!r} was not saved ({e})."
+                ) from e
+        if row is not None and json.loads(row[0]) != json.loads(text):
+            raise StoreError(
+                f"{self._store_where} keeps {key}={json.loads(row[0])!r}; it cannot become "
+                f"{json.loads(text)!r}. Leave it out to use the stored value, or use another "
+                "database."
+            )
+        return json.loads(text)
 
     def integrity_check(self) -> tuple[str, ...]:
         """Run SQLite's ``PRAGMA integrity_check``: the problems found, ``()`` when sound."""

@@ -37,7 +37,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from datetime import UTC, date, datetime, time, timedelta, tzinfo
+from datetime import UTC, date, datetime, time, timedelta, timezone, tzinfo
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError, available_timezones
@@ -50,7 +50,15 @@ if TYPE_CHECKING:
     from ctxmem.household import GroceryReminder, Look
     from ctxmem.predict import MissingReport
 
-__all__ = ["DEFAULT_DAY_CHANGE", "Clock", "catch_up", "system_timezone", "utc_now"]
+__all__ = [
+    "DEFAULT_DAY_CHANGE",
+    "Clock",
+    "catch_up",
+    "days_to_close",
+    "parse_time_of_day",
+    "system_timezone",
+    "utc_now",
+]
 
 #: The default day-change time: a visit before 04:00 local belongs to the day before.
 DEFAULT_DAY_CHANGE = time(4)
@@ -451,6 +459,115 @@ class Clock:
         """The logical day now: ``day_of(now())``."""
         return self.day_of(self.now())
 
+    # -- keeping it ----------------------------------------------------------------------------
+    def as_dict(self) -> dict[str, str]:
+        """The clock as JSON-ready strings: ``start`` (day 1's date), ``timezone``, ``day_change``.
+
+        :meth:`from_dict` makes the same clock again, so a database can keep the
+        clock its days were counted with (the robot commands do).
+
+        Raises
+        ------
+        ValidationError
+            The zone has no name to write: neither an IANA zone nor a fixed offset.
+
+        Examples
+        --------
+        >>> from datetime import date
+        >>> Clock(date(2026, 3, 1), timezone="Europe/London").as_dict()
+        {'start': '2026-03-01', 'timezone': 'Europe/London', 'day_change': '04:00'}
+        """
+        return {
+            "start": self._first.isoformat(),
+            "timezone": _zone_name(self.zone),
+            "day_change": self.day_change.isoformat(
+                "minutes" if not self.day_change.second else "seconds"
+            ),
+        }
+
+    @classmethod
+    def from_dict(cls, value: Any, time_source: Callable[[], datetime] = utc_now) -> Clock:
+        """The clock :meth:`as_dict` wrote.
+
+        Raises
+        ------
+        ValidationError
+            ``value`` is not such a mapping, or one of its fields is malformed.
+        """
+        owner = "Clock.from_dict"
+        keys = ("start", "timezone", "day_change")
+        if not isinstance(value, dict) or sorted(value) != sorted(keys):
+            raise ValidationError(
+                must("value", owner, "a mapping with 'start', 'timezone', 'day_change'", value)
+            )
+        for key in keys:
+            if not isinstance(value[key], str):
+                raise ValidationError(must(key, owner, "a string", value[key]))
+        try:
+            start = date.fromisoformat(value["start"])
+        except ValueError:
+            raise ValidationError(
+                must("start", owner, "a date YYYY-MM-DD", value["start"])
+            ) from None
+        return cls(
+            start,
+            timezone=_zone_from_name(value["timezone"], owner),
+            day_change=parse_time_of_day(value["day_change"], "day_change", owner),
+            time_source=time_source,
+        )
+
+
+def _zone_name(zone: tzinfo) -> str:
+    """An IANA zone's key, or a fixed offset as ``UTC`` / ``UTC+02:00``."""
+    key = getattr(zone, "key", None)
+    if isinstance(key, str) and key:
+        return key
+    if isinstance(zone, timezone):
+        offset = zone.utcoffset(None)
+        if not offset:
+            return "UTC"
+        sign = "-" if offset < timedelta(0) else "+"
+        minutes = abs(offset) // timedelta(minutes=1)
+        return f"UTC{sign}{minutes // 60:02d}:{minutes % 60:02d}"
+    raise ValidationError(
+        must("timezone", "Clock.as_dict", "an IANA zone or a fixed offset, to be written", zone)
+    )
+
+
+def _zone_from_name(name: str, owner: str) -> tzinfo:
+    if name.startswith("UTC") and name[3:4] in ("+", "-"):
+        try:
+            hours, minutes = (int(x) for x in name[4:].split(":"))
+            offset = timedelta(hours=hours, minutes=minutes)
+            return timezone(-offset if name[3] == "-" else offset)
+        except ValueError:
+            raise ValidationError(
+                must("timezone", owner, "a zone name or UTC±HH:MM", name)
+            ) from None
+    return _zone_by_name(name, "timezone", owner)
+
+
+def parse_time_of_day(text: Any, name: str, owner: str) -> time:
+    """A local time of day from ``HH:MM`` or ``HH:MM:SS`` (what a command line or file holds).
+
+    Raises
+    ------
+    ValidationError
+        ``text`` is not such a time (the message names ``name`` of ``owner``).
+
+    Examples
+    --------
+    >>> parse_time_of_day("04:00", "day_change", "Clock")
+    datetime.time(4, 0)
+    """
+    if isinstance(text, str):
+        fields = text.strip().split(":")
+        if len(fields) in (2, 3) and all(len(f) == 2 and f.isdigit() for f in fields):
+            h, m, sec = (int(f) for f in [*fields, "00"][:3])
+            if h < 24 and m < 60 and sec < 60:
+                return time(h, m, sec)
+    raise ValidationError(must(name, owner, "a time of day HH:MM or HH:MM:SS", text))
+
 
 def _once_per_context(look: Look) -> Look:
     """``look``, calling the robot once per context; later calls get what it saw."""
@@ -545,7 +662,6 @@ def catch_up(
     (5, [])
     """
     from ctxmem.household import GroceryReminder  # late: the runtime needs numpy and more
-    from ctxmem.store import DurableReminder
 
     owner = "catch_up"
     if not isinstance(reminder, GroceryReminder):
@@ -554,6 +670,39 @@ def catch_up(
         raise ValidationError(must("clock", owner, "a Clock", clock))
     if look is not None and not callable(look):
         raise ValidationError(must("look", owner, "callable or None", look))
+    days = _days_to_close(reminder, clock, now, owner)
+    looking = None if look is None else _once_per_context(look)
+    reports = []
+    for day in days:
+        report = reminder.end_day(day, looking)
+        if report is not None:
+            reports.append(report)
+    return reports
+
+
+def days_to_close(reminder: GroceryReminder, clock: Clock, now: datetime | None = None) -> range:
+    """The days :func:`catch_up` would close now, in order (empty when none).
+
+    Raises
+    ------
+    ValidationError
+        As :func:`catch_up`.
+    """
+    from ctxmem.household import GroceryReminder
+
+    owner = "days_to_close"
+    if not isinstance(reminder, GroceryReminder):
+        raise ValidationError(must("reminder", owner, "a GroceryReminder", reminder))
+    if not isinstance(clock, Clock):
+        raise ValidationError(must("clock", owner, "a Clock", clock))
+    return _days_to_close(reminder, clock, now, owner)
+
+
+def _days_to_close(
+    reminder: GroceryReminder, clock: Clock, now: datetime | None, owner: str
+) -> range:
+    from ctxmem.store import DurableReminder
+
     moment = _moment_now(clock, now, owner)
     today = clock.day_of(moment)
     if isinstance(reminder, DurableReminder):
@@ -563,7 +712,7 @@ def catch_up(
     last_seen = observations[-1].day if observations else None
     used = [d for d in (last_closed, last_seen) if d is not None]
     if not used:
-        return []  # the period has not begun
+        return range(0)  # the period has not begun
     if max(used) > today:
         what = "closed" if last_closed is not None and last_closed == max(used) else "observed"
         raise ValidationError(
@@ -573,10 +722,4 @@ def catch_up(
             "instead: is this the clock (start, timezone) the reminder was used with?"
         )
     first = max(last_closed + 1 if last_closed is not None else 0, last_seen or 0)
-    looking = None if look is None else _once_per_context(look)
-    reports = []
-    for day in range(first, today):
-        report = reminder.end_day(day, looking)
-        if report is not None:
-            reports.append(report)
-    return reports
+    return range(first, max(first, today))

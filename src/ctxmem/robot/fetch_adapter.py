@@ -44,6 +44,7 @@ from ctxmem.exceptions import ShapeError, UnknownContextError, ValidationError
 from ctxmem.household import GroceryReminder
 from ctxmem.patrol import PatrolPolicy, make_patrol
 from ctxmem.predict import MissingReport
+from ctxmem.robot.clock import Clock, days_to_close
 
 __all__ = [
     "FAILURE_KINDS",
@@ -634,22 +635,33 @@ class PatrolLoop:
             record.visited.append(context)
         return record
 
-    def end_day(self, day: int) -> DayRecord:
+    def end_day(
+        self, day: int, *, storage_views: dict[str, list[Detection]] | None = None
+    ) -> DayRecord:
         """Close ``day``: the report, looking into the storage contexts when it has items.
 
         A storage context that could not be seen shows no spares (its items stay to buy).
+        ``storage_views``, when given, holds views of storage contexts already taken
+        and is filled with those taken now: a context found there is not visited
+        again (what :meth:`catch_up` uses, so that closing several days looks once).
         """
         owner = "PatrolLoop.end_day"
         day = check_int(day, "day", owner, low=0)
+        if storage_views is not None and not isinstance(storage_views, dict):
+            raise ValidationError(must("storage_views", owner, "a dict or None", storage_views))
         previous = self._open
         record = previous if previous is not None and previous.day == day else DayRecord(day)
         saved = (record.frames, dict(record.failures), list(record.storage_seen))
 
         def look(context: str) -> list[Detection]:
+            if storage_views is not None and context in storage_views:
+                return list(storage_views[context])
             view = self.look(context, record, self.storage_camera)
             if view is None:
                 return []
             record.storage_seen.append(context)
+            if storage_views is not None:
+                storage_views[context] = list(view)
             return view
 
         try:
@@ -666,6 +678,31 @@ class PatrolLoop:
         self.records.append(record)
         self._open = None
         return record
+
+    def catch_up(self, clock: Clock, now: datetime | None = None) -> list[DayRecord]:
+        """Close every logical day ``clock`` has left behind, in order; their records.
+
+        The days are those :func:`~ctxmem.robot.catch_up` closes: from the first
+        one the reminder left open up to yesterday, days the robot skipped
+        included (with no views). Each is closed with :meth:`end_day`; a storage
+        context is looked into once at most for all of them. A stop request ends
+        it between two days.
+
+        Raises
+        ------
+        ValidationError
+            As :func:`~ctxmem.robot.catch_up` (``now`` naive or before day 1, or
+            the reminder already used a later day).
+        """
+        if not isinstance(clock, Clock):
+            raise ValidationError(must("clock", "PatrolLoop.catch_up", "a Clock", clock))
+        views: dict[str, list[Detection]] = {}
+        out: list[DayRecord] = []
+        for day in days_to_close(self.reminder, clock, now):
+            if self.stop.is_set():
+                break
+            out.append(self.end_day(day, storage_views=views))
+        return out
 
     def run_day(self, day: int) -> DayRecord:
         """Patrol ``day`` and close it, unless a stop request came first."""
