@@ -12,6 +12,7 @@ this package loads neither: each name below is imported on first use, so
   run by torch) and :class:`OnnxYoloDetector` (onnxruntime);
 - :class:`NearestClassMean`, the open-set NCM classifier (numpy only);
 - :class:`PerceptionPipeline`: RGB frame → ``list[Detection]`` for the encoder;
+  :func:`load_pipeline` (a ready pipeline from a file of taught objects),
   :func:`crop_boxes`, :func:`read_image`, :func:`teach_from_folder` and
   :func:`find_category_images` (the teaching folder's layout, without torch).
 
@@ -51,6 +52,7 @@ if TYPE_CHECKING:
         PerceptionPipeline,
         PipelineParams,
         crop_boxes,
+        load_pipeline,
         read_image,
         teach_from_folder,
     )
@@ -80,6 +82,7 @@ _EXPORTS: dict[str, str] = {
     "PerceptionPipeline": "pipeline",
     "PipelineParams": "pipeline",
     "crop_boxes": "pipeline",
+    "load_pipeline": "pipeline",
     "read_image": "pipeline",
     "teach_from_folder": "pipeline",
     "imagenet_preprocess": "preprocess",
@@ -107,6 +110,7 @@ __all__ = [
     "letterbox",
     "load_backbone",
     "load_classifier",
+    "load_pipeline",
     "nms",
     "parse_cfg",
     "read_image",
