@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import math
 import os
 import re
 import sys
@@ -173,6 +174,48 @@ def int_option(low: int | None = None, high: int | None = None) -> Callable[[str
         return v
 
     parse.__name__ = "integer"
+    return parse
+
+
+def number_option(
+    low: float | None = None, high: float | None = None, *, low_inclusive: bool = True
+) -> Callable[[str], float]:
+    """The type of a finite-number flag in ``[low, high]`` (``(low, high]`` without
+    ``low_inclusive``; ``None``: no bound).
+
+    Examples
+    --------
+    >>> number_option(0.0)("1.5")
+    1.5
+    >>> number_option(0.0)("nan")
+    Traceback (most recent call last):
+    ...
+    ctxmem.cli.BadValue: a finite number >= 0
+    """
+    op = ">=" if low_inclusive else ">"
+    if low is not None and high is not None:
+        constraint = f"a finite number in {'[' if low_inclusive else '('}{low:g}, {high:g}]"
+    elif low is not None:
+        constraint = f"a finite number {op} {low:g}"
+    elif high is not None:
+        constraint = f"a finite number <= {high:g}"
+    else:
+        constraint = "a finite number"
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise BadValue(constraint, text) from None
+        if (
+            not math.isfinite(v)
+            or (low is not None and (v < low or (v == low and not low_inclusive)))
+            or (high is not None and v > high)
+        ):
+            raise BadValue(constraint, text)
+        return v
+
+    parse.__name__ = "number"
     return parse
 
 

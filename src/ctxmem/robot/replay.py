@@ -311,6 +311,9 @@ class ReplayReport:
         The reports of the days closed, in order.
     days : tuple of int
         The first and last logical day of the bag's frames (empty without frames).
+    clock : Clock or None
+        The clock the days were counted with (the one given, or the one made from
+        the bag's first frame); ``None`` when the bag had no visit.
     """
 
     bag: Path
@@ -321,6 +324,7 @@ class ReplayReport:
     failures: dict[str, int] = field(default_factory=dict)
     reports: list[MissingReport] = field(default_factory=list)
     days: tuple[int, ...] = ()
+    clock: Clock | None = None
 
 
 # -- reading the bag ---------------------------------------------------------------------
@@ -603,6 +607,7 @@ def replay_bag(
         return report
     if clock is None:
         clock = Clock(_ns_to_datetime(visits[0][0]))
+    report.clock = clock
     try:
         timed = [(clock.day_of(_ns_to_datetime(ns)), ns, c, v, n) for ns, c, v, n in visits]
     except ValidationError as e:
