@@ -149,8 +149,38 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("learn --db {file}", "not a ctxmem database"),
     # replay
     ("replay {missing} --db {missing} --context-topic /c --perceiver m:f", "taught reminder"),
-    ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "MODULE:CALLABLE"),
+    ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "not a ctxmem database"),
     ("replay {missing} --db {file} --context-topic /c --perceiver m:f --frames 0", "'--frames'"),
+    ("replay {missing} --db {missing} --context-topic /c --settle nan", "'--settle'"),
+    ("replay {missing} --db {missing} --context-topic /c --detector yolo", "'--detector'"),
+    # teach
+    ("teach --db {dir} --context kitchen", "'--db'"),
+    ("teach --db {missing}/x.db --context kitchen", "existing folder"),
+    ("teach --db {file} --context kitchen", "not a ctxmem database"),
+    ("teach --db {missing} --context ''", "'--context'"),
+    ("teach --db {missing} --context kitchen --views 0", "'--views'"),
+    ("teach --db {missing} --context kitchen --views 201", "'--views'"),
+    ("teach --db {missing} --context kitchen --reasoner guess", "'reasoner'"),
+    ("teach --db {missing} --context k --perceiver m:f --objects o.npz", "'--objects'"),
+    ("teach --db {missing} --context k --objects {missing}", "'--objects'"),
+    ("teach --db {missing} --context k --frame-timeout 0", "'--frame-timeout'"),
+    ("teach --db {missing} --context k --robot ros3", "'--robot' option must be one of 'ros1'"),
+    ("patrol --db {missing} --poses p --robot ros3", "'--robot' option must be one of 'ros1'"),
+    # patrol
+    ("patrol --db {missing} --poses {missing}", "taught reminder"),
+    ("patrol --db {file} --poses {missing}", "not a ctxmem database"),
+    ("patrol --db {missing} --poses p --visits 0", "'--visits'"),
+    ("patrol --db {missing} --poses p --nav-timeout inf", "'--nav-timeout'"),
+    ("patrol --db {missing} --poses p --patrol smart", "'--patrol'"),
+    ("patrol --db {missing} --poses p --now yesterday", "'--now'"),
+    ("patrol --db {missing} --poses p --now 2026-03-01T09:00", "with its offset"),
+    # run
+    ("run --db {missing} --poses {missing}", "taught reminder"),
+    ("run --db {missing} --poses p --times 25:00", "'--times'"),
+    ("run --db {missing} --poses p --times 09:00,", "'--times'"),
+    ("run --db {missing} --poses p --times 09:00,09:00", "once"),
+    ("run --db {missing} --poses p --visits 300", "'--visits'"),
+    ("run --db {missing} --poses p --log-level loud", "'--log-level'"),
 ]
 
 USAGE_ERRORS: list[tuple[str, str]] = [
@@ -178,6 +208,12 @@ USAGE_ERRORS: list[tuple[str, str]] = [
     ("replay", "ctxmem replay"),
     ("replay a.bag --db x --perceiver m:f", "ctxmem replay"),
     ("replay a.bag --db x --perceiver m:f --contexts c --context-topic t", "ctxmem replay"),
+    ("teach", "ctxmem teach"),
+    ("teach --db x", "ctxmem teach"),
+    ("patrol --db x", "ctxmem patrol"),
+    ("patrol --db x --poses p --bogus", "ctxmem patrol"),
+    ("run --db x", "ctxmem run"),
+    ("run --poses p", "ctxmem run"),
 ]
 # fmt: on
 

@@ -474,6 +474,17 @@ def _configure_logging(level: str) -> None:
     )
 
 
+def _check_robot(args: Any) -> None:
+    from ctxmem.exceptions import UnknownLabelError
+    from ctxmem.robot.runtime import available_robots
+
+    if args.robot not in available_robots():
+        shown = ", ".join(repr(n) for n in available_robots())
+        raise UnknownLabelError(
+            f"The '--robot' option must be one of {shown}. Got {args.robot!r} instead."
+        )
+
+
 def _connect(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
     from ctxmem.robot.runtime import connect_robot
 
@@ -573,6 +584,7 @@ def _cmd_teach(args: Any) -> int:
     from ctxmem.store import MEMORY, DurableReminder
 
     _configure_logging(args.log_level)
+    _check_robot(args)
     if not args.context.strip():
         raise ValidationError(
             f"The '--context' option must be a name. Got {args.context!r} instead."
@@ -658,6 +670,7 @@ def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | No
     from ctxmem.robot.clock import days_to_close
     from ctxmem.robot.fetch_adapter import load_poses
 
+    _check_robot(args)
     now = _parse_moment(getattr(args, "now", None), "--now")
     reminder = _existing_database(args.db)
     try:
