@@ -481,7 +481,9 @@ class Clock:
             "start": self._first.isoformat(),
             "timezone": _zone_name(self.zone),
             "day_change": self.day_change.isoformat(
-                "minutes" if not self.day_change.second else "seconds"
+                "minutes"
+                if self.day_change == self.day_change.replace(second=0, microsecond=0)
+                else "auto"
             ),
         }
 
@@ -512,7 +514,7 @@ class Clock:
         return cls(
             start,
             timezone=_zone_from_name(value["timezone"], owner),
-            day_change=parse_time_of_day(value["day_change"], "day_change", owner),
+            day_change=_time_from_text(value["day_change"], owner),
             time_source=time_source,
         )
 
@@ -547,6 +549,16 @@ def _zone_from_name(name: str, owner: str) -> tzinfo:
     return _zone_by_name(name, "timezone", owner)
 
 
+def _time_from_text(text: str, owner: str) -> time:
+    try:
+        t = time.fromisoformat(text)
+    except ValueError:
+        t = None
+    if t is None or t.tzinfo is not None:
+        raise ValidationError(must("day_change", owner, "a local time HH:MM[:SS[.ffffff]]", text))
+    return t
+
+
 def parse_time_of_day(text: Any, name: str, owner: str) -> time:
     """A local time of day from ``HH:MM`` or ``HH:MM:SS`` (what a command line or file holds).
 
@@ -562,7 +574,9 @@ def parse_time_of_day(text: Any, name: str, owner: str) -> time:
     """
     if isinstance(text, str):
         fields = text.strip().split(":")
-        if len(fields) in (2, 3) and all(len(f) == 2 and f.isdigit() for f in fields):
+        if len(fields) in (2, 3) and all(
+            len(f) == 2 and f.isascii() and f.isdigit() for f in fields
+        ):
             h, m, sec = (int(f) for f in [*fields, "00"][:3])
             if h < 24 and m < 60 and sec < 60:
                 return time(h, m, sec)
