@@ -9,6 +9,18 @@ from typing import Any
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from tests.robot.test_fetch_adapter import (
+    NOW,
+    PATROLLED,
+    STORAGE,
+    TOUR,
+    FakeCamera,
+    FakeClock,
+    FakeNavigator,
+    FakePerceiver,
+    dets,
+)
+from tests.strategies import CLOCK_ZONES, clocks, day_change_times
 
 from ctxmem.exceptions import StoreError, UnknownLabelError, ValidationError
 from ctxmem.household import GroceryReminder
@@ -28,18 +40,6 @@ from ctxmem.robot.runtime import (
     register_robot,
 )
 from ctxmem.store import DurableReminder
-from tests.robot.test_fetch_adapter import (
-    NOW,
-    PATROLLED,
-    STORAGE,
-    TOUR,
-    FakeCamera,
-    FakeClock,
-    FakeNavigator,
-    FakePerceiver,
-    dets,
-)
-from tests.strategies import CLOCK_ZONES, clocks, day_change_times
 
 START = date(2026, 3, 1)
 
@@ -364,7 +364,7 @@ def test_the_service_checks_its_arguments() -> None:
         PatrolService(loop, clock, schedule, on_record=3)  # type: ignore[arg-type]
 
 
-# -- robots by name ---------------------------------------------------------------------------------
+# -- robots by name ---------------------------------------------------------------------
 def test_robots_are_made_by_their_registered_name() -> None:
     assert "ros1" in available_robots()
     fake = FakeClock()
