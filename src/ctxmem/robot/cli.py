@@ -657,10 +657,12 @@ def _cmd_teach(args: Any) -> int:
         return 0
     seen = ", ".join(labels) or "no object"
     print(f"taught {taken} of {args.views} views of {args.context!r} (seen: {seen})")
-    print(
-        f"contexts taught: {', '.join(doc['contexts'])}; when all are taught, run "
-        f"'ctxmem learn --db {args.db}'"
+    then = (
+        "it learns them again at its next patrol, or run"
+        if doc["learned"]
+        else "when all are taught, run"
     )
+    print(f"contexts taught: {', '.join(doc['contexts'])}; {then} 'ctxmem learn --db {args.db}'")
     return 0
 
 

@@ -1,0 +1,292 @@
+"""``ctxmem teach``, ``patrol`` and ``run`` in-process, on the fake robot of ``fake_robot``.
+
+The same commands against a real ROS master are in ``ros/test_ros1_commands.py``; these
+cover what does not need ROS: the order of the checks, what is written when, the kept
+clock, the output, and the service's clean stop.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from collections.abc import Iterator
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+import pytest
+from tests.robot import fake_robot
+from tests.robot.fake_robot import HOUSE, WORLD
+
+from ctxmem.cli import main
+from ctxmem.store import DurableReminder
+
+PERCEIVER = "tests.robot.fake_robot:perceive"
+ROBOT = ["--robot", fake_robot.NAME, "--perceiver", PERCEIVER]
+DAY1 = datetime(2026, 3, 1, 9, tzinfo=UTC)
+CLOCK = ["--start", "2026-03-01", "--timezone", "UTC"]
+POSES = {c: {"x": float(i), "y": 0.0, "yaw": 0.0} for i, c in enumerate(HOUSE)}
+TOUR = "kitchen,home_office,dining_area"
+
+
+@pytest.fixture(autouse=True)
+def world() -> Iterator[None]:
+    fake_robot.reset()
+    yield
+    fake_robot.reset()
+
+
+def events(db: Path) -> int:
+    with DurableReminder(db, read_only=True) as r:
+        return len(r.history())
+
+
+def teach_house(db: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for context in HOUSE:
+        WORLD["at"] = context  # the user walks the robot there
+        argv = ["teach", "--db", str(db), "--context", context, "--views", "3", *ROBOT]
+        argv += ["--reasoner", "probabilistic"]  # ctxmem's own reasoner (the paper's: product)
+        assert main(argv) == 0
+        out = capsys.readouterr().out
+        assert f"taught 3 of 3 views of {context!r}" in out
+    assert main(["learn", "--db", str(db)]) == 0
+    capsys.readouterr()
+
+
+@pytest.fixture
+def house(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> tuple[Path, Path]:
+    db = tmp_path / "home.db"
+    teach_house(db, capsys)
+    poses = tmp_path / "poses.json"
+    poses.write_text(json.dumps(POSES), encoding="utf-8")
+    return db, poses
+
+
+def patrol(db: Path, poses: Path, when: datetime, *extra: str) -> list[str]:
+    return [
+        "patrol",
+        "--db",
+        str(db),
+        "--poses",
+        str(poses),
+        "--schedule",
+        TOUR,
+        "--settle",
+        "0",
+        "--now",
+        when.isoformat(),
+        *ROBOT,
+        *CLOCK,
+        *extra,
+    ]
+
+
+def error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    out, err = capsys.readouterr()
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+# -- teach ---------------------------------------------------------------------------------------
+def test_teaching_records_views_under_the_context(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "home.db"
+    WORLD["at"] = "kitchen"
+    argv = ["teach", "--db", str(db), "--context", "kitchen", "--views", "4", *ROBOT, "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["views"] == 4 and doc["labels"] == sorted(HOUSE["kitchen"])
+    assert doc["contexts"] == ["kitchen"] and doc["learned"] is False
+    with DurableReminder(db, read_only=True) as r:
+        taught = r.history(kind="teach")
+        assert [e.payload["context"] for e in taught] == ["kitchen"] * 4
+    assert WORLD["connections"] == [
+        (
+            None,
+            {"master": None, "node_name": "ctxmem", "camera_topic": "/head_camera/rgb/image_raw"},
+        )
+    ]
+
+
+def test_teaching_with_a_dark_camera_creates_no_database(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "home.db"
+    WORLD.update(at="kitchen", dark=True)
+    argv = ["teach", "--db", str(db), "--context", "kitchen", "--frame-timeout", "0.01", *ROBOT]
+    assert main(argv) == 2
+    assert "No view of 'kitchen' could be taken" in error_line(capsys)
+    assert not db.exists()
+
+
+def test_teaching_into_another_programs_database_changes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "other.db"
+    with sqlite3.connect(db) as conn:
+        conn.execute("CREATE TABLE recipes (name TEXT)")
+    before = db.read_bytes()
+    WORLD["at"] = "kitchen"
+    assert main(["teach", "--db", str(db), "--context", "kitchen", *ROBOT]) == 2
+    assert "not a ctxmem database" in error_line(capsys)
+    assert db.read_bytes() == before
+    assert WORLD["connections"] == []  # refused before the robot was reached
+
+
+def test_teaching_checks_the_creation_parameters_of_an_existing_database(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, _ = house
+    n = events(db)
+    argv = ["teach", "--db", str(db), "--context", "kitchen", "--reasoner", "product"]
+    assert main([*argv, *ROBOT]) == 2
+    assert "created with reasoner='probabilistic'" in error_line(capsys)
+    assert events(db) == n
+
+
+# -- patrol --------------------------------------------------------------------------------------
+def test_three_patrols_make_a_report_with_a_spare_in_storage(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    WORLD["objects"]["kitchen"] = ["apple"]  # the milk is finished, the cereal box is empty
+    assert main(patrol(db, poses, DAY1, "--json")) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["days_closed"] == []
+    assert first["round"]["day"] == 1
+    assert first["round"]["visited"] == ["kitchen", "home_office"]
+    assert first["round"]["failures"] == {"navigation_failed": 1}
+    assert main(patrol(db, poses, DAY1 + timedelta(days=1), "--json")) == 0
+    second = json.loads(capsys.readouterr().out)
+    assert [d["day"] for d in second["days_closed"]] == [1]
+    assert second["days_closed"][0]["report"] is None  # reports come every second day
+    assert main(patrol(db, poses, DAY1 + timedelta(days=2))) == 0
+    lines = capsys.readouterr().out.splitlines()
+    # (a later process closes the day: the visits were counted by the earlier ones)
+    assert lines[0].startswith("day 2 closed: to buy milk (in storage: cereal)")
+    assert "looked into storage_space" in lines[0]
+    assert lines[1].startswith("day 3 round: 2/3 visits (kitchen, home_office)")
+    assert main(["status", "--db", str(db), "--json"]) == 0
+    status = json.loads(capsys.readouterr().out)
+    assert (status["to_buy"], status["in_storage"], status["report_day"]) == (
+        ["milk"],
+        ["cereal"],
+        2,
+    )
+    assert WORLD["goals"].count("storage_space") == 1
+
+
+def test_the_first_patrol_keeps_the_clock_for_good(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    assert main(patrol(db, poses, DAY1)) == 0
+    capsys.readouterr()
+    with DurableReminder(db, read_only=True) as r:
+        assert r.setting("clock") == {
+            "start": "2026-03-01",
+            "timezone": "UTC",
+            "day_change": "04:00",
+        }
+    n = events(db)
+    argv = patrol(db, poses, DAY1 + timedelta(days=1), "--timezone", "Europe/Paris")
+    assert main(argv) == 2
+    assert "The '--timezone' option" in error_line(capsys)
+    assert main(patrol(db, poses, DAY1 - timedelta(days=3))) == 2  # before day 1
+    assert "day 1" in error_line(capsys)
+    assert events(db) == n
+    # later patrols need not repeat the clock
+    argv = [a for a in patrol(db, poses, DAY1 + timedelta(days=1)) if a not in CLOCK]
+    assert main(argv) == 0
+
+
+def test_a_patrol_back_in_time_is_refused_before_the_robot_moves(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    assert main(patrol(db, poses, DAY1 + timedelta(days=3))) == 0
+    capsys.readouterr()
+    goals, n = len(WORLD["goals"]), events(db)
+    assert main(patrol(db, poses, DAY1 + timedelta(days=1))) == 2
+    assert "already observed" in error_line(capsys)
+    assert (len(WORLD["goals"]), events(db)) == (goals, n)
+
+
+@pytest.mark.parametrize(
+    ("poses", "says"),
+    [
+        ({**POSES, "garage": {"x": 0, "y": 0, "yaw": 0}}, "'garage'"),
+        ({k: v for k, v in POSES.items() if k != "kitchen"}, "none for 'kitchen'"),
+        ({**POSES, "kitchen": {"x": 0, "y": 0, "yaw": "north"}}, "'kitchen.yaw'"),
+        ({**POSES, "kitchen": {"x": 0, "y": 0, "yaw": 0, "z": 1}}, "'kitchen.z'"),
+        ([1, 2], "an object mapping each context"),
+    ],
+)
+def test_a_bad_poses_file_is_refused_and_nothing_is_written(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str], poses: Any, says: str
+) -> None:
+    db, path = house
+    path.write_text(json.dumps(poses), encoding="utf-8")
+    n = events(db)
+    assert main(patrol(db, path, DAY1)) == 2
+    line = error_line(capsys)
+    assert says in line and str(path) in line
+    assert events(db) == n
+    assert WORLD["connections"][-1][0] is None  # the last connection was teaching's
+
+
+def test_a_patrol_before_learning_says_what_to_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "home.db"
+    WORLD["at"] = "kitchen"
+    assert main(["teach", "--db", str(db), "--context", "kitchen", *ROBOT]) == 0
+    capsys.readouterr()
+    poses = tmp_path / "poses.json"
+    poses.write_text(json.dumps({"kitchen": POSES["kitchen"]}), encoding="utf-8")
+    assert main(patrol(db, poses, DAY1)) == 2
+    assert f"ctxmem learn --db {db}" in error_line(capsys)
+
+
+def test_a_schedule_names_patrolled_contexts(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    argv = patrol(db, poses, DAY1)
+    argv[argv.index(TOUR)] = "kitchen,storage_space"
+    assert main(argv) == 2
+    assert "'--schedule' option must list patrolled contexts" in error_line(capsys)
+    argv = [*patrol(db, poses, DAY1), "--patrol", "cyclic"]
+    assert main(argv) == 2
+    assert "'--schedule' option replaces '--patrol'" in error_line(capsys)
+
+
+# -- run -----------------------------------------------------------------------------------------
+def test_the_service_closes_skipped_days_patrols_and_stops_on_sigint(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    now = datetime.now(UTC)
+    # The last patrol was two days ago, which made that day 1: the service first closes
+    # days 1 and 2, then patrols day 3.
+    argv = patrol(db, poses, now - timedelta(days=2))
+    del argv[argv.index("--start") : argv.index("--start") + 2]
+    assert main(argv) == 0
+    capsys.readouterr()
+    soon = [(now + timedelta(seconds=s)).strftime("%H:%M:%S") for s in (1, 2)]
+    WORLD["stop_after"] = len(WORLD["goals"]) + 2  # Ctrl-C on the way to the second round
+    argv = ["run", "--db", str(db), "--poses", str(poses), "--times", ",".join(soon)]
+    argv += ["--schedule", TOUR, "--settle", "0", "--json", *ROBOT]
+    assert main(argv) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [x["event"] for x in lines] == ["day", "day", "round", "round"]
+    assert [x["day"] for x in lines[:2]] == [1, 2]
+    assert lines[1]["report"] is not None  # day 2 closed: the report was due
+    # the second round was cut short: its visit is not observed half-way
+    assert [x["visited"] for x in lines[2:]] == [["kitchen"], []]
+    with DurableReminder(db, read_only=True) as r:
+        assert [e.payload["context"] for e in r.history(kind="observe", day=3)] == ["kitchen"]
+        assert r.last_closed_day == 2
