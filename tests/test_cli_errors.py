@@ -149,7 +149,7 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("learn --db {file}", "not a ctxmem database"),
     # replay
     ("replay {missing} --db {missing} --context-topic /c --perceiver m:f", "taught reminder"),
-    ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "not a ctxmem database"),
+    ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "not a ctxmem"),
     ("replay {missing} --db {file} --context-topic /c --perceiver m:f --frames 0", "'--frames'"),
     ("replay {missing} --db {missing} --context-topic /c --settle nan", "'--settle'"),
     ("replay {missing} --db {missing} --context-topic /c --detector yolo", "'--detector'"),

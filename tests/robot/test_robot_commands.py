@@ -290,3 +290,10 @@ def test_the_service_closes_skipped_days_patrols_and_stops_on_sigint(
     with DurableReminder(db, read_only=True) as r:
         assert [e.payload["context"] for e in r.history(kind="observe", day=3)] == ["kitchen"]
         assert r.last_closed_day == 2
+
+
+def test_the_commands_default_camera_topic_is_the_adapters() -> None:
+    from ctxmem.robot import DEFAULT_CAMERA_TOPIC
+    from ctxmem.robot.cli import _CAMERA_TOPIC
+
+    assert _CAMERA_TOPIC == DEFAULT_CAMERA_TOPIC

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, catch_up, system_timezone
 from ctxmem.robot.fetch_adapter import (
+    DEFAULT_CAMERA_TOPIC,
     FAILURE_KINDS,
     Camera,
     DayRecord,
@@ -25,8 +26,21 @@ from ctxmem.robot.fetch_adapter import (
     merge_views,
     teach_context,
 )
+from ctxmem.robot.runtime import (
+    PatrolSchedule,
+    PatrolService,
+    RobotConnection,
+    RoundRecord,
+    available_robots,
+    connect_robot,
+    database_clock,
+    keep_clock,
+    patrol_now,
+    register_robot,
+)
 
 __all__: list[str] = [
+    "DEFAULT_CAMERA_TOPIC",
     "DEFAULT_DAY_CHANGE",
     "FAILURE_KINDS",
     "Camera",
@@ -37,13 +51,23 @@ __all__: list[str] = [
     "ManualControl",
     "Navigator",
     "PatrolLoop",
+    "PatrolSchedule",
+    "PatrolService",
     "Perceiver",
     "Pose",
+    "RobotConnection",
+    "RoundRecord",
     "as_perceiver",
+    "available_robots",
     "catch_up",
+    "connect_robot",
+    "database_clock",
     "install_stop_handlers",
+    "keep_clock",
     "load_poses",
     "merge_views",
+    "patrol_now",
+    "register_robot",
     "system_timezone",
     "teach_context",
 ]

@@ -28,7 +28,7 @@ __all__ = ["DEFAULT_TIMES", "load_callable", "register"]
 
 #: The patrol times of ``ctxmem run`` when ``--times`` is not given.
 DEFAULT_TIMES = "09:00,13:00,18:00"
-_CAMERA_TOPIC = "/head_camera/rgb/image_raw"  # ctxmem.robot.fetch_adapter.DEFAULT_CAMERA_TOPIC
+_CAMERA_TOPIC = "/head_camera/rgb/image_raw"  # = fetch_adapter.DEFAULT_CAMERA_TOPIC (a test checks)
 _LOG_LEVELS = ("debug", "info", "warning", "error")
 
 

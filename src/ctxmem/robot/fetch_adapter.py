@@ -47,6 +47,7 @@ from ctxmem.predict import MissingReport
 from ctxmem.robot.clock import Clock, days_to_close
 
 __all__ = [
+    "DEFAULT_CAMERA_TOPIC",
     "FAILURE_KINDS",
     "Camera",
     "DayRecord",
@@ -65,6 +66,9 @@ __all__ = [
 ]
 
 logger = logging.getLogger("ctxmem.robot")
+
+#: The Fetch's head camera: the topic the ROS binding and bag replay read by default.
+DEFAULT_CAMERA_TOPIC = "/head_camera/rgb/image_raw"
 
 #: The kinds of failure a :class:`DayRecord` counts.
 FAILURE_KINDS = (

@@ -44,7 +44,13 @@ from ctxmem.exceptions import (
 from ctxmem.household import GroceryReminder
 from ctxmem.predict import MissingReport
 from ctxmem.robot.clock import Clock, catch_up
-from ctxmem.robot.fetch_adapter import Frame, _detections, as_perceiver, merge_views
+from ctxmem.robot.fetch_adapter import (
+    DEFAULT_CAMERA_TOPIC,
+    Frame,
+    _detections,
+    as_perceiver,
+    merge_views,
+)
 
 __all__ = [
     "DEFAULT_CAMERA_TOPIC",
@@ -57,8 +63,6 @@ __all__ = [
     "replay_bag",
 ]
 
-#: The Fetch's head camera.
-DEFAULT_CAMERA_TOPIC = "/head_camera/rgb/image_raw"
 
 #: Encodings :func:`image_to_array` reads: (channels, bytes per channel, order of R, G, B).
 IMAGE_ENCODINGS: Mapping[str, tuple[int, int, tuple[int, int, int]]] = {

@@ -44,7 +44,7 @@ from ctxmem.exceptions import (
     UnknownContextError,
     ValidationError,
 )
-from ctxmem.robot.fetch_adapter import Frame, Pose, load_poses
+from ctxmem.robot.fetch_adapter import DEFAULT_CAMERA_TOPIC, Frame, Pose, load_poses
 from ctxmem.robot.replay import IMAGE_ENCODINGS
 from ctxmem.robot.replay import image_to_array as fields_to_array
 
@@ -68,8 +68,6 @@ APT_COMMAND = (
     "python3-geometry-msgs python3-actionlib python3-move-base-msgs python3-genpy"
 )
 
-#: The Fetch's head camera.
-DEFAULT_CAMERA_TOPIC = "/head_camera/rgb/image_raw"
 
 #: Encodings :func:`image_to_array` reads: channels, bytes per channel, and the RGB order.
 ENCODINGS = IMAGE_ENCODINGS  # the one table, shared with bag replay
