@@ -73,5 +73,9 @@ def factory(poses: Any, **options: Any) -> RobotConnection:
     return RobotConnection(Camera(), None if poses is None else Navigator())
 
 
+def wrong_factory(poses: Any, **options: Any) -> Any:
+    return Camera()  # not a RobotConnection
+
+
 reset()
 register_robot(NAME, factory, replace=True)

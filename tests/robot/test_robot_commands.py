@@ -297,3 +297,22 @@ def test_the_commands_default_camera_topic_is_the_adapters() -> None:
     from ctxmem.robot.cli import _CAMERA_TOPIC
 
     assert _CAMERA_TOPIC == DEFAULT_CAMERA_TOPIC
+
+
+def test_a_robot_factory_can_be_named_by_module(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "home.db"
+    WORLD["at"] = "kitchen"
+    argv = ["teach", "--db", str(db), "--context", "kitchen", "--perceiver", PERCEIVER]
+    assert main([*argv, "--robot", "tests.robot.fake_robot:factory"]) == 0
+    assert "taught 5 of 5 views" in capsys.readouterr().out
+    assert main([*argv, "--robot", "tests.robot.fake_robot:HOUSE"]) == 2
+    assert "which is not" in error_line(capsys)
+    assert main([*argv, "--robot", "tests.robot.fake_robot:reset"]) == 2
+    assert "called as factory(poses, **options)" in error_line(capsys)
+    assert main([*argv, "--robot", "tests.robot.fake_robot:wrong_factory"]) == 2
+    assert "returns a RobotConnection. Got 'tests.robot.fake_robot:wrong_factory'" in (
+        error_line(capsys)
+    )
+    assert events(db) == 5

@@ -71,7 +71,13 @@ def _add_robot(p: Any, *, navigation: bool) -> None:
     from ctxmem.cli import number_option
 
     g = p.add_argument_group("robot")
-    g.add_argument("--robot", default="ros1", help="the robot's binding (default: %(default)s)")
+    g.add_argument(
+        "--robot",
+        default="ros1",
+        metavar="NAME|MODULE:CALLABLE",
+        help="the robot's binding, or your factory (poses, **options) -> RobotConnection "
+        "(default: %(default)s)",
+    )
     g.add_argument("--master", metavar="URI", help="the ROS master (default: $ROS_MASTER_URI)")
     g.add_argument(
         "--node-name", default="ctxmem", help="this program's ROS node (default: %(default)s)"
@@ -475,18 +481,37 @@ def _configure_logging(level: str) -> None:
 
 
 def _check_robot(args: Any) -> None:
-    from ctxmem.exceptions import UnknownLabelError
-    from ctxmem.robot.runtime import available_robots
+    """``--robot`` names a registered robot, or ``MODULE:CALLABLE``, a robot factory."""
+    from ctxmem.exceptions import UnknownLabelError, ValidationError
+    from ctxmem.robot.runtime import available_robots, register_robot
 
+    if ":" in args.robot:
+        import inspect
+
+        factory = load_callable(args.robot, "--robot")
+        try:
+            inspect.signature(factory).bind(None, master=None, node_name="", camera_topic="")
+        except TypeError:
+            raise ValidationError(
+                "The '--robot' option must name a factory called as factory(poses, **options). "
+                f"Got {args.robot!r}, which cannot be, instead."
+            ) from None
+        except ValueError:
+            pass  # a builtin without a signature: it is called as it is
+        register_robot(args.robot, factory, replace=True)
+        return
     if args.robot not in available_robots():
         shown = ", ".join(repr(n) for n in available_robots())
         raise UnknownLabelError(
-            f"The '--robot' option must be one of {shown}. Got {args.robot!r} instead."
+            f"The '--robot' option must be one of {shown}, or MODULE:CALLABLE naming your "
+            f"robot's factory. Got {args.robot!r} instead."
         )
 
 
 def _connect(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
-    from ctxmem.robot.runtime import connect_robot
+    from ctxmem.exceptions import ValidationError
+    from ctxmem.robot.fetch_adapter import Camera, Navigator
+    from ctxmem.robot.runtime import RobotConnection, connect_robot
 
     options: dict[str, Any] = {
         "master": args.master,
@@ -495,7 +520,23 @@ def _connect(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
     }
     if poses is not None:
         options.update(action=args.move_base, cmd_vel=args.cmd_vel, timeout=args.nav_timeout)
-    return connect_robot(args.robot, poses, **options)
+    robot = connect_robot(args.robot, poses, **options)
+    problem = None
+    if not isinstance(robot, RobotConnection):
+        problem = "a RobotConnection"
+    elif not isinstance(robot.camera, Camera):
+        problem = "a RobotConnection whose camera has frame(timeout)"
+    elif poses is not None and not isinstance(robot.navigator, Navigator):
+        problem = "a RobotConnection whose navigator has go_to(context)"
+    if problem is not None:
+        close = getattr(robot, "close", None)
+        if callable(close):
+            close()
+        raise ValidationError(
+            f"The '--robot' option must name a robot whose factory returns {problem}. "
+            f"Got {args.robot!r}, which returned {type(robot).__name__}, instead."
+        )
+    return robot
 
 
 # -- printing ---------------------------------------------------------------------------------
