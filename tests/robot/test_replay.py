@@ -635,3 +635,26 @@ def test_the_progress_bar_redraws_per_percent() -> None:
     lines = stream.getvalue().split("\r")[1:]
     assert [line.split("]")[1].split()[0] for line in lines] == ["25%", "50%", "100%\n"[:4]]
     assert stream.getvalue().endswith("4/4 frames\n")
+
+
+def test_the_replay_command_keeps_the_clock_of_the_first_bag(
+    command: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ctxmem.cli import main
+
+    bag, db = command
+    args = [str(bag), "--db", str(db), "--context-topic", CONTEXT]
+    args += ["--perceiver", "replay_perceiver:perceive", "--frames", "2"]
+    assert main(["replay", *args, "--json"]) == 0  # day 1: the day of the bag's first frame
+    first = json.loads(capsys.readouterr().out)
+    with GroceryReminder.open(db) as r:
+        kept = r.setting("clock")
+        n = len(r.history())
+    assert kept is not None and kept["day_change"] == "04:00"
+    assert first["days"][0] == 1
+    # a later bag with another day 1 is refused before anything is written
+    assert main(["replay", *args, "--start", "2020-01-01"]) == 2
+    assert "The '--start' option of the clock of" in capsys.readouterr().err
+    with GroceryReminder.open(db) as r:
+        assert len(r.history()) == n
+        assert r.setting("clock") == kept
