@@ -75,11 +75,13 @@ __all__ = [
     "KINDS",
     "SCHEMA_VERSION",
     "SNAPSHOT_EVERY",
+    "SNAPSHOT_KEY_ENV",
     "DatabaseCheck",
     "DurableReminder",
     "Event",
     "check_database",
     "code_version",
+    "snapshot_key_path",
 ]
 
 #: ``PRAGMA application_id`` of every ctxmem database ("cxmm"): how a foreign file is told apart.
@@ -380,6 +382,72 @@ def code_version() -> str:
             digest.update(source.read_bytes())
         _CODE_VERSION = digest.hexdigest()[:32]
     return _CODE_VERSION
+
+
+#: The environment variable naming the file of the key that signs snapshots.
+SNAPSHOT_KEY_ENV = "CTXMEM_SNAPSHOT_KEY"
+_SNAPSHOT_MAGIC = b"ctxmem-snapshot-1\x00"
+_MAC_SIZE = 32
+
+
+def snapshot_key_path() -> Path:
+    """The file of the secret key that signs this user's snapshots.
+
+    ``$CTXMEM_SNAPSHOT_KEY`` when set, else ``$XDG_STATE_HOME/ctxmem/snapshot.key``
+    (``~/.local/state/ctxmem/snapshot.key``). It is made on first use: 32 random
+    bytes, readable by its owner only.
+    """
+    given = os.environ.get(SNAPSHOT_KEY_ENV)
+    if given:
+        return Path(given)
+    state = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(state) / "ctxmem" / "snapshot.key"
+
+
+def _snapshot_key() -> bytes | None:
+    """This user's snapshot key, made if absent; ``None`` when it cannot be had (then no
+    snapshot is saved or trusted, and reopening replays the whole log)."""
+    path = snapshot_key_path()
+    try:
+        key = path.read_bytes()
+    except FileNotFoundError:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        except FileExistsError:  # another process made it meanwhile
+            return _snapshot_key()
+        except OSError:
+            return None
+        key = os.urandom(32)
+        try:
+            os.write(fd, key)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError:
+        return None
+    return key if len(key) >= 16 else None
+
+
+def _snapshot_mac(key: bytes, seq: int, code: str, state: bytes) -> bytes:
+    import hmac
+
+    message = b"%d\x00%s\x00" % (seq, code.encode()) + state
+    return hmac.digest(key, message, "sha256")
+
+
+def _signed_state(blob: bytes, seq: int, code: str) -> bytes | None:
+    """The pickle inside a snapshot, if this user's key signed it for ``seq`` and ``code``."""
+    import hmac
+
+    key = _snapshot_key()
+    head = len(_SNAPSHOT_MAGIC)
+    if key is None or not blob.startswith(_SNAPSHOT_MAGIC) or len(blob) < head + _MAC_SIZE:
+        return None
+    mac, state = blob[head : head + _MAC_SIZE], blob[head + _MAC_SIZE :]
+    if not hmac.compare_digest(mac, _snapshot_mac(key, seq, code, state)):
+        return None
+    return state
 
 
 def _version(conn: sqlite3.Connection) -> int:
@@ -883,8 +951,11 @@ class DurableReminder(GroceryReminder):
         if row is None:
             return
         fresh = self._store_state()
+        signed = _signed_state(bytes(row[1]), int(row[0]), code_version())
+        if signed is None:  # made elsewhere, or altered: never unpickled
+            return
         try:
-            state = pickle.loads(row[1])  # our own file (application_id)
+            state = pickle.loads(signed)  # written by this user's ctxmem (it signed it)
             if not isinstance(state, dict) or set(state) != set(fresh):
                 return
         except Exception:  # a damaged snapshot only costs the full replay
@@ -897,17 +968,22 @@ class DurableReminder(GroceryReminder):
         observers = list(self._store_observers)
         for callback in observers:
             GroceryReminder.remove_observer(self, callback)  # a user's callback is no state
+        key = _snapshot_key()
+        if key is None:
+            return  # no key: snapshots could not be trusted, so none is saved
         try:
-            blob = pickle.dumps(self._store_state(), protocol=pickle.HIGHEST_PROTOCOL)
+            state = pickle.dumps(self._store_state(), protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # something in the state cannot be pickled: replay instead
             return
         finally:
             for callback in observers:
                 GroceryReminder.add_observer(self, callback)
+        code = code_version()
+        blob = _SNAPSHOT_MAGIC + _snapshot_mac(key, self._store_seq, code, state) + state
         conn.execute("DELETE FROM snapshots")
         conn.execute(
             "INSERT INTO snapshots (seq, code, state) VALUES (?, ?, ?)",
-            (self._store_seq, code_version(), blob),
+            (self._store_seq, code, blob),
         )
         self._store_snap_seq = self._store_seq
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import doctest
 import hashlib
 import inspect
+import pickle
 import sqlite3
 from collections.abc import Iterator
 from datetime import UTC
@@ -616,6 +617,75 @@ def test_a_snapshot_of_other_code_or_a_damaged_one_is_ignored(
     with DurableReminder(db) as r:
         assert fingerprint(r) == want
         assert replayed[0] == 1
+
+
+class _Planted:
+    """Unpickling this touches a file: proof that a planted snapshot was loaded."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (Path.touch, (self.path,))
+
+
+def test_a_planted_snapshot_is_never_unpickled(
+    db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    want = long_life(db, monkeypatch)
+    proof = tmp_path / "the planted pickle ran"
+    planted = pickle.dumps(_Planted(proof))
+    (seq,) = sqlite3.connect(db).execute("SELECT seq FROM snapshots").fetchone()
+    for blob in (planted, store._SNAPSHOT_MAGIC + bytes(32) + planted):
+        conn = sqlite3.connect(db)
+        conn.execute("UPDATE snapshots SET state = ?, seq = ?", (blob, seq))
+        conn.commit()
+        conn.close()
+        replayed = count_replays(monkeypatch)
+        with DurableReminder(db, read_only=True) as r:
+            assert fingerprint(r) == want
+        assert replayed[0] == 1  # the whole log instead
+        assert not proof.exists()
+
+
+def test_a_snapshot_signed_by_another_key_is_ignored(
+    db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    want = long_life(db, monkeypatch)  # signed with the session's key
+    monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(tmp_path / "someone else.key"))
+    replayed = count_replays(monkeypatch)
+    with DurableReminder(db) as r:  # another user opens it: the whole log, then its own
+        assert fingerprint(r) == want
+    assert replayed[0] == 1
+    replayed.clear()
+    with DurableReminder(db) as r:
+        assert fingerprint(r) == want
+    assert replayed == []  # that user's own snapshot, of the last event
+    key = tmp_path / "someone else.key"
+    assert key.stat().st_mode & 0o777 == 0o600 and len(key.read_bytes()) == 32
+
+
+def test_the_snapshot_key_lives_in_the_users_state_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv(store.SNAPSHOT_KEY_ENV)
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
+    assert store.snapshot_key_path() == tmp_path / "state" / "ctxmem" / "snapshot.key"
+    monkeypatch.delenv("XDG_STATE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert store.snapshot_key_path() == tmp_path / "home" / ".local/state/ctxmem/snapshot.key"
+
+
+def test_without_a_key_no_snapshot_is_saved_and_reopening_replays(
+    db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    blocked = tmp_path / "a file"
+    blocked.write_text("")
+    monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(blocked / "snapshot.key"))  # cannot exist
+    want = long_life(db, monkeypatch)
+    assert sqlite3.connect(db).execute("SELECT count(*) FROM snapshots").fetchone() == (0,)
+    with DurableReminder(db) as r:
+        assert fingerprint(r) == want
 
 
 # -- ctxmem check --------------------------------------------------------------------------
