@@ -49,7 +49,8 @@ class Camera:
         if WORLD["dark"]:
             return None
         self.last = max(datetime.now(UTC), self.last + timedelta(microseconds=1))
-        return Frame(IMAGE, self.last, WORLD["at"])
+        image = WORLD.get("images", {}).get(WORLD["at"], IMAGE)  # pictures, when a test sets them
+        return Frame(image, self.last, WORLD["at"])
 
 
 class Navigator:

@@ -211,7 +211,7 @@ def test_a_patrol_back_in_time_is_refused_before_the_robot_moves(
     capsys.readouterr()
     goals, n = len(WORLD["goals"]), events(db)
     assert main(patrol(db, poses, DAY1 + timedelta(days=1))) == 2
-    assert "already observed" in error_line(capsys)
+    assert "day 4" in error_line(capsys)  # the day it already holds
     assert (len(WORLD["goals"]), events(db)) == (goals, n)
 
 
@@ -316,3 +316,31 @@ def test_a_robot_factory_can_be_named_by_module(
         error_line(capsys)
     )
     assert events(db) == 5
+
+
+def test_without_a_perceiver_the_taught_objects_perceive(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("torch", reason="the default perception needs ctxmem[perception]")
+    from tests.perception.test_load_pipeline import drawing
+
+    from ctxmem.perception.backbone import load_backbone
+    from ctxmem.perception.pipeline import PerceptionPipeline
+
+    pipeline = PerceptionPipeline(load_backbone(device="cpu"))
+    for kind in ("mug", "cereal"):
+        pipeline.teach([drawing(kind, seed) for seed in range(4)], kind)
+    monkeypatch.chdir(tmp_path)
+    pipeline.save(tmp_path / "objects.npz")  # where --objects looks by default
+    WORLD["images"] = {"kitchen": drawing("mug", 11), "pantry": drawing("cereal", 12)}
+    db = tmp_path / "home.db"
+    for context in ("kitchen", "pantry"):
+        WORLD["at"] = context
+        argv = ["teach", "--db", str(db), "--context", context, "--views", "2", "--json"]
+        assert main([*argv, "--robot", fake_robot.NAME, "--detector", "none"]) == 0
+        doc = json.loads(capsys.readouterr().out)
+        assert doc["views"] == 2
+        assert doc["labels"] == ["mug" if context == "kitchen" else "cereal"]
+    (tmp_path / "objects.npz").unlink()
+    assert main(["teach", "--db", str(db), "--context", "kitchen", "--robot", fake_robot.NAME]) == 2
+    assert "'--objects' option must name the objects file" in error_line(capsys)
