@@ -428,6 +428,44 @@ def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) ->
         raise ValidationError(text) from None
 
 
+def _check_moment(args: Any, reminder: DurableReminder, clock: Clock, now: datetime | None) -> None:
+    """The round's moment (``--now``, or this machine's time) is one the database can use."""
+    from ctxmem.exceptions import ValidationError
+    from ctxmem.robot.clock import days_to_close
+
+    moment = clock.time_source() if now is None else now
+    begin = clock.bounds(1)[0]
+    if moment < begin:
+        if now is not None:
+            raise ValidationError(
+                f"The '--now' option must be a moment at or after the start of day 1 of "
+                f"{reminder.path} ({begin.isoformat()}). Got {args.now!r} instead."
+            )
+        kept = "" if args.start is not None else ", the date the database keeps,"
+        raise ValidationError(
+            f"The '--start' option must be a date no later than today (day 1 of "
+            f"{reminder.path} begins {begin.isoformat()}; this machine's clock says "
+            f"{moment.isoformat()}). Got {clock.as_dict()['start']!r}{kept} instead."
+        )
+    today = clock.day_of(moment)
+    last_seen = reminder.stcm.observations[-1].day if reminder.stcm.observations else None
+    used = max((d for d in (reminder.last_closed_day, last_seen) if d is not None), default=0)
+    if used > today:
+        what = "closed" if used == reminder.last_closed_day else "patrolled"
+        if now is not None:
+            raise ValidationError(
+                f"The '--now' option must be a moment of day {used} or later ({reminder.path} "
+                f"already {what} day {used}, which begins {clock.bounds(used)[0].isoformat()}). "
+                f"Got {args.now!r}, a moment of day {today}, instead."
+            )
+        raise ValidationError(
+            f"The clock of {reminder.path} must say day {used} or later, which the database "
+            f"already {what}. Got day {today} ({moment.isoformat()}, this machine's clock) "
+            "instead: check the machine's clock."
+        )
+    days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
+
+
 def _existing_database(db: str) -> DurableReminder:
     """The database ``db`` names, opened for writing; it must exist already."""
     from ctxmem.exceptions import ValidationError
@@ -710,7 +748,7 @@ def _cmd_teach(args: Any) -> int:
 # -- patrol and run ------------------------------------------------------------------------------
 def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | None]:
     """Everything ``patrol`` and ``run`` check before they reach the robot."""
-    from ctxmem.robot.clock import days_to_close
+    from ctxmem.exceptions import ValidationError
     from ctxmem.robot.fetch_adapter import load_poses
 
     _check_robot(args)
@@ -718,10 +756,15 @@ def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | No
     reminder = _existing_database(args.db)
     try:
         _learned(reminder)
+        if not Path(args.poses).is_file():
+            raise ValidationError(
+                "The '--poses' option must name a poses file (JSON or YAML). "
+                f"Got {args.poses!r}, which is not a file, instead."
+            )
         poses = load_poses(args.poses, reminder.contexts)
         policy = _patrol_policy(args, reminder)
         clock = _clock(args, reminder, now)
-        days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
+        _check_moment(args, reminder, clock, now)
         perceiver = _perceiver(args)
     except BaseException:
         reminder.close()
