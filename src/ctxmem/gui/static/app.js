@@ -1,0 +1,957 @@
+/* Grocery helper: the page of `ctxmem serve`.
+ *
+ * Plain JavaScript (ES2020), no framework, no build step, no request outside the page's own
+ * server: it talks only to the REST API of ctxmem serve (fetch + EventSource).
+ *
+ * Hooks for browser tests (ids unless said otherwise):
+ *   status-day            today's day ("Today is day 3.")
+ *   status-list-day       when the list was last made
+ *   demo-note             the "simulated home" line (demo only)
+ *   live-region           role=status, aria-live=polite: every announcement of the page
+ *   token-panel           shown after a 401; token-field (input), token-save (button), token-error
+ *   teach-place-input     name of the place to teach (datalist teach-place-suggestions)
+ *   teach-button          take a picture from the robot's camera and teach it
+ *   teach-camera-note     why teach-button is off (no camera)
+ *   upload-photo          file input for a photo; upload-photo-button teaches from it
+ *   teach-result, teach-error
+ *   learn-button, learn-state, learn-result, learn-error
+ *   show-list-button      moves the focus to the list (list-title)
+ *   user-list-text        textarea, one item a line; user-list-file (file input)
+ *   user-list-submit      compare; user-list-result (what the robot would add, unknown items),
+ *                         user-list-error
+ *   reset-button          opens reset-dialog; reset-confirm / reset-cancel; reset-result,
+ *                         reset-error
+ *   demo-controls         the demo card; demo-next-visit, demo-next-day, demo-state,
+ *                         demo-result, demo-error
+ *   camera-img            the camera picture; camera-empty (no picture yet); camera-caption
+ *   manual-control        the manual control card; robot-disabled-note (why it is off);
+ *                         robot-state; goto-select, goto-button; drive-forward, drive-back,
+ *                         drive-left, drive-right; stop-button; robot-result, robot-error
+ *   list-title            heading of the list (focus target)
+ *   list-summary          one sentence: how many items to buy / to fetch
+ *   list-to-buy           <ul> of the items to buy; list-to-buy-empty when none
+ *   list-in-storage       <ul> of the items with a spare at home; list-in-storage-empty
+ *   each item             <li class="item" data-item="RAW NAME" data-testid="item">, holding
+ *                         [data-testid=item-name], [data-testid=item-explanation] (the "why"),
+ *                         [data-testid=item-history-button] and [data-testid=item-history]
+ *   list-error
+ */
+"use strict";
+
+// -- settings ------------------------------------------------------------------------------
+
+const CAMERA_REFRESH_MS = 2000; // the camera picture is reloaded this often
+const POLL_MS = 3000; // when the event stream fails, /api/status is polled this often
+const NUDGE_MS = 1000; // one press of a drive arrow moves the robot this long
+const NUDGE_LINEAR = 0.25; // m/s forward or back
+const NUDGE_ANGULAR = 0.6; // rad/s when turning
+const HISTORY_SHOWN = 20; // an item's timeline shows its last this-many events
+const TOKEN_KEY = "ctxmem.token";
+
+const state = {
+  token: null, // the access code (sessionStorage)
+  status: null, // the last /api/status
+  report: null, // the last /api/report
+  listNames: null, // names on the list at the last render (to announce changes)
+  lastView: null, // the last `view` event: {day, context, labels}
+  events: null, // the EventSource, or null
+  pollTimer: null,
+  nudgeTimer: null,
+  refreshing: false,
+  refreshAgain: false,
+};
+
+const $ = (id) => document.getElementById(id);
+
+// -- words ---------------------------------------------------------------------------------
+
+/** A name as people write it: "storage_space" -> "storage space". */
+function humanise(name) {
+  return String(name).replace(/[_-]+/g, " ").replace(/\s+/g, " ").trim();
+}
+
+/** A place with its article where it reads better: "kitchen" -> "the kitchen". */
+function thePlace(name) {
+  const words = humanise(name);
+  // Names with a capital ("Anna's room") or an article already read well alone.
+  if (/^(the|a|an|my|our)\s/i.test(words) || /[A-Z]/.test(words.charAt(0)) || /'s\b/.test(words)) {
+    return words;
+  }
+  return "the " + words;
+}
+
+/** "a", "a and b", "a, b and c" (joiner "and" or "or"). */
+function joinWords(words, joiner = "and") {
+  const list = Array.from(words);
+  if (list.length <= 1) return list.join("");
+  return list.slice(0, -1).join(", ") + " " + joiner + " " + list[list.length - 1];
+}
+
+function plural(n, one, many) {
+  return n === 1 ? `1 ${one}` : `${n} ${many}`;
+}
+
+/** A chance that an item is gone, in words: 0.82 -> "Very likely gone (82%)". */
+function chanceWords(p) {
+  const percent = p >= 1 ? 100 : Math.min(99, Math.round(p * 100));
+  let words = "Maybe gone";
+  if (p >= 0.95) words = "Almost certainly gone";
+  else if (p >= 0.75) words = "Very likely gone";
+  else if (p >= 0.5) words = "Probably gone";
+  return `${words} (${percent}%)`;
+}
+
+/** The "why" of one item of /api/report, as sentences. */
+function explainItem(item) {
+  const why = item.explanation || {};
+  const parts = [];
+  if (item.probability !== null && item.probability !== undefined) {
+    parts.push(chanceWords(item.probability) + ".");
+  } else {
+    parts.push(notSeenSentence(why));
+  }
+  const last = item.last_seen || why.last_seen;
+  if (last && last.context !== undefined) {
+    parts.push(`Last seen in ${thePlace(last.context)} on day ${last.day}.`);
+  } else {
+    parts.push("The robot has not seen it on its rounds.");
+  }
+  const expected = item.expected_in || why.expected_in || [];
+  if (expected.length) {
+    parts.push(`Usually in ${joinWords(expected.map(thePlace), "or")}.`);
+  }
+  const spare = item.spare_in || why.spare_in;
+  if (spare) {
+    parts.push(`A spare is in ${thePlace(spare)}.`);
+  } else if (item.in_storage) {
+    parts.push("A spare is in storage.");
+  }
+  return parts.join(" ");
+}
+
+/** For an item without a probability: how often the robot looked where it belongs. */
+function notSeenSentence(why) {
+  const visits = why.visits_to_expected;
+  const since = Array.isArray(why.window) ? why.window[0] : null;
+  if (typeof visits === "number" && visits > 0 && since !== null) {
+    return `Missing from its usual place: not seen in ${plural(visits, "look", "looks")} ` +
+      `there since day ${since}.`;
+  }
+  return "Missing from its usual place.";
+}
+
+// -- talking to the server -----------------------------------------------------------------
+
+class ApiError extends Error {
+  constructor(status, code, detail) {
+    super(detail);
+    this.status = status;
+    this.code = code;
+    this.detail = detail;
+  }
+}
+
+/** Plain words for an error without a usable detail. */
+function fallbackDetail(status) {
+  if (status === 401) return "This needs the access code printed by ctxmem serve.";
+  if (status === 413) return "That file is too large.";
+  if (status === 503) return "There is no robot or camera connected.";
+  return `The server could not do this (error ${status}).`;
+}
+
+/**
+ * Call the API. `options.json` is sent as JSON, `options.body` as is (FormData or text).
+ * Returns the decoded JSON; throws ApiError with the server's `detail` in plain words.
+ */
+async function api(method, path, options = {}) {
+  const headers = { Accept: "application/json" };
+  let body = options.body;
+  if (options.json !== undefined) {
+    headers["Content-Type"] = "application/json";
+    body = JSON.stringify(options.json);
+  } else if (typeof body === "string") {
+    headers["Content-Type"] = "text/plain; charset=utf-8";
+  }
+  if (method !== "GET" && state.token) {
+    headers.Authorization = "Bearer " + state.token;
+  }
+  let response;
+  try {
+    response = await fetch(path, { method, headers, body, cache: "no-store" });
+  } catch (e) {
+    throw new ApiError(0, "network",
+      "The page cannot reach ctxmem serve. Check that it is still running.");
+  }
+  let data = null;
+  try {
+    data = await response.json();
+  } catch (e) {
+    data = null;
+  }
+  if (!response.ok) {
+    const detail = data && typeof data.detail === "string" && data.detail
+      ? data.detail : fallbackDetail(response.status);
+    throw new ApiError(response.status, data && data.error, detail);
+  }
+  return data;
+}
+
+// -- the access code -----------------------------------------------------------------------
+
+/** Take `?token=` from the address once, drop it from the address bar, keep it for the tab. */
+function readToken() {
+  const url = new URL(window.location.href);
+  const fromUrl = url.searchParams.get("token");
+  if (fromUrl) {
+    saveToken(fromUrl);
+    url.searchParams.delete("token");
+    history.replaceState(history.state, "", url.pathname + url.search + url.hash);
+  } else {
+    try {
+      state.token = sessionStorage.getItem(TOKEN_KEY);
+    } catch (e) {
+      state.token = null; // storage blocked: the code lives only as long as the page
+    }
+  }
+}
+
+function saveToken(token) {
+  state.token = token.trim() || null;
+  try {
+    if (state.token) sessionStorage.setItem(TOKEN_KEY, state.token);
+    else sessionStorage.removeItem(TOKEN_KEY);
+  } catch (e) {
+    // Storage blocked: keep the code in memory only.
+  }
+}
+
+function askForToken() {
+  const panel = $("token-panel");
+  const wasHidden = panel.hidden;
+  panel.hidden = false;
+  $("token-error").hidden = true;
+  if (wasHidden) $("token-field").focus();
+}
+
+function onTokenSubmit(event) {
+  event.preventDefault();
+  const value = $("token-field").value.trim();
+  if (!value) {
+    showText("token-error", "Paste the access code first.");
+    return;
+  }
+  saveToken(value);
+  $("token-field").value = "";
+  $("token-panel").hidden = true;
+  announce("Access code saved. Please press the button again.");
+}
+
+// -- messages ------------------------------------------------------------------------------
+
+/** Say `text` in the live region (screen readers read it out; everyone sees it). */
+function announce(text) {
+  const region = $("live-region");
+  // Clearing first makes the same message be announced again.
+  region.textContent = "";
+  window.setTimeout(() => {
+    region.textContent = text;
+  }, 50);
+}
+
+function showText(id, text) {
+  const element = $(id);
+  element.textContent = text;
+  element.hidden = false;
+}
+
+function hide(...ids) {
+  for (const id of ids) $(id).hidden = true;
+}
+
+/** Show what went wrong next to the control (`area`-error) and announce it. */
+function showError(area, error) {
+  const detail = error instanceof ApiError ? error.detail : String(error.message || error);
+  hide(area + "-result");
+  showText(area + "-error", detail);
+  announce("Problem: " + detail);
+  if (error instanceof ApiError && error.status === 401) askForToken();
+}
+
+function showResult(area, text) {
+  hide(area + "-error");
+  showText(area + "-result", text);
+  announce(text);
+}
+
+/**
+ * Run `action` for a button press: the button is off while it runs (so one press is one
+ * request), its area's old messages go, and an error is shown next to it.
+ */
+async function press(button, area, action) {
+  if (button.getAttribute("aria-busy") === "true") return;
+  button.setAttribute("aria-busy", "true");
+  const wasDisabled = button.disabled;
+  button.disabled = true;
+  hide(area + "-error");
+  try {
+    await action();
+  } catch (error) {
+    showError(area, error);
+  } finally {
+    button.removeAttribute("aria-busy");
+    button.disabled = wasDisabled;
+    applyRobotAvailability(); // robot buttons may have changed meanwhile
+  }
+}
+
+// -- status and list -----------------------------------------------------------------------
+
+/** Fetch /api/status and /api/report and show them (one refresh at a time). */
+async function refresh() {
+  if (state.refreshing) {
+    state.refreshAgain = true;
+    return;
+  }
+  state.refreshing = true;
+  try {
+    do {
+      state.refreshAgain = false;
+      const [status, report] = await Promise.all([
+        api("GET", "/api/status"),
+        api("GET", "/api/report"),
+      ]);
+      state.status = status;
+      state.report = report;
+      renderStatus(status);
+      renderList(status, report);
+      hide("list-error");
+      $("connection-note").hidden = true;
+    } while (state.refreshAgain);
+  } catch (error) {
+    const detail = error instanceof ApiError ? error.detail : String(error);
+    showText("list-error", detail);
+  } finally {
+    state.refreshing = false;
+  }
+}
+
+function renderStatus(status) {
+  $("status-day").textContent = status.day === null || status.day === undefined
+    ? "No day recorded yet." : `Today is day ${status.day}.`;
+  const listDay = status.list ? status.list.day : null;
+  $("status-list-day").textContent = listDay === null || listDay === undefined
+    ? "No list made yet."
+    : `The list was last made at the end of day ${listDay}.`;
+  renderDemo(status);
+  renderPlaces(status);
+  renderRobot(status);
+}
+
+function renderDemo(status) {
+  const demo = status.mode === "demo";
+  $("demo-note").hidden = !demo;
+  $("demo-controls").hidden = !demo;
+  if (demo && status.demo) {
+    const d = status.demo;
+    $("demo-state").textContent = `Week ${d.week}, day ${d.day}: ` +
+      `${plural(d.visits_today, "visit", "visits")} so far today.`;
+  }
+}
+
+/** All the place names the page knows: patrolled, storage and taught ones. */
+function knownPlaces(status) {
+  const contexts = status.contexts || {};
+  const names = [...(contexts.patrolled || []), ...(contexts.storage || [])];
+  for (const name of Object.keys(contexts.views || {})) {
+    if (!names.includes(name)) names.push(name);
+  }
+  return names;
+}
+
+function renderPlaces(status) {
+  const contexts = status.contexts || {};
+  const places = knownPlaces(status);
+  const datalist = $("teach-place-suggestions");
+  datalist.replaceChildren(...places.map((name) => new Option(humanise(name), name)));
+
+  const views = contexts.views || {};
+  const taught = Object.keys(views).filter((name) => views[name] > 0);
+  $("teach-places-known").textContent = taught.length
+    ? "Taught so far: " + joinWords(taught.map(
+      (name) => `${humanise(name)} (${plural(views[name], "picture", "pictures")})`)) + "."
+    : "No place taught yet.";
+
+  $("learn-state").textContent = status.learned
+    ? "The robot knows the places. Learn again after teaching more pictures."
+    : "Not learned yet. When every place has a few pictures, press the button.";
+
+  renderGotoChoices(places);
+}
+
+function renderGotoChoices(places) {
+  const select = $("goto-select");
+  const chosen = select.value;
+  const same = select.options.length === places.length &&
+    places.every((name, i) => select.options[i].value === name);
+  if (!same) {
+    select.replaceChildren(...places.map((name) => new Option(humanise(name), name)));
+    if (places.includes(chosen)) select.value = chosen;
+  }
+}
+
+/** Names on the list, to tell what is new. */
+function listNames(report) {
+  return new Set((report.items || []).map((item) => item.name));
+}
+
+function renderList(status, report) {
+  const items = report.items || [];
+  const toBuy = items.filter((item) => !item.in_storage);
+  const inStorage = items.filter((item) => item.in_storage);
+  fillItems("list-to-buy", toBuy);
+  fillItems("list-in-storage", inStorage);
+  $("list-to-buy-empty").hidden = toBuy.length > 0;
+  $("list-in-storage-empty").hidden = inStorage.length > 0;
+  $("list-to-buy-empty").textContent = status.learned || items.length
+    ? "Nothing to buy." : "No list yet: teach the places and let the robot learn them first.";
+  $("list-summary").textContent = listSummary(toBuy.length, inStorage.length);
+  announceListChanges(report);
+}
+
+function listSummary(buy, fetch) {
+  if (!buy && !fetch) return "The robot thinks you have everything.";
+  const parts = [];
+  if (buy) parts.push(plural(buy, "item to buy", "items to buy"));
+  if (fetch) parts.push(plural(fetch, "item to get from storage", "items to get from storage"));
+  return joinWords(parts) + ".";
+}
+
+function announceListChanges(report) {
+  const now = listNames(report);
+  const before = state.listNames;
+  state.listNames = now;
+  if (before === null) return; // the first load is not news
+  const added = [...now].filter((name) => !before.has(name)).map(humanise);
+  const gone = [...before].filter((name) => !now.has(name)).map(humanise);
+  const parts = [];
+  if (added.length) parts.push(`New on the list: ${joinWords(added)}.`);
+  if (gone.length) parts.push(`Off the list: ${joinWords(gone)}.`);
+  if (parts.length) announce(parts.join(" "));
+}
+
+/** Replace the items of the <ul> `id`, keeping the timelines a user has opened. */
+function fillItems(id, items) {
+  const list = $(id);
+  const open = new Set(
+    [...list.querySelectorAll(".item-history:not([hidden])")].map(
+      (el) => el.closest(".item").dataset.item),
+  );
+  list.replaceChildren(...items.map((item) => itemElement(item, open.has(item.name))));
+}
+
+let itemCounter = 0;
+
+function itemElement(item, reopen) {
+  const li = document.createElement("li");
+  li.className = "item";
+  li.dataset.item = item.name;
+  li.dataset.testid = "item";
+
+  const name = document.createElement("span");
+  name.className = "item-name";
+  name.dataset.testid = "item-name";
+  name.textContent = humanise(item.name);
+
+  const why = document.createElement("p");
+  why.className = "item-why";
+  why.dataset.testid = "item-explanation";
+  why.textContent = explainItem(item);
+
+  itemCounter += 1;
+  const history = document.createElement("div");
+  history.className = "item-history";
+  history.id = "item-history-" + itemCounter;
+  history.dataset.testid = "item-history";
+  history.hidden = true;
+
+  const button = document.createElement("button");
+  button.type = "button";
+  button.className = "button";
+  button.dataset.testid = "item-history-button";
+  button.setAttribute("aria-expanded", "false");
+  button.setAttribute("aria-controls", history.id);
+  button.textContent = `What the robot saw of ${humanise(item.name)}`;
+  button.addEventListener("click", () => toggleHistory(button, history, item.name));
+
+  li.append(name, why, button, history);
+  if (reopen) toggleHistory(button, history, item.name);
+  return li;
+}
+
+// -- an item's timeline --------------------------------------------------------------------
+
+async function toggleHistory(button, box, name) {
+  if (button.getAttribute("aria-expanded") === "true") {
+    button.setAttribute("aria-expanded", "false");
+    box.hidden = true;
+    return;
+  }
+  button.setAttribute("aria-expanded", "true");
+  box.hidden = false;
+  box.textContent = "Loading…";
+  try {
+    const doc = await api("GET", "/api/items/" + encodeURIComponent(name));
+    renderHistory(box, doc, name);
+  } catch (error) {
+    const detail = error instanceof ApiError ? error.detail : String(error);
+    box.textContent = "Problem: " + detail;
+  }
+}
+
+function renderHistory(box, doc, name) {
+  const events = doc.events || [];
+  if (!events.length) {
+    box.textContent = "The robot has no record of it yet.";
+    return;
+  }
+  const shown = events.slice(-HISTORY_SHOWN);
+  const list = document.createElement("ol");
+  for (const event of shown) {
+    const li = document.createElement("li");
+    li.textContent = historyLine(event, doc.item || name);
+    list.append(li);
+  }
+  const intro = document.createElement("p");
+  intro.textContent = events.length > shown.length
+    ? `The last ${shown.length} of ${events.length} records, oldest first:`
+    : "What the robot recorded, oldest first:";
+  box.replaceChildren(intro, list);
+}
+
+/** One line of a timeline: a look into a place, or a list that named the item. */
+function historyLine(event, name) {
+  const payload = event.payload || {};
+  if (event.kind === "observe") {
+    const place = humanise(payload.context || "a place");
+    if (!event.saw_item) return `Day ${event.day}, ${place}: not seen.`;
+    const sure = detectionConfidence(payload.detections || [], name);
+    return `Day ${event.day}, ${place}: seen` +
+      (sure === null ? "." : ` (${Math.round(sure * 100)}% sure).`);
+  }
+  if (event.kind === "end_day") {
+    return `End of day ${event.day}: put on the list.`;
+  }
+  return `Day ${event.day}: ${humanise(event.kind)}.`;
+}
+
+function detectionConfidence(detections, name) {
+  const key = String(name).trim().toLowerCase();
+  let best = null;
+  for (const d of detections) {
+    if (String(d.label).trim().toLowerCase() === key && typeof d.confidence === "number") {
+      best = best === null ? d.confidence : Math.max(best, d.confidence);
+    }
+  }
+  return best;
+}
+
+// -- the camera ----------------------------------------------------------------------------
+
+/** Load a fresh camera picture off-screen, then swap it in (no flicker). */
+function refreshCamera() {
+  const probe = new Image();
+  probe.onload = () => {
+    const img = $("camera-img");
+    img.src = probe.src;
+    img.hidden = false;
+    $("camera-empty").hidden = true;
+  };
+  probe.onerror = () => {
+    // No picture yet (404) or the server is away: keep the last one if there was one.
+    if ($("camera-img").hidden) $("camera-empty").hidden = false;
+  };
+  probe.src = "/api/camera.jpg?t=" + Date.now();
+}
+
+function renderCameraCaption() {
+  const view = state.lastView;
+  const robot = state.status && state.status.robot;
+  let caption = "";
+  if (view && view.context) {
+    const labels = (view.labels || []).map(humanise);
+    caption = `In ${thePlace(view.context)}` +
+      (view.day !== undefined && view.day !== null ? ` on day ${view.day}` : "") +
+      (labels.length ? `. It sees: ${joinWords(labels)}.` : ". It sees nothing it knows.");
+  } else if (robot && robot.at) {
+    caption = `The robot is in ${thePlace(robot.at)}.`;
+  }
+  $("camera-caption").textContent = caption;
+  $("camera-img").alt = caption
+    ? "The robot's camera. " + caption
+    : "The robot's camera, with the things it recognised marked.";
+}
+
+// -- the robot -----------------------------------------------------------------------------
+
+const ROBOT_BUTTONS = [
+  "goto-select", "goto-button", "drive-forward", "drive-back", "drive-left", "drive-right",
+  "stop-button",
+];
+
+function robotCanMove() {
+  const robot = state.status && state.status.robot;
+  return Boolean(robot && robot.connected && robot.can_move);
+}
+
+function robotConnected() {
+  const robot = state.status && state.status.robot;
+  return Boolean(robot && robot.connected);
+}
+
+/** Switch the robot controls (and taking a picture) on or off, saying why when off. */
+function applyRobotAvailability() {
+  if (!state.status) return;
+  const canMove = robotCanMove();
+  for (const id of ROBOT_BUTTONS) {
+    if ($(id).getAttribute("aria-busy") !== "true") $(id).disabled = !canMove;
+  }
+  const note = $("robot-disabled-note");
+  if (canMove) {
+    note.hidden = true;
+  } else {
+    note.textContent = robotConnected()
+      ? "The robot can look but cannot be moved from here, so these buttons are switched off."
+      : "No robot is connected, so these buttons are switched off. " +
+        "Everything else on this page still works.";
+    note.hidden = false;
+  }
+  const teach = $("teach-button");
+  if (teach.getAttribute("aria-busy") !== "true") teach.disabled = !robotConnected();
+  const cameraNote = $("teach-camera-note");
+  cameraNote.hidden = robotConnected();
+  cameraNote.textContent = "There is no robot camera connected: use a photo instead.";
+}
+
+function renderRobot(status) {
+  applyRobotAvailability();
+  const robot = status.robot || {};
+  let text = "";
+  if (robot.connected) {
+    if (robot.busy) text = "The robot is moving.";
+    else if (robot.at) text = `The robot is in ${thePlace(robot.at)}.`;
+    else text = "The robot is standing still.";
+  }
+  $("robot-state").textContent = text;
+  renderCameraCaption();
+}
+
+async function goTo() {
+  const place = $("goto-select").value;
+  if (!place) throw new Error("Choose a place first.");
+  showResult("robot", `Going to ${thePlace(place)}…`);
+  const answer = await api("POST", "/api/robot/goto", { json: { context: place } });
+  showResult("robot", answer.arrived
+    ? `The robot arrived in ${thePlace(answer.at || place)}.`
+    : `The robot could not get to ${thePlace(place)}.`);
+  refreshCamera();
+}
+
+/** One press of an arrow: drive for NUDGE_MS, then stop. */
+async function nudge(linear, angular, words) {
+  window.clearTimeout(state.nudgeTimer);
+  await api("POST", "/api/robot/drive", { json: { linear, angular } });
+  showResult("robot", `Moving ${words}.`);
+  state.nudgeTimer = window.setTimeout(async () => {
+    try {
+      await api("POST", "/api/robot/stop");
+      showResult("robot", `Moved ${words}. The robot has stopped.`);
+      refreshCamera();
+    } catch (error) {
+      showError("robot", error);
+    }
+  }, NUDGE_MS);
+}
+
+async function stopRobot() {
+  window.clearTimeout(state.nudgeTimer);
+  await api("POST", "/api/robot/stop");
+  showResult("robot", "The robot has stopped.");
+}
+
+// -- teaching, learning, the user's list, reset --------------------------------------------
+
+function placeToTeach() {
+  const name = $("teach-place-input").value.trim();
+  if (!name) {
+    $("teach-place-input").focus();
+    throw new Error("Type the name of the place first.");
+  }
+  return name;
+}
+
+function teachMessage(answer) {
+  const labels = (answer.detections || []).map((d) => humanise(d.label));
+  const seen = labels.length
+    ? `The robot saw: ${joinWords(labels)}.`
+    : "The robot did not recognise anything in it.";
+  return `Picture saved for ${thePlace(answer.context)} ` +
+    `(${plural(answer.views, "picture", "pictures")} of it now). ${seen}`;
+}
+
+async function teachFromCamera() {
+  const name = placeToTeach();
+  const answer = await api("POST", `/api/contexts/${encodeURIComponent(name)}/views`);
+  showResult("teach", teachMessage(answer));
+  refreshCamera();
+  await refresh();
+}
+
+async function teachFromPhoto() {
+  const name = placeToTeach();
+  const file = $("upload-photo").files[0];
+  if (!file) {
+    $("upload-photo").focus();
+    throw new Error("Choose a photo first.");
+  }
+  const form = new FormData();
+  form.append("image", file, file.name);
+  const answer = await api("POST", `/api/contexts/${encodeURIComponent(name)}/views`, {
+    body: form,
+  });
+  showResult("teach", teachMessage(answer));
+  $("upload-photo").value = "";
+  await refresh();
+}
+
+async function learn() {
+  const answer = await api("POST", "/api/learn");
+  const places = (answer.contexts || []).map(humanise);
+  const items = answer.items || [];
+  showResult("learn", `The robot learned ${plural(places.length, "place", "places")}` +
+    (places.length ? `: ${joinWords(places)}` : "") +
+    `. It knows ${plural(items.length, "item", "items")}.`);
+  await refresh();
+}
+
+function showList() {
+  const title = $("list-title");
+  const smooth = !window.matchMedia("(prefers-reduced-motion: reduce)").matches;
+  title.scrollIntoView({ behavior: smooth ? "smooth" : "auto", block: "start" });
+  title.focus({ preventScroll: true });
+  announce($("list-summary").textContent || "The list is shown.");
+  refresh();
+}
+
+/** The user's list as the request body: the chosen file, else the textarea's lines. */
+function userListBody() {
+  const file = $("user-list-file").files[0];
+  if (file) {
+    const form = new FormData();
+    form.append("file", file, file.name);
+    return { body: form };
+  }
+  const items = $("user-list-text").value.split(/\r?\n/).map((line) => line.trim())
+    .filter((line) => line);
+  if (!items.length) {
+    $("user-list-text").focus();
+    throw new Error("Write your list first, one item a line, or choose a file.");
+  }
+  return { json: { items } };
+}
+
+async function compareUserList() {
+  const answer = await api("POST", "/api/user-list", userListBody());
+  renderUserListResult(answer);
+  $("user-list-file").value = "";
+}
+
+function renderUserListResult(answer) {
+  const box = $("user-list-result");
+  const adds = (answer.robot_adds || []).map(humanise);
+  const unknown = (answer.unknown || []).map(humanise);
+  const parts = [];
+  const head = document.createElement("p");
+  head.textContent = adds.length
+    ? `The robot would add ${plural(adds.length, "item", "items")}:`
+    : "The robot would add nothing: your list has everything it noticed.";
+  parts.push(head);
+  if (adds.length) parts.push(wordList(adds, "user-list-adds"));
+  if (unknown.length) {
+    const note = document.createElement("p");
+    note.textContent = "The robot does not know these, so it cannot check them:";
+    parts.push(note, wordList(unknown, "user-list-unknown"));
+  }
+  box.replaceChildren(...parts);
+  hide("user-list-error");
+  box.hidden = false;
+  let said = adds.length ? `The robot would add: ${joinWords(adds)}.` : head.textContent;
+  if (unknown.length) said += ` It does not know: ${joinWords(unknown)}.`;
+  announce(said);
+}
+
+function wordList(words, testid) {
+  const ul = document.createElement("ul");
+  ul.dataset.testid = testid;
+  for (const word of words) {
+    const li = document.createElement("li");
+    li.textContent = word;
+    ul.append(li);
+  }
+  return ul;
+}
+
+function openResetDialog() {
+  hide("reset-error", "reset-result");
+  $("reset-dialog").showModal();
+  $("reset-cancel").focus(); // the safe choice first
+}
+
+async function confirmReset() {
+  $("reset-dialog").close();
+  await api("POST", "/api/reset");
+  showResult("reset", "The list is empty. The robot starts watching again from today.");
+  await refresh();
+}
+
+// -- the simulated home --------------------------------------------------------------------
+
+async function nextVisit() {
+  const answer = await api("POST", "/api/demo/next-visit");
+  state.lastView = { day: answer.day, context: answer.context, labels: answer.labels };
+  renderCameraCaption();
+  const labels = (answer.labels || []).map(humanise);
+  showResult("demo", `Day ${answer.day}: the robot looked in ${thePlace(answer.context)}` +
+    (labels.length ? ` and saw ${joinWords(labels)}.` : " and saw nothing it knows."));
+  refreshCamera();
+  await refresh();
+}
+
+async function nextDay() {
+  const answer = await api("POST", "/api/demo/next-day");
+  const visits = (answer.visits || []).length;
+  let text = `Day ${answer.day} is over (${plural(visits, "more visit", "more visits")}).`;
+  if (answer.report) {
+    const buy = answer.report.to_buy || answer.report.missing || [];
+    text += buy.length ? ` To buy: ${joinWords(buy.map(humanise))}.` : " Nothing to buy.";
+  }
+  showResult("demo", text);
+  refreshCamera();
+  await refresh();
+}
+
+// -- live updates --------------------------------------------------------------------------
+
+/** Listen to /api/events; fall back to polling /api/status when the stream fails. */
+function listen() {
+  if (!("EventSource" in window)) {
+    startPolling();
+    return;
+  }
+  const source = new EventSource("/api/events");
+  state.events = source;
+  source.addEventListener("open", stopPolling);
+  source.addEventListener("error", () => {
+    // The browser retries by itself; poll meanwhile so the page stays current.
+    startPolling();
+  });
+  source.addEventListener("view", (event) => {
+    state.lastView = parseEvent(event) || state.lastView;
+    renderCameraCaption();
+    refreshCamera();
+  });
+  source.addEventListener("robot", (event) => {
+    const robot = parseEvent(event);
+    if (robot && state.status && state.status.robot) {
+      Object.assign(state.status.robot, robot);
+      renderRobot(state.status);
+    }
+    refreshCamera();
+  });
+  for (const name of ["report", "list", "status"]) {
+    source.addEventListener(name, refresh);
+  }
+}
+
+function parseEvent(event) {
+  try {
+    return JSON.parse(event.data);
+  } catch (e) {
+    return null;
+  }
+}
+
+function startPolling() {
+  if (state.pollTimer !== null) return;
+  state.pollTimer = window.setInterval(pollStatus, POLL_MS);
+}
+
+function stopPolling() {
+  if (state.pollTimer === null) return;
+  window.clearInterval(state.pollTimer);
+  state.pollTimer = null;
+  refresh(); // catch up on what happened while the stream was down
+}
+
+/** One poll: refetch everything when the server's event count moved. */
+async function pollStatus() {
+  try {
+    const status = await api("GET", "/api/status");
+    $("connection-note").hidden = true;
+    if (!state.status || status.events !== state.status.events) {
+      await refresh();
+      refreshCamera();
+    }
+  } catch (error) {
+    showText("connection-note",
+      "The page has lost touch with ctxmem serve. It keeps trying; check that it is running.");
+  }
+}
+
+// -- wiring --------------------------------------------------------------------------------
+
+function on(id, area, action) {
+  const button = $(id);
+  button.addEventListener("click", () => press(button, area, action));
+}
+
+function wire() {
+  $("token-form").addEventListener("submit", onTokenSubmit);
+  on("teach-button", "teach", teachFromCamera);
+  on("upload-photo-button", "teach", teachFromPhoto);
+  on("learn-button", "learn", learn);
+  $("show-list-button").addEventListener("click", showList);
+  on("user-list-submit", "user-list", compareUserList);
+  $("reset-button").addEventListener("click", openResetDialog);
+  on("reset-confirm", "reset", confirmReset);
+  $("reset-cancel").addEventListener("click", () => {
+    $("reset-dialog").close();
+    announce("The list was kept.");
+  });
+  // A native <dialog> closes on Escape; bring the focus back to the button that opened it.
+  $("reset-dialog").addEventListener("close", () => $("reset-button").focus());
+  on("demo-next-visit", "demo", nextVisit);
+  on("demo-next-day", "demo", nextDay);
+  on("goto-button", "robot", goTo);
+  on("drive-forward", "robot", () => nudge(NUDGE_LINEAR, 0, "forward"));
+  on("drive-back", "robot", () => nudge(-NUDGE_LINEAR, 0, "back"));
+  on("drive-left", "robot", () => nudge(0, NUDGE_ANGULAR, "left"));
+  on("drive-right", "robot", () => nudge(0, -NUDGE_ANGULAR, "right"));
+  // STOP never waits for another robot request to finish.
+  $("stop-button").addEventListener("click", () => {
+    stopRobot().catch((error) => showError("robot", error));
+  });
+  // A chosen file replaces the typed list; say so.
+  $("user-list-file").addEventListener("change", () => {
+    if ($("user-list-file").files.length) announce("The file's list will be used.");
+  });
+}
+
+function start() {
+  readToken();
+  wire();
+  refresh().then(refreshCamera);
+  window.setInterval(refreshCamera, CAMERA_REFRESH_MS);
+  listen();
+}
+
+document.addEventListener("DOMContentLoaded", start);
