@@ -6,7 +6,9 @@
  * Hooks for browser tests (ids unless said otherwise):
  *   status-day            today's day ("Today is day 3.")
  *   status-list-day       when the list was last made
- *   demo-note             the "simulated home" line (demo only)
+ *   demo-controls         the simulated-home banner (demo only): demo-note (the line saying
+ *                         it is simulated), demo-state, demo-next-visit, demo-next-day,
+ *                         demo-result, demo-error
  *   live-region           role=status, aria-live=polite: every announcement of the page
  *   token-panel           shown after a 401; token-field (input), token-save (button), token-error
  *   teach-place-input     name of the place to teach (datalist teach-place-suggestions)
@@ -21,8 +23,6 @@
  *                         user-list-error
  *   reset-button          opens reset-dialog; reset-confirm / reset-cancel; reset-result,
  *                         reset-error
- *   demo-controls         the demo card; demo-next-visit, demo-next-day, demo-state,
- *                         demo-result, demo-error
  *   camera-img            the camera picture; camera-empty (no picture yet); camera-caption
  *   manual-control        the manual control card; robot-disabled-note (why it is off);
  *                         robot-state; goto-select, goto-button; drive-forward, drive-back,
@@ -68,6 +68,12 @@ const $ = (id) => document.getElementById(id);
 /** A name as people write it: "storage_space" -> "storage space". */
 function humanise(name) {
   return String(name).replace(/[_-]+/g, " ").replace(/\s+/g, " ").trim();
+}
+
+/** An item's name as a heading: "cereal_box" -> "Cereal box". */
+function itemTitle(name) {
+  const words = humanise(name);
+  return words.charAt(0).toUpperCase() + words.slice(1);
 }
 
 /** A place with its article where it reads better: "kitchen" -> "the kitchen". */
@@ -349,12 +355,11 @@ function renderStatus(status) {
 
 function renderDemo(status) {
   const demo = status.mode === "demo";
-  $("demo-note").hidden = !demo;
   $("demo-controls").hidden = !demo;
   if (demo && status.demo) {
     const d = status.demo;
     $("demo-state").textContent = `Week ${d.week}, day ${d.day}: ` +
-      `${plural(d.visits_today, "visit", "visits")} so far today.`;
+      `${plural(d.visits_today, "visit", "visits")} today.`;
   }
 }
 
@@ -460,7 +465,7 @@ function itemElement(item, reopen) {
   const name = document.createElement("span");
   name.className = "item-name";
   name.dataset.testid = "item-name";
-  name.textContent = humanise(item.name);
+  name.textContent = itemTitle(item.name);
 
   const why = document.createElement("p");
   why.className = "item-why";
@@ -480,7 +485,11 @@ function itemElement(item, reopen) {
   button.dataset.testid = "item-history-button";
   button.setAttribute("aria-expanded", "false");
   button.setAttribute("aria-controls", history.id);
-  button.textContent = `What the robot saw of ${humanise(item.name)}`;
+  // The visible words start the accessible name, so voice control finds the button by them.
+  const which = document.createElement("span");
+  which.className = "visually-hidden";
+  which.textContent = ` of ${humanise(item.name)}`;
+  button.append("What the robot saw", which);
   button.addEventListener("click", () => toggleHistory(button, history, item.name));
 
   li.append(name, why, button, history);
