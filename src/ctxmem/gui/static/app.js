@@ -25,6 +25,7 @@
  *                         reset-error
  *   camera-img            the camera picture; camera-empty (no picture yet); camera-caption
  *   manual-control        the manual control card; robot-disabled-note (why it is off);
+ *                         robot-token-note (no access code yet);
  *                         robot-state; goto-select, goto-button; drive-forward, drive-back,
  *                         drive-left, drive-right; stop-button; robot-result, robot-error
  *   list-title            heading of the list (focus target)
@@ -195,8 +196,9 @@ async function api(method, path, options = {}) {
     data = null;
   }
   if (!response.ok) {
-    const detail = data && typeof data.detail === "string" && data.detail
-      ? data.detail : fallbackDetail(response.status);
+    // A 401 always gets the page's own sentence: the user needs to know where the code is.
+    const detail = response.status !== 401 && data && typeof data.detail === "string" &&
+      data.detail ? data.detail : fallbackDetail(response.status);
     throw new ApiError(response.status, data && data.error, detail);
   }
   return data;
@@ -249,6 +251,7 @@ function onTokenSubmit(event) {
   saveToken(value);
   $("token-field").value = "";
   $("token-panel").hidden = true;
+  applyRobotAvailability();
   announce("Access code saved. Please press the button again.");
 }
 
@@ -524,33 +527,50 @@ function renderHistory(box, doc, name) {
     return;
   }
   const shown = events.slice(-HISTORY_SHOWN);
-  const list = document.createElement("ol");
-  for (const event of shown) {
-    const li = document.createElement("li");
-    li.textContent = historyLine(event, doc.item || name);
-    list.append(li);
+  // A table, not a nested list: each row is a day, a place and what happened.
+  const table = document.createElement("table");
+  const caption = document.createElement("caption");
+  caption.textContent = events.length > shown.length
+    ? `The last ${shown.length} of ${events.length} records, oldest first`
+    : "What the robot recorded, oldest first";
+  const head = document.createElement("tr");
+  for (const title of ["Day", "Place", "What happened"]) {
+    const th = document.createElement("th");
+    th.scope = "col";
+    th.textContent = title;
+    head.append(th);
   }
-  const intro = document.createElement("p");
-  intro.textContent = events.length > shown.length
-    ? `The last ${shown.length} of ${events.length} records, oldest first:`
-    : "What the robot recorded, oldest first:";
-  box.replaceChildren(intro, list);
+  const thead = document.createElement("thead");
+  thead.append(head);
+  const tbody = document.createElement("tbody");
+  for (const event of shown) tbody.append(historyRow(event, doc.item || name));
+  table.append(caption, thead, tbody);
+  box.replaceChildren(table);
 }
 
-/** One line of a timeline: a look into a place, or a list that named the item. */
-function historyLine(event, name) {
+/** One row of a timeline: a look into a place, or a list that named the item. */
+function historyRow(event, name) {
   const payload = event.payload || {};
+  let place = "";
+  let what = humanise(event.kind);
   if (event.kind === "observe") {
-    const place = humanise(payload.context || "a place");
-    if (!event.saw_item) return `Day ${event.day}, ${place}: not seen.`;
-    const sure = detectionConfidence(payload.detections || [], name);
-    return `Day ${event.day}, ${place}: seen` +
-      (sure === null ? "." : ` (${Math.round(sure * 100)}% sure).`);
+    place = humanise(payload.context || "");
+    if (event.saw_item) {
+      const sure = detectionConfidence(payload.detections || [], name);
+      what = "Seen" + (sure === null ? "" : ` (${Math.round(sure * 100)}% sure)`);
+    } else {
+      what = "Not seen";
+    }
+  } else if (event.kind === "end_day") {
+    what = "Put on the list at the end of the day";
   }
-  if (event.kind === "end_day") {
-    return `End of day ${event.day}: put on the list.`;
+  const row = document.createElement("tr");
+  for (const text of [String(event.day ?? ""), place, what]) {
+    const td = document.createElement("td");
+    td.textContent = text;
+    row.append(td);
   }
-  return `Day ${event.day}: ${humanise(event.kind)}.`;
+  return row;
 }
 
 function detectionConfidence(detections, name) {
@@ -624,6 +644,7 @@ function applyRobotAvailability() {
   for (const id of ROBOT_BUTTONS) {
     if ($(id).getAttribute("aria-busy") !== "true") $(id).disabled = !canMove;
   }
+  $("robot-token-note").hidden = !canMove || Boolean(state.token);
   const note = $("robot-disabled-note");
   if (canMove) {
     note.hidden = true;
