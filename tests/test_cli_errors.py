@@ -181,6 +181,22 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("run --db {missing} --poses p --times 09:00,09:00", "once"),
     ("run --db {missing} --poses p --visits 300", "'--visits'"),
     ("run --db {missing} --poses p --log-level loud", "'--log-level'"),
+    # serve
+    ("serve --demo --host 0.0.0.0", "needs an access code"),
+    ("serve --demo --host ''", "'--host'"),
+    ("serve --demo --port -1", "'--port'"),
+    ("serve --demo --port 65536", "'--port'"),
+    ("serve --demo --token short", "'--token'"),
+    ("serve --demo --seed -1", "'--seed'"),
+    ("serve --demo --robot ros1", "'--robot'"),
+    ("serve --demo --poses p", "'--poses'"),
+    ("serve --demo --objects {missing}", "'--objects'"),
+    ("serve --db {dir}", "'--db'"),
+    ("serve --db {file}", "not a ctxmem database"),
+    ("serve --db {missing}/x.db", "existing folder"),
+    ("serve --db {missing} --poses p", "needs '--robot'"),
+    ("serve --db {missing} --robot ros3", "'--robot' option must be one of 'ros1'"),
+    ("serve --db {missing} --robot ros1 --poses {missing}", "'--poses'"),
 ]
 
 USAGE_ERRORS: list[tuple[str, str]] = [
@@ -214,6 +230,10 @@ USAGE_ERRORS: list[tuple[str, str]] = [
     ("patrol --db x --poses p --bogus", "ctxmem patrol"),
     ("run --db x", "ctxmem run"),
     ("run --poses p", "ctxmem run"),
+    ("serve", "ctxmem serve"),
+    ("serve --demo --db x", "ctxmem serve"),
+    ("serve --demo --bogus", "ctxmem serve"),
+    ("serve --demo --port", "ctxmem serve"),
 ]
 # fmt: on
 

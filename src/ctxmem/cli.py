@@ -66,6 +66,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "ctxmem.bench",
     "ctxmem.store_cli",
     "ctxmem.robot.cli",
+    "ctxmem.gui.cli",
 )
 
 #: Set this environment variable to see the traceback of an unexpected failure.

@@ -54,8 +54,18 @@ from ctxmem.exceptions import (
 if TYPE_CHECKING:
     from ctxmem.gui.backend import Backend
 
-require("fastapi", "gui")
-require("multipart", "gui")
+
+def _require_extra() -> None:
+    """Import the ``gui`` extra's packages, or :class:`MissingDependencyError`."""
+    require("fastapi", "gui")
+    try:  # python-multipart's module; before 0.0.13 it was called multipart
+        import python_multipart  # noqa: F401
+    except ImportError:
+        require("multipart", "gui")
+    require("PIL.Image", "gui")
+
+
+_require_extra()
 
 from fastapi import Depends, FastAPI, Request  # noqa: E402  # after the install hint
 from fastapi.exceptions import RequestValidationError  # noqa: E402
