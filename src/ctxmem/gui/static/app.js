@@ -18,7 +18,8 @@
  *   teach-result, teach-error
  *   learn-button, learn-state, learn-result, learn-error
  *   show-list-button      moves the focus to the list (list-title)
- *   user-list-text        textarea, one item a line; user-list-file (file input)
+ *   user-list-text        textarea, one item a line (the demo puts its household's list in it);
+ *                         user-list-known (the items the robot knows); user-list-file
  *   user-list-submit      compare; user-list-result (what the robot would add, unknown items),
  *                         user-list-error
  *   reset-button          opens reset-dialog; reset-confirm / reset-cancel; reset-result,
@@ -27,11 +28,13 @@
  *   manual-control        the manual control card; robot-disabled-note (why it is off);
  *                         robot-token-note (no access code yet);
  *                         robot-state; goto-select, goto-button; drive-forward, drive-back,
- *                         drive-left, drive-right; stop-button; robot-result, robot-error
+ *                         drive-left, drive-right (drive-off-note when the robot cannot be
+ *                         driven by hand); stop-button; robot-result, robot-error
  *   list-title            heading of the list (focus target)
  *   list-summary          one sentence: how many items to buy / to fetch
  *   list-to-buy           <ul> of the items to buy; list-to-buy-empty when none
- *   list-in-storage       <ul> of the items with a spare at home; list-in-storage-empty
+ *   list-in-storage       <ul> of the items with a spare at home; list-in-storage-empty;
+ *                         both inside in-storage-part, hidden in a home with no storage place
  *   each item             <li class="item" data-item="RAW NAME" data-testid="item">, holding
  *                         [data-testid=item-name], [data-testid=item-explanation] (the "why"),
  *                         [data-testid=item-history-button] and [data-testid=item-history]
@@ -47,6 +50,7 @@ const NUDGE_MS = 1000; // one press of a drive arrow moves the robot this long
 const NUDGE_LINEAR = 0.25; // m/s forward or back
 const NUDGE_ANGULAR = 0.6; // rad/s when turning
 const HISTORY_SHOWN = 20; // an item's timeline shows its last this-many events
+const ANNOUNCE_JOIN_MS = 1500; // announcements this close together are read as one
 const TOKEN_KEY = "ctxmem.token";
 
 const state = {
@@ -60,6 +64,10 @@ const state = {
   nudgeTimer: null,
   refreshing: false,
   refreshAgain: false,
+  announced: "", // the live region's last text, and when it was set
+  announcedAt: 0,
+  announceTimer: null,
+  userListFilled: false, // the demo's own list was put in the textarea once
 };
 
 const $ = (id) => document.getElementById(id);
@@ -257,13 +265,24 @@ function onTokenSubmit(event) {
 
 // -- messages ------------------------------------------------------------------------------
 
-/** Say `text` in the live region (screen readers read it out; everyone sees it). */
+/**
+ * Say `text` in the live region (screen readers read it out; everyone sees it). Messages
+ * that come together (an action's result, then the list change it caused) are joined, so
+ * the second does not cut the first off.
+ */
 function announce(text) {
   const region = $("live-region");
+  const now = Date.now();
+  const join = now - state.announcedAt < ANNOUNCE_JOIN_MS && state.announced &&
+    !state.announced.endsWith(text);
+  const joined = join ? state.announced + " " + text : text;
+  state.announced = joined;
+  if (!join) state.announcedAt = now; // a joined message does not prolong the window
+  window.clearTimeout(state.announceTimer);
   // Clearing first makes the same message be announced again.
   region.textContent = "";
-  window.setTimeout(() => {
-    region.textContent = text;
+  state.announceTimer = window.setTimeout(() => {
+    region.textContent = joined;
   }, 50);
 }
 
@@ -346,13 +365,14 @@ async function refresh() {
 
 function renderStatus(status) {
   $("status-day").textContent = status.day === null || status.day === undefined
-    ? "No day recorded yet." : `Today is day ${status.day}.`;
+    ? "The robot has not started its rounds yet." : `Today is day ${status.day}.`;
   const listDay = status.list ? status.list.day : null;
   $("status-list-day").textContent = listDay === null || listDay === undefined
     ? "No list made yet."
     : `The list was last made at the end of day ${listDay}.`;
   renderDemo(status);
   renderPlaces(status);
+  renderKnownItems(status);
   renderRobot(status);
 }
 
@@ -363,6 +383,21 @@ function renderDemo(status) {
     const d = status.demo;
     $("demo-state").textContent = `Week ${d.week}, day ${d.day}: ` +
       `${plural(d.visits_today, "visit", "visits")} today.`;
+  }
+}
+
+/** Under the user's list: the items the robot knows (so the spelling can match). */
+function renderKnownItems(status) {
+  const items = Array.isArray(status.items) ? status.items : [];
+  const known = $("user-list-known");
+  known.hidden = !items.length;
+  known.textContent = "The robot knows: " + joinWords(items.map(humanise)) + ".";
+  // In the simulated home, start with the made-up household's own list, once.
+  const text = $("user-list-text");
+  const demoList = status.demo && Array.isArray(status.demo.user_list) ? status.demo.user_list : [];
+  if (!state.userListFilled && demoList.length && !text.value) {
+    text.value = demoList.join("\n");
+    state.userListFilled = true;
   }
 }
 
@@ -420,6 +455,9 @@ function renderList(status, report) {
   fillItems("list-in-storage", inStorage);
   $("list-to-buy-empty").hidden = toBuy.length > 0;
   $("list-in-storage-empty").hidden = inStorage.length > 0;
+  // A home without a storage place has no spares to fetch: leave that part out.
+  const storage = (status.contexts && status.contexts.storage) || [];
+  $("in-storage-part").hidden = !storage.length && !inStorage.length;
   $("list-to-buy-empty").textContent = status.learned || items.length
     ? "Nothing to buy." : "No list yet: teach the places and let the robot learn them first.";
   $("list-summary").textContent = listSummary(toBuy.length, inStorage.length);
@@ -562,7 +600,7 @@ function historyRow(event, name) {
       what = "Not seen";
     }
   } else if (event.kind === "end_day") {
-    what = "Put on the list at the end of the day";
+    what = "Put on the list";
   }
   const row = document.createElement("tr");
   for (const text of [String(event.day ?? ""), place, what]) {
@@ -627,6 +665,8 @@ const ROBOT_BUTTONS = [
   "stop-button",
 ];
 
+const DRIVE_BUTTONS = ["drive-forward", "drive-back", "drive-left", "drive-right"];
+
 function robotCanMove() {
   const robot = state.status && state.status.robot;
   return Boolean(robot && robot.connected && robot.can_move);
@@ -641,9 +681,12 @@ function robotConnected() {
 function applyRobotAvailability() {
   if (!state.status) return;
   const canMove = robotCanMove();
+  const canDrive = canMove && state.status.robot.can_drive !== false;
   for (const id of ROBOT_BUTTONS) {
-    if ($(id).getAttribute("aria-busy") !== "true") $(id).disabled = !canMove;
+    const off = DRIVE_BUTTONS.includes(id) ? !canDrive : !canMove;
+    if ($(id).getAttribute("aria-busy") !== "true") $(id).disabled = off;
   }
+  $("drive-off-note").hidden = !canMove || canDrive;
   $("robot-token-note").hidden = !canMove || Boolean(state.token);
   const note = $("robot-disabled-note");
   if (canMove) {
@@ -683,6 +726,7 @@ async function goTo() {
   showResult("robot", answer.arrived
     ? `The robot arrived in ${thePlace(answer.at || place)}.`
     : `The robot could not get to ${thePlace(place)}.`);
+  if (state.lastView && state.lastView.context !== answer.at) state.lastView = null;
   refreshCamera();
 }
 
@@ -859,7 +903,9 @@ async function nextVisit() {
 async function nextDay() {
   const answer = await api("POST", "/api/demo/next-day");
   const visits = (answer.visits || []).length;
-  let text = `Day ${answer.day} is over (${plural(visits, "more visit", "more visits")}).`;
+  let text = visits
+    ? `Day ${answer.day} is over, after ${plural(visits, "more visit", "more visits")}.`
+    : `Day ${answer.day} is over.`;
   if (answer.report) {
     const buy = answer.report.to_buy || answer.report.missing || [];
     text += buy.length ? ` To buy: ${joinWords(buy.map(humanise))}.` : " Nothing to buy.";
@@ -891,6 +937,9 @@ function listen() {
   });
   source.addEventListener("robot", (event) => {
     const robot = parseEvent(event);
+    if (robot && state.lastView && robot.at && robot.at !== state.lastView.context) {
+      state.lastView = null; // the picture is of where the robot is now
+    }
     if (robot && state.status && state.status.robot) {
       Object.assign(state.status.robot, robot);
       renderRobot(state.status);
