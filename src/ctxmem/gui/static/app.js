@@ -10,7 +10,8 @@
  *                         it is simulated), demo-state, demo-next-visit, demo-next-day,
  *                         demo-result, demo-error
  *   live-region           role=status, aria-live=polite: every announcement of the page
- *   token-panel           shown after a 401; token-field (input), token-save (button), token-error
+ *   token-panel           shown after a 401; token-field (input), token-save (button),
+ *                         token-cancel (hides the panel), token-error
  *   teach-place-input     name of the place to teach (datalist teach-place-suggestions)
  *   teach-button          take a picture from the robot's camera and teach it
  *   teach-camera-note     why teach-button is off (no camera)
@@ -698,6 +699,9 @@ function applyRobotAvailability() {
         "Everything else on this page still works.";
     note.hidden = false;
   }
+  $("camera-empty").textContent = robotConnected()
+    ? "No picture yet. A picture appears here as soon as the robot looks around."
+    : "No picture: no robot camera is connected to this page.";
   const teach = $("teach-button");
   if (teach.getAttribute("aria-busy") !== "true") teach.disabled = !robotConnected();
   const cameraNote = $("teach-camera-note");
@@ -995,6 +999,10 @@ function on(id, area, action) {
 
 function wire() {
   $("token-form").addEventListener("submit", onTokenSubmit);
+  $("token-cancel").addEventListener("click", () => {
+    $("token-panel").hidden = true;
+    announce("No access code given. Buttons that need it will ask again.");
+  });
   on("teach-button", "teach", teachFromCamera);
   on("upload-photo-button", "teach", teachFromPhoto);
   on("learn-button", "learn", learn);
