@@ -368,9 +368,14 @@ function renderStatus(status) {
   $("status-day").textContent = status.day === null || status.day === undefined
     ? "The robot has not started its rounds yet." : `Today is day ${status.day}.`;
   const listDay = status.list ? status.list.day : null;
-  $("status-list-day").textContent = listDay === null || listDay === undefined
-    ? "No list made yet."
-    : `The list was last made at the end of day ${listDay}.`;
+  let listText = `The list was last made at the end of day ${listDay}.`;
+  if (listDay === null || listDay === undefined) {
+    // Days were closed yet there is no list: most often it was emptied after shopping.
+    const closed = status.last_closed_day;
+    listText = closed === null || closed === undefined
+      ? "No list made yet." : "There is no list at the moment.";
+  }
+  $("status-list-day").textContent = listText;
   renderDemo(status);
   renderPlaces(status);
   renderKnownItems(status);
@@ -382,8 +387,12 @@ function renderDemo(status) {
   $("demo-controls").hidden = !demo;
   if (demo && status.demo) {
     const d = status.demo;
-    $("demo-state").textContent = `Week ${d.week}, day ${d.day}: ` +
-      `${plural(d.visits_today, "visit", "visits")} today.`;
+    // The simulated calendar counts days within a week; the header counts all days.
+    const ofWeek = d.days_per_week ? ` of ${d.days_per_week}` : "";
+    const visits = d.visits_per_day
+      ? `${d.visits_today} of ${plural(d.visits_per_day, "visit", "visits")} done today`
+      : `${plural(d.visits_today, "visit", "visits")} today`;
+    $("demo-state").textContent = `Week ${d.week}, day ${d.day}${ofWeek}: ${visits}.`;
   }
 }
 
