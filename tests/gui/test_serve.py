@@ -242,3 +242,65 @@ def test_loopback_addresses() -> None:
 
     assert all(map(is_loopback, ["127.0.0.1", "127.1.2.3", "::1", "[::1]", "localhost"]))
     assert not any(map(is_loopback, ["0.0.0.0", "192.168.1.5", "::", "example.org"]))
+
+
+def test_serve_connects_the_robot_it_is_given(tmp_path: Path) -> None:
+    from tests.robot import fake_robot
+
+    from ctxmem.cli import build_parser
+    from ctxmem.gui.cli import _backend
+
+    fake_robot.reset()
+    db = taught_database(tmp_path / "home.db")
+    poses = tmp_path / "poses.json"
+    poses.write_text(
+        '{"kitchen": {"x": 1, "y": 0, "yaw": 0}, "office": {"x": 2, "y": 1, "yaw": 0}}',
+        encoding="utf-8",
+    )
+    args = build_parser().parse_args(
+        [
+            "serve",
+            "--db",
+            str(db),
+            "--robot",
+            "tests.robot.fake_robot:factory",
+            "--poses",
+            str(poses),
+            "--perceiver",
+            "tests.robot.fake_robot:perceive",
+        ]
+    )
+    backend = _backend(args)
+    try:
+        assert backend.robot_state()["can_move"] is True
+        assert backend.goto("kitchen") == {"arrived": True, "at": "kitchen"}
+        taught = backend.teach("kitchen")
+        assert sorted(d["label"] for d in taught["detections"]) == ["apple", "cereal", "milk"]
+    finally:
+        backend.close()
+    assert fake_robot.WORLD["connections"] == [
+        (
+            ["kitchen", "office"],
+            {
+                "master": None,
+                "node_name": "ctxmem",
+                "camera_topic": "/head_camera/rgb/image_raw",
+                "action": "move_base",
+                "cmd_vel": "/cmd_vel",
+                "timeout": 120.0,
+            },
+        )
+    ]
+
+
+def test_serve_without_a_robot_has_none(tmp_path: Path) -> None:
+    from ctxmem.cli import build_parser
+    from ctxmem.gui.cli import _backend
+
+    args = build_parser().parse_args(["serve", "--db", str(tmp_path / "new.db")])
+    backend = _backend(args)
+    try:
+        assert backend.robot_state()["connected"] is False and backend.perceiver is None
+    finally:
+        backend.close()
+    assert (tmp_path / "new.db").is_file()  # created, as ctxmem teach creates one
