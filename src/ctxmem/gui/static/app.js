@@ -46,6 +46,7 @@
 // -- settings ------------------------------------------------------------------------------
 
 const CAMERA_REFRESH_MS = 2000; // the camera picture is reloaded this often
+const CAMERA_MISSING_EVERY = 5; // ... but only every 5th time while there is none
 const POLL_MS = 3000; // when the event stream fails, /api/status is polled this often
 const NUDGE_MS = 1000; // one press of a drive arrow moves the robot this long
 const NUDGE_LINEAR = 0.25; // m/s forward or back
@@ -69,6 +70,8 @@ const state = {
   announcedAt: 0,
   announceTimer: null,
   userListFilled: false, // the demo's own list was put in the textarea once
+  cameraMissing: false, // the last camera request found no picture
+  cameraTicks: 0,
 };
 
 const $ = (id) => document.getElementById(id);
@@ -313,14 +316,14 @@ function showResult(area, text) {
 }
 
 /**
- * Run `action` for a button press: the button is off while it runs (so one press is one
- * request), its area's old messages go, and an error is shown next to it.
+ * Run `action` for a button press: while it runs the button is busy and ignores presses
+ * (so one press is one request), its area's old messages go, and an error is shown next to
+ * it. The button is not `disabled` meanwhile: that would throw the keyboard focus off it.
  */
 async function press(button, area, action) {
   if (button.getAttribute("aria-busy") === "true") return;
   button.setAttribute("aria-busy", "true");
-  const wasDisabled = button.disabled;
-  button.disabled = true;
+  button.setAttribute("aria-disabled", "true");
   hide(area + "-error");
   try {
     await action();
@@ -328,8 +331,7 @@ async function press(button, area, action) {
     showError(area, error);
   } finally {
     button.removeAttribute("aria-busy");
-    button.disabled = wasDisabled;
-    applyRobotAvailability(); // robot buttons may have changed meanwhile
+    button.removeAttribute("aria-disabled");
   }
 }
 
@@ -638,6 +640,7 @@ function detectionConfidence(detections, name) {
 function refreshCamera() {
   const probe = new Image();
   probe.onload = () => {
+    state.cameraMissing = false;
     const img = $("camera-img");
     img.src = probe.src;
     img.hidden = false;
@@ -645,9 +648,16 @@ function refreshCamera() {
   };
   probe.onerror = () => {
     // No picture yet (404) or the server is away: keep the last one if there was one.
+    state.cameraMissing = true;
     if ($("camera-img").hidden) $("camera-empty").hidden = false;
   };
   probe.src = "/api/camera.jpg?t=" + Date.now();
+}
+
+/** The regular reload; while there is no picture at all, only every fifth time. */
+function cameraTick() {
+  state.cameraTicks += 1;
+  if (!state.cameraMissing || state.cameraTicks % CAMERA_MISSING_EVERY === 0) refreshCamera();
 }
 
 function renderCameraCaption() {
@@ -694,7 +704,7 @@ function applyRobotAvailability() {
   const canDrive = canMove && state.status.robot.can_drive !== false;
   for (const id of ROBOT_BUTTONS) {
     const off = DRIVE_BUTTONS.includes(id) ? !canDrive : !canMove;
-    if ($(id).getAttribute("aria-busy") !== "true") $(id).disabled = off;
+    $(id).disabled = off;
   }
   $("drive-off-note").hidden = !canMove || canDrive;
   $("robot-token-note").hidden = !canMove || Boolean(state.token);
@@ -712,7 +722,7 @@ function applyRobotAvailability() {
     ? "No picture yet. A picture appears here as soon as the robot looks around."
     : "No picture: no robot camera is connected to this page.";
   const teach = $("teach-button");
-  if (teach.getAttribute("aria-busy") !== "true") teach.disabled = !robotConnected();
+  teach.disabled = !robotConnected();
   const cameraNote = $("teach-camera-note");
   cameraNote.hidden = robotConnected();
   cameraNote.textContent = "There is no robot camera connected: use a photo instead.";
@@ -746,9 +756,11 @@ async function goTo() {
 /** One press of an arrow: drive for NUDGE_MS, then stop. */
 async function nudge(linear, angular, words) {
   window.clearTimeout(state.nudgeTimer);
+  state.nudgeTimer = null;
   await api("POST", "/api/robot/drive", { json: { linear, angular } });
   showResult("robot", `Moving ${words}.`);
   state.nudgeTimer = window.setTimeout(async () => {
+    state.nudgeTimer = null;
     try {
       await api("POST", "/api/robot/stop");
       showResult("robot", `Moved ${words}. The robot has stopped.`);
@@ -759,8 +771,18 @@ async function nudge(linear, angular, words) {
   }, NUDGE_MS);
 }
 
+/** Leaving the page in the middle of a nudge: stop the robot (the request outlives the page). */
+function stopOnLeave() {
+  if (state.nudgeTimer === null) return;
+  window.clearTimeout(state.nudgeTimer);
+  state.nudgeTimer = null;
+  const headers = state.token ? { Authorization: "Bearer " + state.token } : {};
+  fetch("/api/robot/stop", { method: "POST", headers, keepalive: true }).catch(() => {});
+}
+
 async function stopRobot() {
   window.clearTimeout(state.nudgeTimer);
+  state.nudgeTimer = null;
   await api("POST", "/api/robot/stop");
   showResult("robot", "The robot has stopped.");
 }
@@ -1036,6 +1058,7 @@ function wire() {
   $("stop-button").addEventListener("click", () => {
     stopRobot().catch((error) => showError("robot", error));
   });
+  window.addEventListener("pagehide", stopOnLeave);
   // A chosen file replaces the typed list; say so.
   $("user-list-file").addEventListener("change", () => {
     if ($("user-list-file").files.length) announce("The file's list will be used.");
@@ -1046,7 +1069,7 @@ function start() {
   readToken();
   wire();
   refresh().then(refreshCamera);
-  window.setInterval(refreshCamera, CAMERA_REFRESH_MS);
+  window.setInterval(cameraTick, CAMERA_REFRESH_MS);
   listen();
 }
 
