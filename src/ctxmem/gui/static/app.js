@@ -170,6 +170,25 @@ class ApiError extends Error {
   }
 }
 
+// What the API's parameters are, in the words of the page.
+const PARAMETER_WORDS = {
+  name: "The name", context: "The place", linear: "The speed", angular: "The turning speed",
+  items: "The list", user_list: "The list", image: "The photo", file: "The file",
+};
+
+/**
+ * The server writes refusals as "The 'x' parameter of POST /api/... must be C. Got V
+ * instead." Say that without the parameter and the address: "The place must be C; it was V."
+ * Any other message is kept as it is.
+ */
+function plainDetail(detail) {
+  const match = /^The '([^']+)' (?:parameter|option|field) of .+? must be ([\s\S]+?)\. Got ([\s\S]+?) instead\.?$/
+    .exec(detail);
+  if (!match) return detail;
+  const subject = PARAMETER_WORDS[match[1]] || "This";
+  return `${subject} must be ${match[2]}; it was ${match[3]}.`;
+}
+
 /** Plain words for an error without a usable detail. */
 function fallbackDetail(status) {
   if (status === 401) return "This needs the access code printed by ctxmem serve.";
@@ -210,7 +229,7 @@ async function api(method, path, options = {}) {
   if (!response.ok) {
     // A 401 always gets the page's own sentence: the user needs to know where the code is.
     const detail = response.status !== 401 && data && typeof data.detail === "string" &&
-      data.detail ? data.detail : fallbackDetail(response.status);
+      data.detail ? plainDetail(data.detail) : fallbackDetail(response.status);
     throw new ApiError(response.status, data && data.error, detail);
   }
   return data;
