@@ -53,6 +53,8 @@ const NUDGE_LINEAR = 0.25; // m/s forward or back
 const NUDGE_ANGULAR = 0.6; // rad/s when turning
 const HISTORY_SHOWN = 20; // an item's timeline shows its last this-many events
 const ANNOUNCE_JOIN_MS = 1500; // announcements this close together are read as one
+const PHOTO_LIMIT = 10 * 1024 * 1024; // the server takes photos up to 10 MiB
+const LIST_LIMIT = 64 * 1024; // and list files up to 64 KiB
 const TOKEN_KEY = "ctxmem.token";
 
 const state = {
@@ -834,6 +836,19 @@ async function teachFromCamera() {
   await refresh();
 }
 
+/** Refuse a file over the server's limit at once, instead of after sending it. */
+function checkSize(file, limit, what) {
+  if (file.size > limit) {
+    throw new Error(`The ${what} is too large (${sizeWords(file.size)}); ` +
+      `the most it may be is ${sizeWords(limit)}.`);
+  }
+}
+
+function sizeWords(bytes) {
+  if (bytes >= 1024 * 1024) return `${(bytes / (1024 * 1024)).toFixed(1)} MB`;
+  return `${Math.ceil(bytes / 1024)} KB`;
+}
+
 async function teachFromPhoto() {
   const name = placeToTeach();
   const file = $("upload-photo").files[0];
@@ -841,6 +856,7 @@ async function teachFromPhoto() {
     $("upload-photo").focus();
     throw new Error("Choose a photo first.");
   }
+  checkSize(file, PHOTO_LIMIT, "photo");
   const form = new FormData();
   form.append("image", file, file.name);
   const answer = await api("POST", `/api/contexts/${encodeURIComponent(name)}/views`, {
@@ -874,6 +890,7 @@ function showList() {
 function userListBody() {
   const file = $("user-list-file").files[0];
   if (file) {
+    checkSize(file, LIST_LIMIT, "file");
     const form = new FormData();
     form.append("file", file, file.name);
     return { body: form };
