@@ -45,7 +45,6 @@ def teach_house(db: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for context in HOUSE:
         WORLD["at"] = context  # the user walks the robot there
         argv = ["teach", "--db", str(db), "--context", context, "--views", "3", *ROBOT]
-        argv += ["--reasoner", "probabilistic"]  # ctxmem's own reasoner (the paper's: product)
         assert main(argv) == 0
         out = capsys.readouterr().out
         assert f"taught 3 of 3 views of {context!r}" in out
@@ -103,6 +102,8 @@ def test_teaching_records_views_under_the_context(
     with DurableReminder(db, read_only=True) as r:
         taught = r.history(kind="teach")
         assert [e.payload["context"] for e in taught] == ["kitchen"] * 4
+    with DurableReminder(db, read_only=True) as r:
+        assert r.params["reasoner"] == "probabilistic"  # the default of a new database
     assert WORLD["connections"] == [
         (
             None,
@@ -287,6 +288,7 @@ def test_the_service_closes_skipped_days_patrols_and_stops_on_sigint(
     assert lines[1]["report"] is not None  # day 2 closed: the report was due
     # the second round was cut short: its visit is not observed half-way
     assert [x["visited"] for x in lines[2:]] == [["kitchen"], []]
+    assert [x["stopped"] for x in lines[2:]] == [False, True]
     with DurableReminder(db, read_only=True) as r:
         assert [e.payload["context"] for e in r.history(kind="observe", day=3)] == ["kitchen"]
         assert r.last_closed_day == 2

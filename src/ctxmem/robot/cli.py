@@ -12,6 +12,7 @@ import importlib
 import json
 import logging
 import sys
+import threading
 from collections.abc import Mapping, Sequence
 from datetime import UTC, date, datetime, time
 from pathlib import Path
@@ -24,8 +25,11 @@ if TYPE_CHECKING:
     from ctxmem.robot.runtime import RobotConnection, RoundRecord
     from ctxmem.store import DurableReminder
 
-__all__ = ["DEFAULT_TIMES", "load_callable", "register"]
+__all__ = ["DEFAULT_REASONER", "DEFAULT_TIMES", "load_callable", "register"]
 
+#: The reasoner of a database ``ctxmem teach`` creates, unless ``--reasoner`` says otherwise:
+#: the probabilistic one, for which a place the robot could not see is no evidence of absence.
+DEFAULT_REASONER = "probabilistic"
 #: The patrol times of ``ctxmem run`` when ``--times`` is not given.
 DEFAULT_TIMES = "09:00,13:00,18:00"
 _CAMERA_TOPIC = "/head_camera/rgb/image_raw"  # = fetch_adapter.DEFAULT_CAMERA_TOPIC (a test checks)
@@ -217,7 +221,10 @@ def register(subparsers: Any) -> None:
         "default: storage_space); only when the database is created",
     )
     teach.add_argument(
-        "--reasoner", help="the missing-item reasoner (default: product); only at creation"
+        "--reasoner",
+        help="the missing-item reasoner of a new database (default: probabilistic, ctxmem's "
+        "own; product is the paper's rule, which also names the items of a place the robot "
+        "could not reach)",
     )
     _add_robot(teach, navigation=False)
     _add_perceiver(teach)
@@ -594,6 +601,7 @@ def day_document(record: DayRecord) -> dict[str, Any]:
         "visited": list(record.visited),
         "frames": record.frames,
         "failures": dict(record.failures),
+        "stopped": record.stopped,
         "storage_seen": list(record.storage_seen),
         "report": None
         if report is None
@@ -611,6 +619,7 @@ def round_document(record: RoundRecord) -> dict[str, Any]:
         "visits_done": record.visits_done,
         "visited": list(record.visited),
         "failures": dict(record.failures),
+        "stopped": record.stopped,
     }
 
 
@@ -639,6 +648,8 @@ def _round_line(record: RoundRecord) -> str:
         line += f" ({', '.join(record.visited)})"
     if record.failures:
         line += f"; failures: {_failures_text(record.failures)}"
+    if record.stopped:
+        line += "; stopped"
     return line
 
 
@@ -680,9 +691,11 @@ def _cmd_teach(args: Any) -> int:
     params: dict[str, Any] = {}
     if args.storage is not None:
         params["storage"] = tuple(args.storage)
+    exists = db.is_file() and db.stat().st_size > 0
     if args.reasoner is not None:
         params["reasoner"] = args.reasoner
-    exists = db.is_file() and db.stat().st_size > 0
+    elif not exists:
+        params["reasoner"] = DEFAULT_REASONER
     # An existing database is checked (a ctxmem one, the same parameters) before the robot is
     # reached; a new one is created only once a view was taken.
     reminder: DurableReminder | None = DurableReminder(args.db, **params) if exists else None
@@ -772,7 +785,14 @@ def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | No
     return reminder, clock, (poses, policy), perceiver, now
 
 
-def _loop(args: Any, reminder: Any, robot: RobotConnection, policy: Any, perceiver: Any) -> Any:
+def _loop(
+    args: Any,
+    reminder: Any,
+    robot: RobotConnection,
+    policy: Any,
+    perceiver: Any,
+    stop: threading.Event,
+) -> Any:
     from ctxmem.robot.fetch_adapter import PatrolLoop
 
     assert robot.navigator is not None
@@ -787,6 +807,7 @@ def _loop(args: Any, reminder: Any, robot: RobotConnection, policy: Any, perceiv
         frame_timeout=args.frame_timeout,
         rng=args.seed,
         now=robot.now,
+        stop=stop,
     )
 
 
@@ -795,21 +816,22 @@ def _cmd_patrol(args: Any) -> int:
     from ctxmem.robot.runtime import keep_clock, patrol_now
 
     _configure_logging(args.log_level)
-    reminder, clock, (poses, policy), perceiver, now = _prepare(args)
+    stop = threading.Event()
+    restore = install_stop_handlers(stop)  # first: a signal from now on ends it cleanly
     try:
-        robot = _connect(args, poses)
+        reminder, clock, (poses, policy), perceiver, now = _prepare(args)
         try:
-            loop = _loop(args, reminder, robot, policy, perceiver)
-            keep_clock(reminder, clock)
-            restore = install_stop_handlers(loop.stop)
+            robot = _connect(args, poses)
             try:
+                loop = _loop(args, reminder, robot, policy, perceiver, stop)
+                keep_clock(reminder, clock)
                 closed, round_ = patrol_now(loop, clock, args.visits, now)
             finally:
-                restore()
+                robot.close()
         finally:
-            robot.close()
+            reminder.close()
     finally:
-        reminder.close()
+        restore()
     if args.json:
         doc = {
             "days_closed": [day_document(r) for r in closed],
@@ -828,26 +850,29 @@ def _cmd_run(args: Any) -> int:
     from ctxmem.robot.runtime import PatrolSchedule, PatrolService, keep_clock
 
     _configure_logging(args.log_level)
-    schedule = PatrolSchedule(_times(args.times), visits=args.visits)
-    reminder, clock, (poses, policy), perceiver, _ = _prepare(args)
+    stop = threading.Event()
+    restore = install_stop_handlers(stop)  # first: a signal from now on ends it cleanly
     try:
-        robot = _connect(args, poses)
+        schedule = PatrolSchedule(_times(args.times), visits=args.visits)
+        reminder, clock, (poses, policy), perceiver, _ = _prepare(args)
         try:
-            loop = _loop(args, reminder, robot, policy, perceiver)
-            keep_clock(reminder, clock)
-            service = PatrolService(loop, clock, schedule, on_record=lambda r: _emit(r, args.json))
-            restore = install_stop_handlers(loop.stop)
+            robot = _connect(args, poses)
             try:
+                loop = _loop(args, reminder, robot, policy, perceiver, stop)
+                keep_clock(reminder, clock)
+                service = PatrolService(
+                    loop, clock, schedule, on_record=lambda r: _emit(r, args.json)
+                )
                 logging.getLogger("ctxmem.robot").info(
                     "patrolling %s at %s", reminder.path, ", ".join(args.times.split(","))
                 )
                 service.run()
             finally:
-                restore()
+                robot.close()
         finally:
-            robot.close()
+            reminder.close()
     finally:
-        reminder.close()
+        restore()
     return 0
 
 

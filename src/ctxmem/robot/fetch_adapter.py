@@ -637,6 +637,8 @@ class PatrolLoop:
             self.reminder.observe(view, context, day)
             record.visits_done += 1
             record.visited.append(context)
+        if self.stop.is_set():
+            record.stopped = True  # also when the stop came during the last visit
         return record
 
     def end_day(

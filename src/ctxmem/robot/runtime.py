@@ -305,6 +305,8 @@ class RoundRecord:
     visited : list of str
     failures : dict of str to int
         The failures of this round alone.
+    stopped : bool
+        A stop request cut the round short (a visit under way then is not observed).
     """
 
     day: int
@@ -313,6 +315,7 @@ class RoundRecord:
     visits_done: int = 0
     visited: list[str] = field(default_factory=list)
     failures: dict[str, int] = field(default_factory=dict)
+    stopped: bool = False
 
 
 def _patrol_round(loop: PatrolLoop, day: int, at: datetime, visits: int) -> RoundRecord:
@@ -329,6 +332,7 @@ def _patrol_round(loop: PatrolLoop, day: int, at: datetime, visits: int) -> Roun
         record.visits_done - done,
         record.visited[seen:],
         {k: n - failed.get(k, 0) for k, n in record.failures.items() if n - failed.get(k, 0) > 0},
+        loop.stop.is_set(),
     )
 
 
