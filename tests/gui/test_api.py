@@ -660,3 +660,21 @@ def test_without_codes_the_robot_gets_a_random_one() -> None:
         assert ok.status_code == 200
     finally:
         backend.close()
+
+
+def test_requests_for_another_host_name_are_refused() -> None:
+    backend = DemoBackend()
+    try:
+        c = TestClient(
+            create_app(backend, hosts=["127.0.0.1", "localhost", "::1"]),
+            base_url="http://127.0.0.1:8765",
+        )
+        assert c.get("/api/status").status_code == 200
+        assert c.get("/api/status", headers={"Host": "localhost:8765"}).status_code == 200
+        assert c.get("/api/status", headers={"Host": "[::1]:8765"}).status_code == 200
+        rebound = {"Host": "evil.example:8765", "Origin": "http://evil.example:8765"}
+        _error(c.get("/api/status", headers=rebound), 403, "forbidden")
+        _error(c.post("/api/demo/next-visit", headers=rebound), 403, "forbidden")
+        assert c.get("/api/status").json()["demo"]["visits_today"] == 0
+    finally:
+        backend.close()

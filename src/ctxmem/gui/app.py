@@ -29,7 +29,7 @@ import hmac
 import json
 import secrets
 import time
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator, Iterable, Mapping
 from io import BytesIO
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -373,12 +373,22 @@ def _too_large(limit: int) -> str:
     return f"The request is larger than this endpoint reads ({limit // 1024:,} KiB at most)."
 
 
-class _Guard:
-    """Refuses a body over its limit before reading it (by its length, else as it
-    arrives) and adds the security headers to every response."""
+def _host_name(host: bytes) -> str:
+    """The name of a ``Host`` header, without its port (``[::1]:8765`` -> ``::1``)."""
+    text = host.decode("latin-1").strip().lower()
+    if text.startswith("["):
+        return text[1:].partition("]")[0]
+    return text.rpartition(":")[0] if text.count(":") == 1 else text
 
-    def __init__(self, app: ASGIApp) -> None:
+
+class _Guard:
+    """Refuses a request for another host name (a web site that re-points its name to this
+    computer), a body over its limit before reading it (by its length, else as it arrives),
+    and adds the security headers to every response."""
+
+    def __init__(self, app: ASGIApp, hosts: frozenset[str] | None = None) -> None:
         self.app = app
+        self.hosts = hosts
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -395,6 +405,11 @@ class _Guard:
                 message = {**message, "headers": [*message.get("headers", []), *_SECURITY_HEADERS]}
             await send(message)
 
+        if self.hosts is not None and _host_name(headers.get(b"host", b"")) not in self.hosts:
+            await _error(403, "This server does not answer to that address.")(
+                scope, receive, guarded_send
+            )
+            return
         length = headers.get(b"content-length")
         if length is not None:
             try:
@@ -558,6 +573,7 @@ def create_app(
     token: str | None = None,
     robot_token: str | None = None,
     static_dir: str | Path | None = None,
+    hosts: Iterable[str] | None = None,
 ) -> FastAPI:
     """The GUI's web app on ``backend`` (see the module's notes for its errors).
 
@@ -572,6 +588,11 @@ def create_app(
         set, else this, else a new random one (``app.state.robot_token``).
     static_dir : str or Path, optional
         The page's folder (default: the package's ``gui/static``).
+    hosts : iterable of str, optional
+        The host names requests may be addressed to (``Host`` header, without the
+        port): others are refused (403), so a web site whose name is re-pointed to
+        this computer cannot use the API. Default: any (``ctxmem serve`` on
+        127.0.0.1 gives ``localhost``, ``127.0.0.1`` and ``::1``).
 
     Returns
     -------
@@ -617,7 +638,8 @@ def create_app(
     )
     app.state.backend = backend
     app.state.robot_token = moving_token
-    app.add_middleware(_Guard)
+    allowed = None if hosts is None else frozenset(h.strip("[]").lower() for h in hosts)
+    app.add_middleware(_Guard, hosts=allowed)
 
     # -- errors ------------------------------------------------------------------------
     @app.exception_handler(ApiError)

@@ -33,6 +33,8 @@ DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 #: The environment variable holding the user's access code.
 TOKEN_ENV = "CTXMEM_TOKEN"
+#: The names a server on a loopback address answers to.
+_LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
 _TOKEN_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-._~")
 
 
@@ -308,7 +310,8 @@ def _cmd_serve(args: Any) -> int:
         sock = _bind(args.host, args.port)
         try:
             code = token if token is not None else secrets.token_urlsafe(24)
-            app = create_app(backend, token=token, robot_token=code)
+            hosts = _LOOPBACK_NAMES | {args.host} if is_loopback(args.host) else None
+            app = create_app(backend, token=token, robot_token=code, hosts=hosts)
             port = sock.getsockname()[1]
             url = _url(args.host, port, code)
             print(f"ctxmem serve: {url}", flush=True)
