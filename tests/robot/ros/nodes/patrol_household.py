@@ -17,31 +17,12 @@ import time
 from typing import Any
 
 import rospy
+from fake_world import HOUSE, VOCABULARY, perceive  # this folder is the script's path[0]
 
-from ctxmem.encoding import Detection
 from ctxmem.household import GroceryReminder
 from ctxmem.patrol import ScheduledPatrol
-from ctxmem.robot import Frame, PatrolLoop, Pose, load_poses, teach_context
+from ctxmem.robot import PatrolLoop, Pose, load_poses, teach_context
 from ctxmem.robot.ros1 import MoveBaseNavigator, RosCamera, connect, ros_now
-
-HOUSE = {
-    "kitchen": ["milk", "apple", "cereal"],
-    "home_office": ["book", "stapler"],
-    "dining_area": ["plate"],
-    "storage_space": ["cereal"],
-}
-VOCABULARY = sorted({o for objects in HOUSE.values() for o in objects})
-
-
-def perceive(frame: Frame) -> list[Detection]:
-    """Column i pure red: object i is there (the fake camera's code)."""
-    red = frame.image[0, :, 0]
-    other = frame.image[0, :, 1:].max(axis=1)
-    return [
-        Detection(VOCABULARY[i], 0.9)
-        for i in range(len(VOCABULARY))
-        if red[i] == 255 and other[i] == 0
-    ]
 
 
 def main() -> None:
