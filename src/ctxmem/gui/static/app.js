@@ -15,12 +15,14 @@
  *   teach-place-input     name of the place to teach (datalist teach-place-suggestions)
  *   teach-button          take a picture from the robot's camera and teach it
  *   teach-camera-note     why teach-button is off (no camera)
- *   upload-photo          file input for a photo; upload-photo-button teaches from it
+ *   upload-photo          file input for a photo (upload-photo-name: which one is chosen);
+ *                         upload-photo-button teaches from it
  *   teach-result, teach-error
  *   learn-button, learn-state, learn-result, learn-error
  *   show-list-button      moves the focus to the list (list-title)
  *   user-list-text        textarea, one item a line (the demo puts its household's list in it);
  *                         user-list-known (the items the robot knows); user-list-file
+ *                         (user-list-file-name: which file is chosen)
  *   user-list-submit      compare; user-list-result (what the robot would add, unknown items),
  *                         user-list-error
  *   reset-button          opens reset-dialog; reset-confirm / reset-cancel; reset-result,
@@ -836,6 +838,13 @@ async function teachFromCamera() {
   await refresh();
 }
 
+/** Empty a file input after its file was sent, and update the line saying which it was. */
+function clearFile(id) {
+  const input = $(id);
+  input.value = "";
+  input.dispatchEvent(new Event("emptied"));
+}
+
 /** Refuse a file over the server's limit at once, instead of after sending it. */
 function checkSize(file, limit, what) {
   if (file.size > limit) {
@@ -863,7 +872,7 @@ async function teachFromPhoto() {
     body: form,
   });
   showResult("teach", teachMessage(answer));
-  $("upload-photo").value = "";
+  clearFile("upload-photo");
   await refresh();
 }
 
@@ -907,7 +916,7 @@ function userListBody() {
 async function compareUserList() {
   const answer = await api("POST", "/api/user-list", userListBody());
   renderUserListResult(answer);
-  $("user-list-file").value = "";
+  clearFile("user-list-file");
 }
 
 function renderUserListResult(answer) {
@@ -1095,10 +1104,22 @@ function wire() {
     stopRobot().catch((error) => showError("robot", error));
   });
   window.addEventListener("pagehide", stopOnLeave);
-  // A chosen file replaces the typed list; say so.
-  $("user-list-file").addEventListener("change", () => {
-    if ($("user-list-file").files.length) announce("The file's list will be used.");
-  });
+  showFileName("upload-photo", "No photo chosen.");
+  showFileName("user-list-file", "No file chosen.", "Its list is used instead of the typed one.");
+}
+
+/** Say under a file input which file is chosen (`extra` is added when there is one). */
+function showFileName(id, none, extra = "") {
+  const input = $(id);
+  const label = $(id + "-name");
+  const update = () => {
+    const file = input.files[0];
+    label.textContent = file ? `Chosen: ${file.name}. ${extra}`.trim() : none;
+  };
+  input.addEventListener("change", update);
+  // Emptied by the page after a successful upload.
+  input.addEventListener("emptied", update);
+  update();
 }
 
 function start() {
