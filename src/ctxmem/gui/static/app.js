@@ -185,9 +185,14 @@ const PARAMETER_WORDS = {
  * instead." Say that without the parameter and the address: "The place must be C; it was V."
  * Any other message is kept as it is.
  */
+const REFUSAL = new RegExp(
+  "^The '([^']+)' (?:parameter|option|field) of .+? " + // the parameter and the address
+  "must be ([\\s\\S]+?)\\. " + // what it must be
+  "Got ([\\s\\S]+?) instead\\.?$", // what it was
+);
+
 function plainDetail(detail) {
-  const match = /^The '([^']+)' (?:parameter|option|field) of .+? must be ([\s\S]+?)\. Got ([\s\S]+?) instead\.?$/
-    .exec(detail);
+  const match = REFUSAL.exec(detail);
   if (!match) return detail;
   const subject = PARAMETER_WORDS[match[1]] || "This";
   return `${subject} must be ${match[2]}; it was ${match[3]}.`;
