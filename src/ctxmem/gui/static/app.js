@@ -422,7 +422,10 @@ function renderDemo(status) {
     const visits = d.visits_per_day
       ? `${d.visits_today} of ${plural(d.visits_per_day, "visit", "visits")} done today`
       : `${plural(d.visits_today, "visit", "visits")} today`;
-    $("demo-state").textContent = `Week ${d.week}, day ${d.day}${ofWeek}: ${visits}.`;
+    const over = status.day !== null && status.day === status.last_closed_day;
+    $("demo-state").textContent = over
+      ? `Week ${d.week}, day ${d.day}${ofWeek} is over. The next visit starts a new day.`
+      : `Week ${d.week}, day ${d.day}${ofWeek}: ${visits}.`;
   }
 }
 
