@@ -304,3 +304,23 @@ def test_serve_without_a_robot_has_none(tmp_path: Path) -> None:
     finally:
         backend.close()
     assert (tmp_path / "new.db").is_file()  # created, as ctxmem teach creates one
+
+
+def test_the_gui_modules_load_no_web_framework_until_served() -> None:
+    code = (
+        "import sys, ctxmem.gui, ctxmem.gui.backend, ctxmem.gui.render, ctxmem.gui.cli\n"
+        "from ctxmem.cli import build_parser; build_parser()\n"
+        "heavy = [m for m in ('fastapi', 'uvicorn', 'PIL', 'starlette') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, env=_env(), timeout=60)
+
+
+def test_serve_without_the_gui_extra_says_what_to_install(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "uvicorn", None)  # as if it were not installed
+    assert main(["serve", "--demo", "--no-browser"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1
+    assert "pip install 'ctxmem[gui]'" in err
