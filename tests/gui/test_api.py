@@ -678,3 +678,45 @@ def test_requests_for_another_host_name_are_refused() -> None:
         assert c.get("/api/status").json()["demo"]["visits_today"] == 0
     finally:
         backend.close()
+
+
+def test_any_list_is_answered_or_refused_cleanly(tmp_path: Path) -> None:
+    """Whatever bytes or JSON arrive, the answer is a list or a 4xx, and a refusal
+    records nothing."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    db = taught_database(tmp_path / "home.db")
+    backend = DatabaseBackend(db)
+    c = TestClient(create_app(backend))
+    json_values = st.recursive(
+        st.none() | st.booleans() | st.integers() | st.text(max_size=20),
+        lambda inner: (
+            st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=8), inner, max_size=3)
+        ),
+        max_leaves=8,
+    )
+
+    @settings(max_examples=40, deadline=None)
+    @given(
+        body=st.binary(max_size=200) | json_values.map(lambda v: json.dumps(v).encode()),
+        kind=st.sampled_from(["text/plain", "application/json", "text/plain; charset=utf-8"]),
+    )
+    def check(body: bytes, kind: str) -> None:
+        before = len(history(db))
+        r = c.post("/api/user-list", content=body, headers={"content-type": kind})
+        assert r.status_code in (200, 400, 415, 422), r.text
+        if r.status_code == 200:
+            doc = r.json()
+            assert len(history(db)) == before + 1
+            keys = [" ".join(x.casefold().split()) for x in doc["user_list"]]
+            assert len(keys) == len(set(keys)) and all(x.strip() for x in doc["user_list"])
+            assert set(doc["unknown"]) <= set(doc["user_list"])
+        else:
+            assert set(r.json()) == {"error", "detail"}
+            assert len(history(db)) == before
+
+    try:
+        check()
+    finally:
+        backend.close()
