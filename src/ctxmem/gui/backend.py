@@ -306,6 +306,7 @@ class Backend:
         )
         self._shot: _Shot | None = None
         self._camera_lock = threading.Lock()
+        self._perception_lock = threading.Lock()
         self._published = reminder.last_seq
         days = [e.day for e in reminder.history() if e.day is not None]
         self._last_day: int | None = max(days) if days else None
@@ -495,7 +496,8 @@ class Backend:
                 "There is no perception for photos here: start 'ctxmem serve' with "
                 "'--perceiver MODULE:CALLABLE' or '--objects FILE' to teach from photos."
             )
-        return _checked_perception(self.perceiver(frame))
+        with self._perception_lock:  # a perceiver (a network on a GPU) need not be thread-safe
+            return _checked_perception(self.perceiver(frame))
 
     def _view_from_photo(self, image: _Image) -> tuple[list[Detection], _Shot]:
         from ctxmem.robot.fetch_adapter import Frame
