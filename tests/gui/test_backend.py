@@ -15,7 +15,7 @@ pytest.importorskip("PIL", reason="the GUI needs pip install 'ctxmem[gui]'")
 from tests.gui._support import perceive, taught_database
 
 from ctxmem.encoding import Detection as D
-from ctxmem.exceptions import RobotError, ShapeError, ValidationError
+from ctxmem.exceptions import RobotError, ShapeError, UnknownContextError, ValidationError
 from ctxmem.gui.backend import BusyError, DatabaseBackend, DemoBackend, EventBus
 from ctxmem.gui.render import VIEW_SIZE, draw_detections, encode_jpeg, render_view
 from ctxmem.robot.fetch_adapter import Frame
@@ -374,3 +374,13 @@ def test_a_view_needs_detections() -> None:
         render_view("kitchen", ["milk"], ["milk"])  # type: ignore[list-item]
     with pytest.raises(ValidationError, match="'objects'"):
         render_view("kitchen", "milk", [])
+
+
+def test_a_photo_of_a_place_the_demo_home_lacks_is_refused() -> None:
+    with DemoBackend(perceiver=perceive) as backend:
+        with pytest.raises(UnknownContextError, match="attic"):
+            backend.teach("attic", np.zeros((8, 8, 3), np.uint8))
+        assert "attic" not in backend.reminder.contexts
+        out = backend.teach("kitchen", np.full((8, 8, 3), 255, np.uint8))
+        assert out["views"] == 6 and out["detections"][0]["label"] == "milk"
+        backend.next_day()  # the patrol goes on over the simulated home's places

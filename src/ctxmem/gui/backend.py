@@ -479,6 +479,7 @@ class Backend:
             No camera to take the view with, or it gave no frame.
         """
         context = _context_name(context)
+        self._check_place(context)
         if image is None:
             dets, shot = self._view_from_camera(context)
         else:
@@ -489,6 +490,9 @@ class Backend:
             self._sync()
             views = self.reminder.ltcm.n_examples().get(context, 0)
         return {"context": context, "views": int(views), "detections": _detections_json(dets)}
+
+    def _check_place(self, context: str) -> None:
+        """Raise if ``context`` cannot be taught here (any name can, on a database)."""
 
     def _perceive(self, frame: Frame) -> list[Detection]:
         if self.perceiver is None:
@@ -1094,7 +1098,8 @@ class DemoBackend(Backend):
         self.world.start_week()  # the user shopped: everything is back in its place
 
     # -- teaching -----------------------------------------------------------------------------
-    def _view_from_camera(self, context: str) -> tuple[list[Detection], _Shot]:
+    def _check_place(self, context: str) -> None:
+        """Only the simulated home's places can be taught (the robot patrols what is taught)."""
         if context not in self.scenario.all_contexts:
             shown = ", ".join(self.scenario.all_contexts)
             raise UnknownContextError(
@@ -1105,6 +1110,8 @@ class DemoBackend(Backend):
                     context,
                 )
             )
+
+    def _view_from_camera(self, context: str) -> tuple[list[Detection], _Shot]:
         with self.lock:
             self.robot.navigator.go_to(context)
             self._shot_caption = "teaching"
