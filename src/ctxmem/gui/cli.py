@@ -85,7 +85,9 @@ def register(subparsers: Any) -> None:
         help="the demo's seed (default: %(default)s)",
     )
     p.add_argument(
-        "--no-browser", action="store_true", help="do not open the page in a web browser"
+        "--no-browser",
+        action="store_true",
+        help="do not open the page in a web browser (none is opened without a display)",
     )
     _add_robot(p, navigation=True)
     _robot_optional(p)
@@ -252,6 +254,13 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+def _has_display() -> bool:
+    """Whether a graphical web browser can open here (not a text one in this terminal)."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def _url(host: str, port: int, token: str) -> str:
     shown = f"[{host}]" if ":" in host and not host.startswith("[") else host
     return f"http://{shown}:{port}/?token={token}"
@@ -317,7 +326,7 @@ def _cmd_serve(args: Any) -> int:
             print(f"ctxmem serve: {url}", flush=True)
             what = "the simulated demo home" if args.demo else args.db
             print(f"serving {what}; Ctrl-C stops it", flush=True)
-            if not args.no_browser:
+            if not args.no_browser and _has_display():
                 import webbrowser
 
                 threading.Timer(1.0, webbrowser.open, (url,)).start()
