@@ -251,8 +251,27 @@ def test_teaching_from_a_photo(client: TestClient, db: Path) -> None:
     assert raw.status_code == 200 and raw.json()["views"] == 2
 
 
+def _bomb() -> bytes:
+    """A PNG that says it is 100000 × 100000 pixels (a decompression bomb)."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        crc = zlib.crc32(kind + data) & 0xFFFFFFFF
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+
+    head = struct.pack(">IIBBBBB", 100_000, 100_000, 8, 2, 0, 0, 0)
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", head)
+        + chunk(b"IDAT", zlib.compress(b"\x00" * 10))
+        + chunk(b"IEND", b"")
+    )
+
+
 def _bad_photo_cases() -> list[tuple[str, dict[str, Any], int, str]]:
     return [
+        ("a bomb", {"files": {"image": ("p.png", _bomb(), "image/png")}}, 413, "too_large"),
         (
             "not a picture",
             {"files": {"image": ("p.png", b"not a picture", "image/png")}},

@@ -517,6 +517,13 @@ def _decode_image(data: bytes, content_type: str | None) -> np.ndarray[Any, np.d
         )
     try:
         img = image_mod.open(BytesIO(data))
+    except image_mod.DecompressionBombError:
+        raise ApiError(
+            413,
+            "too_large",
+            f"The photo must be at most {MAX_IMAGE_SIDE} × {MAX_IMAGE_SIDE} pixels. Got one "
+            "far larger.",
+        ) from None
     except Exception:
         raise ApiError(
             400,
