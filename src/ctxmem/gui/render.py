@@ -182,8 +182,8 @@ def render_view(
         _label(draw, (width - (box[2] - box[0]) - 24, 14), caption, small, _PAPER, _INK)
     # Slots on two shelves: each object gets one, then clutter boxes take the empty ones.
     n_slots = max(2 * _SLOTS_PER_ROW, len(objects) + len(dets))
-    per_row = max(_SLOTS_PER_ROW, -(-n_slots // 2))
-    shelves = (220.0, 390.0)
+    per_row = max(_SLOTS_PER_ROW, min(len(objects), 6), -(-n_slots // 2))
+    shelves = (200.0, 400.0)  # far enough apart that a box's tag never covers a name above
     slots = [
         (width * (i + 0.5) / per_row, shelves[row]) for row in range(2) for i in range(per_row)
     ]
