@@ -400,10 +400,10 @@ function renderStatus(status) {
   const listDay = status.list ? status.list.day : null;
   let listText = `The list was last made at the end of day ${listDay}.`;
   if (listDay === null || listDay === undefined) {
-    // Days were closed yet there is no list: most often it was emptied after shopping.
-    const closed = status.last_closed_day;
-    listText = closed === null || closed === undefined
-      ? "No list made yet." : "There is no list at the moment.";
+    // Days went by yet there is no list: most often it was emptied after shopping (which
+    // also forgets the last closed day, so today's day tells whether the rounds started).
+    const started = [status.last_closed_day, status.day].some((d) => d !== null && d !== undefined);
+    listText = started ? "There is no list at the moment." : "No list made yet.";
   }
   $("status-list-day").textContent = listText;
   renderDemo(status);
