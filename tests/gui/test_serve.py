@@ -324,3 +324,18 @@ def test_serve_without_the_gui_extra_says_what_to_install(
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1
     assert "pip install 'ctxmem[gui]'" in err
+
+
+def test_a_quiet_stream_pings(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ctxmem.gui.app as gui_app
+
+    monkeypatch.setattr(gui_app, "PING_SECONDS", 0.5)
+    backend = DemoBackend()
+    app = create_app(backend)
+    try:
+        with live_server(app) as url, httpx.stream("GET", f"{url}/api/events", timeout=20) as r:
+            lines = r.iter_lines()
+            assert next(lines) == "retry: 2000"
+            assert ": ping" in (next(lines) for _ in range(10))
+    finally:
+        backend.close()
