@@ -207,6 +207,20 @@ def test_the_keyboard_works_the_page(browser: Any, demo: Server) -> None:
     page.keyboard.press("Enter")
     expect(button).to_have_attribute("aria-expanded", "false")
 
+    # The list redrawn meanwhile (news from the server) leaves the focus on that item.
+    name = page.locator("#list-to-buy li").first.get_attribute("data-item")
+    page.evaluate(
+        """() => {
+          window.listRedrawn = false;
+          new MutationObserver(() => { window.listRedrawn = true; })
+            .observe(document.getElementById('list-to-buy'), { childList: true });
+        }"""
+    )
+    demo.api("POST", "/api/user-list", {"items": ["bread"]})  # recorded: the page refetches
+    page.wait_for_function("window.listRedrawn === true", timeout=20_000)
+    item_button = f'#list-to-buy li[data-item="{name}"] [data-testid=item-history-button]'
+    expect(page.locator(item_button)).to_be_focused()
+
     # Escape closes the reset confirmation, keeping the list; the focus returns to its button.
     tab_to(page, "reset-button", backwards=True)
     page.keyboard.press("Enter")

@@ -535,7 +535,14 @@ function fillItems(id, items) {
     [...list.querySelectorAll(".item-history:not([hidden])")].map(
       (el) => el.closest(".item").dataset.item),
   );
+  // The keyboard focus on an item's button stays on that item's new button.
+  const active = list.contains(document.activeElement) ? document.activeElement : null;
+  const focused = active && active.closest(".item") ? active.closest(".item").dataset.item : null;
   list.replaceChildren(...items.map((item) => itemElement(item, open.has(item.name))));
+  if (focused !== null) {
+    const again = [...list.children].find((li) => li.dataset.item === focused);
+    if (again) again.querySelector("[data-testid=item-history-button]").focus();
+  }
 }
 
 let itemCounter = 0;
