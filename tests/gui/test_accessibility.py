@@ -267,15 +267,15 @@ def test_the_keyboard_gives_the_access_code(browser: Any, demo: Server) -> None:
     expect(page.locator("#token-cancel")).to_be_focused()
     page.keyboard.press("Enter")
     expect(page.locator("#token-panel")).to_be_hidden()
+    expect(page.locator("#goto-button")).to_be_focused()  # back where the user was
     assert demo.status()["robot"]["at"] != place
-    tab_to(page, "goto-button")
     page.keyboard.press("Enter")
     expect(page.locator("#token-panel")).to_be_visible()
     expect(page.locator("#token-field")).to_be_focused()
     page.keyboard.type(demo.token)
     page.keyboard.press("Enter")
     expect(page.locator("#token-panel")).to_be_hidden()
-    tab_to(page, "goto-button")
+    expect(page.locator("#goto-button")).to_be_focused()
     page.keyboard.press("Enter")
     expect(page.locator("#robot-result")).to_contain_text("The robot arrived in")
     assert demo.status()["robot"]["at"] == place

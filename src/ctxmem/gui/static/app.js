@@ -273,12 +273,25 @@ function saveToken(token) {
   }
 }
 
+let tokenAskedBy = null; // the control that had the focus when the code was asked for
+
 function askForToken() {
   const panel = $("token-panel");
   const wasHidden = panel.hidden;
   panel.hidden = false;
   $("token-error").hidden = true;
-  if (wasHidden) $("token-field").focus();
+  if (wasHidden) {
+    tokenAskedBy = document.activeElement;
+    $("token-field").focus();
+  }
+}
+
+/** Hide the access-code panel; the focus goes back to the button that needed the code. */
+function closeTokenPanel() {
+  $("token-panel").hidden = true;
+  const back = tokenAskedBy;
+  tokenAskedBy = null;
+  if (back && back !== document.body && document.contains(back) && !back.disabled) back.focus();
 }
 
 function onTokenSubmit(event) {
@@ -290,8 +303,8 @@ function onTokenSubmit(event) {
   }
   saveToken(value);
   $("token-field").value = "";
-  $("token-panel").hidden = true;
   applyRobotAvailability();
+  closeTokenPanel();
   announce("Access code saved. Please press the button again.");
 }
 
@@ -1091,7 +1104,7 @@ function on(id, area, action) {
 function wire() {
   $("token-form").addEventListener("submit", onTokenSubmit);
   $("token-cancel").addEventListener("click", () => {
-    $("token-panel").hidden = true;
+    closeTokenPanel();
     announce("No access code given. Buttons that need it will ask again.");
   });
   on("teach-button", "teach", teachFromCamera);
