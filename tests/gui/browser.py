@@ -162,15 +162,31 @@ def chromium(executable: str, *, width: int = 1280, height: int = 800) -> Iterat
             context.close()
 
 
-def serious_violations(page: Any) -> tuple[list[dict[str, Any]], str]:
-    """axe-core's serious and critical violations on ``page``, and every violation in words."""
+def axe_violations(page: Any, tags: Sequence[str] | None = None) -> list[dict[str, Any]]:
+    """axe-core's violations on ``page`` (its default rules, or those of ``tags``)."""
     from axe_playwright_python.sync_playwright import Axe
 
-    violations: Sequence[dict[str, Any]] = Axe().run(page).response["violations"]
-    words = "\n".join(
-        f"{v['impact']}: {v['id']}: {v['help']} at "
-        + ", ".join(str(node["target"]) for node in v["nodes"])
-        for v in violations
+    options: dict[str, Any] = {"resultTypes": ["violations"]}
+    if tags is not None:
+        options["runOnly"] = {"type": "tag", "values": list(tags)}
+    violations: list[dict[str, Any]] = Axe().run(page, options=options).response["violations"]
+    return violations
+
+
+def describe(violations: Sequence[dict[str, Any]]) -> str:
+    """Violations in words, one a line: impact, rule, what it asks, where."""
+    return (
+        "\n".join(
+            f"{v['impact']}: {v['id']}: {v['help']} at "
+            + ", ".join(str(node["target"]) for node in v["nodes"])
+            for v in violations
+        )
+        or "none"
     )
+
+
+def serious_violations(page: Any) -> tuple[list[dict[str, Any]], str]:
+    """axe-core's serious and critical violations on ``page``, and every violation in words."""
+    violations = axe_violations(page)
     serious = [v for v in violations if v["impact"] in ("serious", "critical")]
-    return serious, words or "none"
+    return serious, describe(violations)

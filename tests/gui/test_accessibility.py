@@ -14,7 +14,9 @@ from tests.gui.browser import (
     INSTALL_CHROMIUM,
     INSTALL_PLAYWRIGHT,
     Server,
+    axe_violations,
     chromium,
+    describe,
     serious_violations,
     serve,
 )
@@ -148,6 +150,44 @@ def test_axe_finds_nothing_serious_without_a_robot(browser: Any, tmp_path: Any) 
         expect(page.locator("#robot-disabled-note")).to_be_visible()
         no_serious_violations(page, "a new database, no robot (its buttons switched off)")
         page.close()
+
+
+def test_contrast_is_7_to_1_and_the_type_large(browser: Any, demo: Server) -> None:
+    """The page's promise to older eyes: WCAG AAA contrast (axe-core's enhanced contrast
+    rule), type of 20 px or more, every control 48 px tall or more, three columns on a
+    desktop and one on a tablet, never wider than the screen."""
+    demo.api("POST", "/api/demo/next-day")
+    demo.api("POST", "/api/demo/next-day")  # an item on the list
+    page = open_page(browser, demo)
+    expect(page.locator("#list-to-buy li").first).to_be_visible()
+    page.locator("[data-testid=item-history-button]").first.click()
+    expect(page.locator("[data-testid=item-history] table").first).to_be_visible()
+    everything = axe_violations(page, ["wcag2a", "wcag2aa", "wcag2aaa", "best-practice"])
+    contrast = [v for v in everything if v["id"] == "color-contrast-enhanced"]
+    assert not contrast, f"below 7:1. All violations:\n{describe(everything)}"
+
+    assert page.evaluate("parseFloat(getComputedStyle(document.body).fontSize)") >= 20
+    small = page.evaluate(
+        """() => [...document.querySelectorAll('button, select, input, textarea, a')]
+          .filter((e) => e.getClientRects().length && !e.closest('nav'))
+          .map((e) => [e.id || e.dataset.testid || e.textContent.trim(),
+                       e.getBoundingClientRect().height])
+          .filter(([, height]) => height < 48)"""
+    )
+    assert small == [], f"controls under 48 px tall: {small}"
+
+    boxes = """() => ['actions', 'camera', 'list'].map((id) => {
+      const r = document.getElementById(id).getBoundingClientRect();
+      return { x: r.x, y: r.y, right: r.right, bottom: r.bottom };
+    })"""
+    actions, camera, listed = page.evaluate(boxes)
+    assert actions["right"] <= camera["x"] and camera["right"] <= listed["x"]  # side by side
+    page.set_viewport_size({"width": 768, "height": 1024})
+    page.wait_for_function("document.getElementById('camera').getBoundingClientRect().x < 100")
+    actions, camera, listed = page.evaluate(boxes)
+    assert actions["bottom"] <= camera["y"] and camera["bottom"] <= listed["y"]  # stacked
+    assert page.evaluate("document.documentElement.scrollWidth") <= 768
+    page.close()
 
 
 # -- the keyboard alone ------------------------------------------------------------------------

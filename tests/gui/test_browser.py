@@ -49,9 +49,31 @@ def database(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         yield server
 
 
-def open_page(browser: Any, server: Server, *, token: bool = True) -> Any:
-    """A new tab on the page (its own session storage), loaded and showing the status."""
+def open_page(
+    browser: Any,
+    server: Server,
+    *,
+    token: bool = True,
+    watch: tuple[list[str], list[str]] | None = None,
+) -> Any:
+    """A new tab on the page (its own session storage), loaded and showing the status;
+    ``watch``: lists that receive every request outside ``server`` and every error the page
+    reports."""
     page = browser.new_page()
+    if watch is not None:
+        outside, errors = watch
+        own = server.url + "/"
+        page.on("request", lambda r: None if r.url.startswith(own) else outside.append(r.url))
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        # (A refused request is logged too, as "Failed to load resource": not a script error.)
+        page.on(
+            "console",
+            lambda m: (
+                errors.append(m.text)
+                if m.type == "error" and not m.text.startswith("Failed to load resource")
+                else None
+            ),
+        )
     page.add_init_script(RECORD_ANNOUNCEMENTS)
     page.goto(server.url + ("/?token=" + server.token if token else "/"))
     expect(page.locator("#status-day")).not_to_have_text("Loading…")
@@ -107,7 +129,9 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
     """Teach one more picture, learn, let days pass until the item the household ran out of
     first (cereal, gone from day 2) is on the list with its reason and timeline; compare the
     user's list; empty the list after shopping."""
-    page = open_page(browser, demo)
+    outside: list[str] = []  # requests anywhere but the page's own server (a CDN, a font)
+    errors: list[str] = []  # the page's script errors
+    page = open_page(browser, demo, watch=(outside, errors))
     expect(page.locator("#demo-controls")).to_be_visible()
     expect(page.locator("#demo-note")).to_contain_text("simulated home")
     expect(page.locator("#learn-state")).to_contain_text("The robot knows the places")
@@ -204,6 +228,10 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
     expect(page.locator("#list-summary")).to_have_text("The robot thinks you have everything.")
     expect(page.locator("#status-list-day")).to_have_text("There is no list at the moment.")
     assert demo.status()["list"]["to_buy"] == []
+
+    # All of it offline: nothing asked of any other server, and no script error.
+    assert outside == [], f"the page asked other servers: {outside}"
+    assert errors == [], f"the page's script failed: {errors}"
     page.close()
 
 
