@@ -262,6 +262,17 @@ def test_database_teach_photos_learn_patrol_list_reset(browser: Any, database: S
                 f"The robot saw: {seen}."
             )
             expect(page.locator("#upload-photo-name")).to_have_text("No photo chosen.")
+    # A file that is no photo is refused in words, and nothing is taught.
+    page.fill("#teach-place-input", "kitchen")
+    page.set_input_files(
+        "#upload-photo",
+        files=[{"name": "notes.png", "mimeType": "image/png", "buffer": b"not a picture"}],
+    )
+    press(page, "#upload-photo-button")
+    expect(page.locator("#teach-error")).to_contain_text("The photo cannot be read")
+    expect(page.locator("#teach-result")).to_be_hidden()
+    assert database.status()["contexts"]["views"] == {"kitchen": 2, "office": 2}
+
     press(page, "#learn-button")
     expect(page.locator("#learn-result")).to_have_text(
         "The robot learned 2 places: kitchen and office. It knows 2 items."
@@ -290,6 +301,18 @@ def test_database_teach_photos_learn_patrol_list_reset(browser: Any, database: S
     press(page, "#user-list-submit")
     expect(page.locator("[data-testid=user-list-adds] li")).to_have_text(["milk"])
     expect(page.locator("[data-testid=user-list-unknown] li")).to_have_text(["bread"])
+
+    # The same from a text file: the milk on it, the robot adds nothing.
+    page.set_input_files(
+        "#user-list-file",
+        files=[{"name": "list.txt", "mimeType": "text/plain", "buffer": b"bread\nmilk\n"}],
+    )
+    expect(page.locator("#user-list-file-name")).to_contain_text("Chosen: list.txt.")
+    press(page, "#user-list-submit")
+    expect(page.locator("#user-list-result")).to_contain_text("The robot would add nothing")
+    expect(page.locator("[data-testid=user-list-adds]")).to_have_count(0)
+    expect(page.locator("[data-testid=user-list-unknown] li")).to_have_text(["bread"])
+    expect(page.locator("#user-list-file-name")).to_have_text("No file chosen.")
 
     page.click("#reset-button")
     press(page, "#reset-confirm")
