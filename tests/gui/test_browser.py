@@ -190,7 +190,8 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
         )
     )
     percent = int(re.search(GONE, why.inner_text()).group(2))  # type: ignore[union-attr]
-    assert percent == min(99, round(row["probability"] * 100))
+    p_gone = row["probability"]  # shown rounded half up, 100% only when certain
+    assert percent == (100 if p_gone >= 1 else min(99, int(p_gone * 100 + 0.5)))
     if row["last_seen"] is not None:
         expect(why).to_contain_text(f"Last seen in the kitchen on day {row['last_seen']['day']}.")
 
