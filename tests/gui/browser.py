@@ -1,7 +1,8 @@
 """What the GUI's browser tests share: ``ctxmem serve`` in a subprocess, and Debian's Chromium
 driven by Playwright (which never downloads a browser of its own here).
 
-The tests skip, saying how to install what is missing, without Chromium or Playwright.
+The test modules skip, saying how to install what is missing (``INSTALL_CHROMIUM``,
+``INSTALL_PLAYWRIGHT``), without Chromium or Playwright.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ import json
 import os
 import re
 import select
-import shutil
 import signal
 import subprocess
 import sys
@@ -23,8 +23,6 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 CHROMIUM_ARGS = [
@@ -41,18 +39,6 @@ INSTALL_CHROMIUM = (
 INSTALL_PLAYWRIGHT = "the browser tests need Playwright: pip install -e '.[gui,test]'"
 START_TIMEOUT = 60.0  # seconds ctxmem serve may take to answer (the demo teaches first)
 URL_LINE = re.compile(r"ctxmem serve: (http://[^/\s]+)/\?token=(\S+)")
-
-
-def require_browser() -> str:
-    """The Chromium executable; skips the calling test (module) when it or Playwright is absent."""
-    executable = shutil.which("chromium")
-    if executable is None:
-        pytest.skip(INSTALL_CHROMIUM)
-    try:
-        import playwright.sync_api  # noqa: F401 (only whether it imports)
-    except ImportError:
-        pytest.skip(INSTALL_PLAYWRIGHT)
-    return executable
 
 
 @dataclass

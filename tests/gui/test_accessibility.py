@@ -24,7 +24,10 @@ from tests.gui.browser import (
 if shutil.which("chromium") is None:
     pytest.skip(INSTALL_CHROMIUM, allow_module_level=True)
 sync_api = pytest.importorskip("playwright.sync_api", reason=INSTALL_PLAYWRIGHT)
-pytest.importorskip("axe_playwright_python", reason=INSTALL_PLAYWRIGHT)
+pytest.importorskip(
+    "axe_playwright_python",
+    reason="the accessibility tests need axe-core: pip install -e '.[gui,test]'",
+)
 expect = sync_api.expect
 expect.set_options(timeout=20_000)  # a generous ceiling for each wait, never a sleep
 
