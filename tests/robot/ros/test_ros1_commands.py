@@ -217,6 +217,7 @@ def day_closed(day: int, report: dict[str, list[str]] | None, storage: list[str]
         "visited": [],
         "frames": len(storage),
         "failures": {},
+        "stopped": False,
         "storage_seen": storage,
         "report": report,
     }
@@ -231,6 +232,7 @@ def check_round(doc: Any, day: int, at: str) -> None:
         "visits_done": 2,
         "visited": REACHED,  # the dining area is unreachable
         "failures": {"navigation_failed": 1},
+        "stopped": False,
     }
 
 
@@ -560,6 +562,7 @@ def test_the_service_closes_yesterday_patrols_at_its_times_and_stops_on_sigterm(
             "visits_done": 1,
             "visited": [context],
             "failures": {},
+            "stopped": False,
         }
         for m, context in zip(times, REACHED, strict=True)
     ]
@@ -606,5 +609,6 @@ def test_sigint_in_the_middle_of_a_round_stops_the_service_cleanly(
     (round_,) = run.lines.rest()
     assert (round_["event"], round_["day"], round_["visits_planned"]) == ("round", 1, 1)
     assert (round_["visits_done"], round_["visited"]) == (0, [])  # cut short: nothing seen
+    assert round_["stopped"] is True
     assert [e.kind for e in events(home) if e.day is not None] == []
     assert kept_clock(home) == {"start": today, "timezone": "UTC", "day_change": change}
