@@ -33,14 +33,13 @@ expect.set_options(timeout=20_000)  # a generous ceiling for each wait, never a 
 
 # The main controls, in the order Tab should reach them: the simulated home's buttons at the
 # top, then the left column (teach, learn, the user's list, reset), the manual control in the
-# middle, and the list's own buttons on the right.
+# middle, and the list's own buttons on the right. (The simulated home has no perception for
+# photos: its photo controls are switched off, so Tab passes them by.)
 TAB_ORDER = [
     "demo-next-visit",
     "demo-next-day",
     "teach-place-input",
     "teach-button",
-    "upload-photo",
-    "upload-photo-button",
     "learn-button",
     "show-list-button",
     "user-list-text",
@@ -216,6 +215,10 @@ def test_tab_reaches_every_control_in_order_with_the_focus_visible(
     order = [name for name in reached if name in TAB_ORDER]
     firsts = list(dict.fromkeys(order))
     assert firsts == TAB_ORDER, f"Tab went {reached}"
+    # the photo controls are off, and a sentence says why
+    expect(page.locator("#upload-photo-button")).to_be_disabled()
+    expect(page.locator("#upload-photo")).to_be_disabled()
+    expect(page.locator("#teach-camera-note")).to_contain_text("Photos cannot be used here")
     page.close()
 
 

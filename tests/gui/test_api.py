@@ -84,6 +84,7 @@ def test_status_of_the_demo(demo: TestClient) -> None:
     assert doc["demo"]["week"] == 1 and doc["demo"]["day"] == 0
     assert doc["auth"] == {"token_set": False, "robot_needs_token": True}
     assert "milk" in doc["items"]
+    assert doc["can_teach_photo"] is False  # the simulated home has no perception for photos
 
 
 def test_status_of_a_database(client: TestClient, db: Path) -> None:
@@ -100,6 +101,7 @@ def test_status_of_a_database(client: TestClient, db: Path) -> None:
         "angular": None,
     }
     assert doc["demo"] is None and doc["day"] is None
+    assert doc["can_teach_photo"] is True
 
 
 def test_a_demo_day_gives_a_report_and_the_report_endpoint_explains_it(demo: TestClient) -> None:

@@ -235,6 +235,9 @@ class StatusModel(BaseModel):
     learned: bool
     contexts: ContextsModel
     items: list[str] = Field(description="Every item the household was taught")
+    can_teach_photo: bool = Field(
+        description="A place can be taught from an uploaded photo (there is a perceiver)"
+    )
     list_: ListModel = Field(alias="list")
     robot: RobotModel
     demo: DemoModel | None

@@ -426,6 +426,7 @@ class Backend:
                     "views": {c: int(views.get(c, 0)) for c in r.contexts},
                 },
                 "items": list(r.vocabulary.labels),
+                "can_teach_photo": self.perceiver is not None,
                 "list": {
                     "day": None if report is None else report.day,
                     "to_buy": [] if report is None else list(report.missing),

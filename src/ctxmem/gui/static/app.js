@@ -775,8 +775,20 @@ function applyRobotAvailability() {
   const teach = $("teach-button");
   teach.disabled = !robotConnected();
   const cameraNote = $("teach-camera-note");
-  cameraNote.hidden = robotConnected();
-  cameraNote.textContent = "There is no robot camera connected: use a photo instead.";
+  const photos = state.status.can_teach_photo !== false;
+  cameraNote.hidden = robotConnected() && photos;
+  if (!robotConnected() && photos) {
+    cameraNote.textContent = "There is no robot camera connected: use a photo instead.";
+  } else if (robotConnected()) {
+    cameraNote.textContent = "Photos cannot be used here: this page has no way to recognise " +
+      "objects in a photo. Use the robot's camera instead.";
+  } else {
+    cameraNote.textContent = "This page has neither a robot camera nor a way to recognise " +
+      "objects in a photo, so places cannot be taught here.";
+  }
+  // No perceiver for photos: the photo controls are off, as the robot's are without a robot.
+  $("upload-photo").disabled = !photos;
+  $("upload-photo-button").disabled = !photos;
 }
 
 function renderRobot(status) {
