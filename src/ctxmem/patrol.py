@@ -187,8 +187,11 @@ class ActivePatrol:
             choice = contexts[int(rng.integers(len(contexts)))]
         else:
             beliefs = self._beliefs(reminder)
-            values = beliefs.visit_values(day, decision=True, visits=visits_left)
-            choice = max(contexts, key=lambda c: (values.get(c, 0.0), -contexts.index(c)))
+            if tuple(contexts) == beliefs.contexts_:
+                choice = beliefs.best_visit(day, decision=True, visits=visits_left)
+            else:  # the beliefs are of other contexts: an unknown one is worth nothing
+                values = beliefs.visit_values(day, decision=True, visits=visits_left)
+                choice = max(contexts, key=lambda c: (values.get(c, 0.0), -contexts.index(c)))
         self._generation = reminder.generation_
         self._last_visit[choice] = day
         return choice

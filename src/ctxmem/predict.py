@@ -643,9 +643,13 @@ def observation_log_likelihood(
         False-detection rate of each item where it is not.
     """
     n_ctx = p_detect.shape[1]
-    p = np.repeat(p_false[:, None], 1 + n_ctx, axis=1)
-    p[:, 1 + visited] = 1.0 - (1.0 - p_detect[:, visited]) * (1.0 - p_false)
-    return np.where(detected[:, None], np.log(p), np.log1p(-p))
+    # Every column but the visited one holds the false-detection term: take the logs of
+    # the (n,) rates once and repeat them, rather than of an (n, 1 + C) array.
+    elsewhere = np.where(detected, np.log(p_false), np.log1p(-p_false))
+    out: FloatArray = np.repeat(elsewhere[:, None], 1 + n_ctx, axis=1)
+    here = 1.0 - (1.0 - p_detect[:, visited]) * (1.0 - p_false)
+    out[:, 1 + visited] = np.where(detected, np.log(here), np.log1p(-here))
+    return out
 
 
 def day_transition(
@@ -819,6 +823,10 @@ class ProbabilisticReasoner:
             self._learn_from_day()  # the last day before shopping teaches too
         pr = self.params
         self._log_home: FloatArray = np.log(self.home_)
+        # Looked up by every view: an item's home contexts hold it at least half as much
+        # as its most likely one.
+        self._home_half_top: FloatArray = 0.5 * self.home_.max(axis=1)
+        self._context_index: dict[str, int] = {c: i for i, c in enumerate(self.contexts_)}
         self.log_belief_: FloatArray = np.concatenate(
             [
                 np.full((len(self.labels_), 1), np.log(pr.prior_missing)),
@@ -893,17 +901,19 @@ class ProbabilisticReasoner:
         detected = np.zeros(n, dtype=bool)
         detected[: lv.shape[0]] = lv > 0
         self._advance(observation.day)
-        c = self.contexts_.index(observation.context)
+        c = self._context_index[observation.context]
         # Informative: the LTCM expects the item here, or the detections say it may be here.
-        expected_here = (self.home_[:, c] >= 0.5 * self.home_.max(axis=1)) | (
-            self.location_probabilities()[:, c] >= 0.2
-        )
+        # (Only column c of location_probabilities() is needed.)
+        loc = self.log_belief_[:, 1:]
+        here = np.exp(loc[:, c] - _logsumexp(loc, axis=1))
+        expected_here = (self.home_[:, c] >= self._home_half_top) | (here >= 0.2)
         if self.params.learn_rates:
             self._day_views.append((c, detected))
         post = self.log_belief_ + observation_log_likelihood(
             detected, c, self.p_detect_, self.p_false_
         )
-        self.log_belief_ = post - _logsumexp(post, axis=1)[:, None]
+        post -= _logsumexp(post, axis=1)[:, None]
+        self.log_belief_ = post
         self._informative = np.where(detected, 0, self._informative + expected_here)
         for j in np.flatnonzero(detected):
             self._last_seen[int(j)] = (observation.day, observation.context)
@@ -961,6 +971,36 @@ class ProbabilisticReasoner:
             Context -> value, in ``contexts_`` order.
         """
         check_int(visits, "visits", "ProbabilisticReasoner.visit_values", low=1)
+        b, loss = self._visit_setup(day, decision)
+        values = self._visit_values_all(b, loss, visits)
+        return {ctx: float(values[c]) for c, ctx in enumerate(self.contexts_)}
+
+    def best_visit(self, day: int, *, decision: bool = False, visits: int = 1) -> str:
+        """The patrolled context of the highest :meth:`visit_values` (the earliest on a tie).
+
+        Same arguments as :meth:`visit_values`. The values of all contexts are computed
+        at once; where some are so close that rounding could order them either way (no
+        visit is worth anything, or two contexts are worth the same), those contexts are
+        valued again one by one, by the direct sum over every state, and the choice is
+        made on these values: it is the one the direct computation makes.
+        """
+        check_int(visits, "visits", "ProbabilisticReasoner.best_visit", low=1)
+        b, loss = self._visit_setup(day, decision)
+        values = self._visit_values_all(b, loss, visits)
+        # Both computations err by a few ulp per term: (1 + C) states, visits + 1 counts,
+        # n items, losses at most 1 (bits or risk). Within twice that, order them exactly.
+        n, n_states = b.shape
+        tolerance = 8.0 * (n_states + 20) * (visits + 1) * max(n, 1) * np.finfo(float).eps
+        near = np.flatnonzero(values >= values.max() - 2.0 * tolerance)
+        if len(near) == 1:
+            return self.contexts_[int(near[0])]
+        direct = [self._visit_value_direct(b, loss, visits, int(c)) for c in near]
+        return self.contexts_[int(near[int(np.argmax(direct))])]
+
+    def _visit_setup(
+        self, day: int, decision: bool
+    ) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
+        """The tracked items' beliefs at the start of ``day`` (n, 1 + C) and the loss."""
         b = np.exp(self.beliefs_on(day))[self.tracked_]  # (n, S)
         t = self.params.threshold
 
@@ -970,23 +1010,64 @@ class ProbabilisticReasoner:
                 return out
             return _entropy(p)
 
+        return b, loss
+
+    def _visit_values_all(
+        self, b: FloatArray, loss: Callable[[FloatArray], FloatArray], visits: int
+    ) -> FloatArray:
+        """The value of ``visits`` views of each context, shape (C,), all at once.
+
+        A view of context c detects an item with q_c where it is (state 1 + c) and with
+        f in every other state (gone or elsewhere), so P(k detections | state) takes two
+        values per context and P(k) = (1 − b_c) F_k + b_c Q_ck: O(n C K) for all C
+        contexts, not O(n C² K) as one (n, 1 + C, K) block per context.
+        """
+        before = loss(b[:, 0])
+        pf = self.p_false_[self.tracked_]
+        pd = self.p_detect_[self.tracked_]
+        f = np.exp(np.log(pf))[:, None]  # (n, 1)
+        q = np.exp(np.log(1.0 - (1.0 - pd) * (1.0 - pf[:, None])))  # (n, C)
+        gone = b[:, :1]  # (n, 1)
+        here = b[:, 1:]  # (n, C)
+        elsewhere = (gone + here.sum(axis=1, keepdims=True)) - here  # (n, C)
+        # (1 − q)^m for m = 0 … visits; q^k is carried along the loop over k.
+        f_miss = [np.ones_like(f)]
+        q_miss = [np.ones_like(q)]
+        for _ in range(visits):
+            f_miss.append(f_miss[-1] * (1.0 - f))
+            q_miss.append(q_miss[-1] * (1.0 - q))
+        f_pow, q_pow = np.ones_like(f), np.ones_like(q)
+        after = np.zeros_like(q)
+        for k in range(visits + 1):
+            if k:
+                f_pow, q_pow = f_pow * f, q_pow * q
+            binom = float(math.comb(visits, k))
+            f_k = binom * f_pow * f_miss[visits - k]  # (n, 1)
+            q_k = binom * q_pow * q_miss[visits - k]  # (n, C)
+            pk = elsewhere * f_k + here * q_k
+            g_k = (gone * f_k) / np.where(pk > 0, pk, 1.0)
+            after += pk * loss(g_k)
+        values: FloatArray = np.maximum(before[:, None] - after, 0.0).sum(axis=0)
+        return values
+
+    def _visit_value_direct(
+        self, b: FloatArray, loss: Callable[[FloatArray], FloatArray], visits: int, c: int
+    ) -> float:
+        """The value of ``visits`` views of context ``c``, summed over every state."""
         before = loss(b[:, 0])
         ks = np.arange(visits + 1)
         binom = np.array([math.comb(visits, int(k)) for k in ks], dtype=np.float64)
         detected = np.ones(len(self.labels_), dtype=bool)
-        out: dict[str, float] = {}
-        for c, ctx in enumerate(self.contexts_):
-            like = np.exp(observation_log_likelihood(detected, c, self.p_detect_, self.p_false_))[
-                self.tracked_
-            ]  # P(detect | state), (n, S)
-            # P(k detections in `visits` views | state), (n, S, K)
-            pk_s = binom * like[..., None] ** ks * (1 - like[..., None]) ** (visits - ks)
-            joint = b[..., None] * pk_s
-            pk = joint.sum(axis=1)  # (n, K)
-            g_k = joint[:, 0, :] / np.where(pk > 0, pk, 1.0)
-            gain = before - np.sum(pk * loss(g_k), axis=1)
-            out[ctx] = float(np.sum(np.maximum(gain, 0.0)))
-        return out
+        like = np.exp(observation_log_likelihood(detected, c, self.p_detect_, self.p_false_))[
+            self.tracked_
+        ]  # P(detect | state), (n, S)
+        # P(k detections in `visits` views | state), (n, S, K)
+        pk_s = binom * like[..., None] ** ks * (1 - like[..., None]) ** (visits - ks)
+        joint = b[..., None] * pk_s
+        pk = joint.sum(axis=1)  # (n, K)
+        g_k = joint[:, 0, :] / np.where(pk > 0, pk, 1.0)
+        gain = before - np.sum(pk * loss(g_k), axis=1)
+        return float(np.sum(np.maximum(gain, 0.0)))
 
     def spares(self, views: Mapping[str, FloatArray], items: Sequence[str]) -> dict[str, str]:
         """Which of ``items`` have a spare in storage, from one view of each storage context.
@@ -1028,9 +1109,16 @@ class ProbabilisticReasoner:
         check_int(day, "day", "ProbabilisticReasoner.report", low=0)
         self._advance(day)
         p_gone = np.exp(self.log_belief_[:, 0])
-        loc = self.location_probabilities()
+        rows = np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold))
+        # Only the reported rows, each reduction once for all of them.
+        loc = self.location_probabilities()[rows]
+        home = self.home_[rows]
+        expected = home >= 0.5 * home.max(axis=1)[:, None]
+        believed = np.argmax(loc, axis=1) if len(rows) else np.zeros(0, dtype=np.int64)
+        believed_p = loc.max(axis=1) if len(rows) else np.zeros(0)
+        p_detect = self.p_detect_[rows].max(axis=1) if len(rows) else np.zeros(0)
         items = []
-        for j in np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold)):
+        for r, j in enumerate(rows):
             seen = self._last_seen.get(int(j))
             items.append(
                 MissingItem(
@@ -1039,17 +1127,13 @@ class ProbabilisticReasoner:
                     probability=float(p_gone[j]),
                     explanation={
                         "last_seen": None if seen is None else {"day": seen[0], "context": seen[1]},
-                        "expected_in": [
-                            c
-                            for c, h in zip(self.contexts_, self.home_[j], strict=True)
-                            if h >= 0.5 * self.home_[j].max()
-                        ],
+                        "expected_in": [self.contexts_[i] for i in np.flatnonzero(expected[r])],
                         "believed_in": {
-                            "context": self.contexts_[int(np.argmax(loc[j]))],
-                            "probability": float(loc[j].max()),
+                            "context": self.contexts_[int(believed[r])],
+                            "probability": float(believed_p[r]),
                         },
                         "informative_visits_since": int(self._informative[j]),
-                        "p_detect": float(self.p_detect_[j].max()),
+                        "p_detect": float(p_detect[r]),
                         "p_false": float(self.p_false_[j]),
                     },
                 )
