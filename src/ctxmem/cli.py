@@ -35,6 +35,7 @@ from typing import NoReturn
 
 from ctxmem import __version__
 from ctxmem.exceptions import CtxmemError
+from ctxmem.perception.threads import prefer_passive_wait
 
 __all__ = [
     "EXIT_BROKEN_PIPE",
@@ -343,6 +344,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         ``CTXMEM_DEBUG=1`` to see one of an unexpected failure).
     """
     prog = "ctxmem"
+    # before anything imports torch: its idle OpenMP threads then sleep instead of spinning
+    # on cores the robot shares (see ctxmem.perception.threads)
+    prefer_passive_wait()
     try:
         parser = build_parser()
         raw = list(sys.argv[1:] if argv is None else argv)

@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     )
     from ctxmem.perception.preprocess import imagenet_preprocess
     from ctxmem.perception.resnet import ResNet18
+    from ctxmem.perception.threads import recommended_threads, set_threads
 
 _EXPORTS: dict[str, str] = {
     "Backbone": "backbone",
@@ -87,6 +88,8 @@ _EXPORTS: dict[str, str] = {
     "teach_from_folder": "pipeline",
     "imagenet_preprocess": "preprocess",
     "ResNet18": "resnet",
+    "recommended_threads": "threads",
+    "set_threads": "threads",
 }
 
 __all__ = [
@@ -114,14 +117,16 @@ __all__ = [
     "nms",
     "parse_cfg",
     "read_image",
+    "recommended_threads",
     "register_backbone",
     "save_classifier",
+    "set_threads",
     "teach_from_folder",
 ]
 
 
 #: Modules that work without torch (numpy only; OpenCV only when an image is sniffed).
-_TORCH_FREE = frozenset({"ncm", "folders"})
+_TORCH_FREE = frozenset({"ncm", "folders", "threads"})
 
 
 def __getattr__(name: str) -> Any:

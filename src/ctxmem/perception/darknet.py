@@ -63,7 +63,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ctxmem._validation import describe, must
-from ctxmem.exceptions import MissingDependencyError, WeightsError
+from ctxmem.exceptions import MissingDependencyError, ValidationError, WeightsError
 from ctxmem.perception.backbone import resolve_device
 from ctxmem.perception.detector import (
     Detections,
@@ -469,17 +469,61 @@ class _Conv(nn.Module):
         return x
 
 
+def _pool_size(n: int, size: int, stride: int, left: int, right: int, ceil: bool) -> int:
+    """Output length of one pooled axis: darknet's (padded with ``left``/``right``) or torch's."""
+    if not ceil:
+        return (n + left + right - size) // stride + 1
+    out = -(-(n + 2 * left - size) // stride) + 1
+    # torch drops a last window that would start in the right padding
+    return out - 1 if (out - 1) * stride >= n + left else out
+
+
 class _MaxPool(nn.Module):
+    """Darknet's max pool: −∞ padding, ``padding // 2`` of it on the left/top.
+
+    The padding is passed to torch's pooling (which pads with −∞ itself) and
+    ``ceil_mode`` covers the extra right/bottom column where that gives darknet's
+    output size — tiny's ``size=2 stride=2`` pools on any input size, say, and
+    every symmetric padding. The windows are then the same and so is every
+    value. Otherwise (tiny's ``size=2 stride=1`` pool, whose single padding column
+    is on the right) the input is padded explicitly first (:meth:`padded`).
+    """
+
     def __init__(self, size: int, stride: tuple[int, int], padding: int) -> None:
         super().__init__()
         self.size, self.stride = size, stride
+        self.left, self.right = padding // 2, padding - padding // 2
         # darknet offsets the window by -padding/2; the rest of the padding is right/bottom
-        self.pads = (padding // 2, padding - padding // 2, padding // 2, padding - padding // 2)
+        self.pads = (self.left, self.right, self.left, self.right)
+        self._modes: dict[tuple[int, int], bool | None] = {}
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def mode(self, h: int, w: int) -> bool | None:
+        """``ceil_mode`` that makes torch's pooling equal darknet's on (h, w), or None."""
+        if (h, w) not in self._modes:
+            found: bool | None = None
+            if 2 * self.left <= self.size:  # torch pads at most half the kernel
+                for ceil in (False, True):
+                    if all(
+                        _pool_size(n, self.size, s, self.left, self.left, ceil)
+                        == _pool_size(n, self.size, s, self.left, self.right, False)
+                        for n, s in ((h, self.stride[0]), (w, self.stride[1]))
+                    ):
+                        found = ceil
+                        break
+            self._modes[(h, w)] = found
+        return self._modes[(h, w)]
+
+    def padded(self, x: torch.Tensor) -> torch.Tensor:
+        """The general path: pad with −∞ as darknet does, then pool without padding."""
         if any(self.pads):
             x = F.pad(x, self.pads, value=float("-inf"))
         return F.max_pool2d(x, self.size, self.stride)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        ceil = self.mode(int(x.shape[-2]), int(x.shape[-1]))
+        if ceil is None:
+            return self.padded(x)
+        return F.max_pool2d(x, self.size, self.stride, self.left, ceil_mode=ceil)
 
 
 @dataclass(frozen=True)
@@ -548,6 +592,9 @@ class DarknetModel(nn.Module):
     heads : list of HeadSpec
         The ``[region]``/``[yolo]`` layers in order.
     num_classes : int
+    channels_last : bool
+        Whether the layers run channels-last (the default: faster on CPUs, see
+        :meth:`use_channels_last`).
 
     Raises
     ------
@@ -791,6 +838,24 @@ class DarknetModel(nn.Module):
         self.num_classes = self.heads[0].num_classes
         self.layers = nn.ModuleList(layers)
         self._needed = {r for p in self.params_of for r in p.refs}
+        self.channels_last = False
+        self.use_channels_last(True)  # 0.6-0.85x the time of NCHW on CPUs (docs/perception.md)
+
+    def use_channels_last(self, enabled: bool = True) -> DarknetModel:
+        """Run the layers on channels-last (NHWC) tensors, or back on NCHW; returns ``self``.
+
+        The convolution kernels are stored in the same memory format. Outputs
+        equal the NCHW ones up to float rounding (the convolutions sum in
+        another order).
+        """
+        if not isinstance(enabled, bool):
+            raise ValidationError(
+                must("enabled", "DarknetModel.use_channels_last", "True or False", enabled)
+            )
+        fmt = torch.channels_last if enabled else torch.contiguous_format
+        self.to(memory_format=fmt)  # type: ignore[call-overload]
+        self.channels_last = enabled
+        return self
 
     def _head(
         self, idx: int, kind: str, opts: Mapping[str, str], owner: str, shape: _Shape
@@ -963,7 +1028,13 @@ class DarknetModel(nn.Module):
         return major, minor, revision, seen
 
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
-        """(N, 3, height, width) in [0, 1] → the raw tensor at each head."""
+        """(N, 3, height, width) in [0, 1] → the raw tensor at each head.
+
+        With :attr:`channels_last` the layers run on channels-last tensors; the
+        head tensors are returned contiguous (NCHW) either way.
+        """
+        if self.channels_last and x.dim() == 4:
+            x = x.contiguous(memory_format=torch.channels_last)
         outputs: dict[int, torch.Tensor] = {}
         heads: list[torch.Tensor] = []
         head_layers = {hd.layer for hd in self.heads}
@@ -989,7 +1060,7 @@ class DarknetModel(nn.Module):
             elif kind == "reorg":
                 x = reorg(x, p.stride)
             if idx in head_layers:
-                heads.append(x)
+                heads.append(x.contiguous())
             if idx in self._needed:
                 outputs[idx] = x
         return heads
