@@ -693,6 +693,56 @@ def day_transition(
     return b
 
 
+def _visit_values_block(
+    b: FloatArray,
+    pf: FloatArray,
+    pd: FloatArray,
+    loss: Callable[[FloatArray], FloatArray],
+    visits: int,
+    decision: bool,
+    t: float,
+) -> FloatArray:
+    """The visit values of a block of items, shape (C,) (see ``_visit_values_all``)."""
+    before = loss(b[:, 0])
+    f = pf[:, None]  # (n, 1)
+    q = 1.0 - (1.0 - pd) * (1.0 - f)  # (n, C)
+    gone = b[:, :1]  # (n, 1)
+    here = b[:, 1:]  # (n, C)
+    others = here.sum(axis=1, keepdims=True) - here  # the other contexts, (n, C)
+    # (1 − q)^m for m = 0 … visits; q^k is carried along the loop over k.
+    f_miss = [np.ones_like(f)]
+    q_miss = [np.ones_like(q)]
+    for _ in range(visits):
+        f_miss.append(f_miss[-1] * (1.0 - f))
+        q_miss.append(q_miss[-1] * (1.0 - q))
+    f_pow, q_pow = np.ones_like(f), np.ones_like(q)
+    after = np.zeros_like(q)
+    rest, q_k = np.empty_like(q), np.empty_like(q)
+    for k in range(visits + 1):
+        if k:
+            f_pow = f_pow * f
+            q_pow *= q
+        binom = float(math.comb(visits, k))
+        f_k = binom * f_pow * f_miss[visits - k]  # (n, 1)
+        np.multiply(q_pow, q_miss[visits - k], out=q_k)
+        q_k *= binom
+        gone_k = gone * f_k  # P(gone, k detections), (n, 1)
+        # P(present, k detections) = P(k) − P(gone, k), (n, C)
+        np.multiply(others, f_k, out=rest)
+        np.multiply(here, q_k, out=q_k)
+        rest += q_k
+        if decision:
+            # P(k) · risk(P(gone | k)) = min((1 − t) P(gone, k), t P(present, k))
+            rest *= t
+            np.minimum(rest, (1.0 - t) * gone_k, out=rest)
+            after += rest
+        else:
+            pk = rest + gone_k
+            after += pk * loss(gone_k / np.where(pk > 0, pk, 1.0))
+    values: FloatArray = np.maximum(before[:, None] - after, 0.0).sum(axis=0)
+    return values
+
+
 class ProbabilisticReasoner:
     """P(gone) for every item, filtered visit by visit (``docs/reasoner.md``).
 
@@ -784,7 +834,7 @@ class ProbabilisticReasoner:
         pr = self.params
         k_det, n_views, there = self._taught
         on_k, on_n = self._online
-        own, other = there, 1.0 - there
+        own = there
         k_own = own * k_det + on_k
         n_own = own * n_views + on_n
         p_all = _shrunk(np.sum(k_own), np.sum(n_own), *pr.detection_prior)
@@ -796,12 +846,22 @@ class ProbabilisticReasoner:
             _shrunk_to(k_det + on_k, n_views + on_n, p_item[:, None], strength=pr.context_pooling),
             p_item[:, None],
         )
-        k_off = other * k_det
-        n_off = other * n_views
-        f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
-        p_false = _shrunk_to(
-            np.sum(k_off, axis=1), np.sum(n_off, axis=1), f_all, strength=pr.false_pooling
-        )
+        # The false-detection rates come from the taught views alone: computed once a binding.
+        cached = getattr(self, "_taught_false", None)
+        if cached is None or cached[0] is not self._taught or cached[1] != pr:
+            other = 1.0 - there
+            k_off = other * k_det
+            n_off = other * n_views
+            f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
+            cached = (
+                self._taught,
+                pr,
+                _shrunk_to(
+                    np.sum(k_off, axis=1), np.sum(n_off, axis=1), f_all, strength=pr.false_pooling
+                ),
+            )
+            self._taught_false = cached
+        p_false = cached[2].copy()
         if pr.detection_rate is not None:
             p_ctx = np.full_like(p_ctx, pr.detection_rate)
             p_item = np.full_like(p_item, pr.detection_rate)
@@ -873,7 +933,7 @@ class ProbabilisticReasoner:
         order of the day's views.
         """
         here = np.exp(self.log_belief_[:, 1:])  # P(in context c), (n, C)
-        away = self.home_ < 0.5 * self.home_.max(axis=1, keepdims=True)  # not a home context
+        away = self.home_ < self._home_half_top[:, None]  # not a home context
         for c, detected in self._day_views:
             self._online[0, :, c] += here[:, c] * detected
             self._online[1, :, c] += here[:, c]
@@ -972,7 +1032,7 @@ class ProbabilisticReasoner:
         """
         check_int(visits, "visits", "ProbabilisticReasoner.visit_values", low=1)
         b, loss = self._visit_setup(day, decision)
-        values = self._visit_values_all(b, loss, visits)
+        values = self._visit_values_all(b, loss, visits, decision)
         return {ctx: float(values[c]) for c, ctx in enumerate(self.contexts_)}
 
     def best_visit(self, day: int, *, decision: bool = False, visits: int = 1) -> str:
@@ -986,7 +1046,7 @@ class ProbabilisticReasoner:
         """
         check_int(visits, "visits", "ProbabilisticReasoner.best_visit", low=1)
         b, loss = self._visit_setup(day, decision)
-        values = self._visit_values_all(b, loss, visits)
+        values = self._visit_values_all(b, loss, visits, decision)
         # Both computations err by a few ulp per term: (1 + C) states, visits + 1 counts,
         # n items, losses at most 1 (bits or risk). Within twice that, order them exactly.
         n, n_states = b.shape
@@ -1013,7 +1073,11 @@ class ProbabilisticReasoner:
         return b, loss
 
     def _visit_values_all(
-        self, b: FloatArray, loss: Callable[[FloatArray], FloatArray], visits: int
+        self,
+        b: FloatArray,
+        loss: Callable[[FloatArray], FloatArray],
+        visits: int,
+        decision: bool,
     ) -> FloatArray:
         """The value of ``visits`` views of each context, shape (C,), all at once.
 
@@ -1022,32 +1086,16 @@ class ProbabilisticReasoner:
         values per context and P(k) = (1 − b_c) F_k + b_c Q_ck: O(n C K) for all C
         contexts, not O(n C² K) as one (n, 1 + C, K) block per context.
         """
-        before = loss(b[:, 0])
         pf = self.p_false_[self.tracked_]
         pd = self.p_detect_[self.tracked_]
-        f = np.exp(np.log(pf))[:, None]  # (n, 1)
-        q = np.exp(np.log(1.0 - (1.0 - pd) * (1.0 - pf[:, None])))  # (n, C)
-        gone = b[:, :1]  # (n, 1)
-        here = b[:, 1:]  # (n, C)
-        elsewhere = (gone + here.sum(axis=1, keepdims=True)) - here  # (n, C)
-        # (1 − q)^m for m = 0 … visits; q^k is carried along the loop over k.
-        f_miss = [np.ones_like(f)]
-        q_miss = [np.ones_like(q)]
-        for _ in range(visits):
-            f_miss.append(f_miss[-1] * (1.0 - f))
-            q_miss.append(q_miss[-1] * (1.0 - q))
-        f_pow, q_pow = np.ones_like(f), np.ones_like(q)
-        after = np.zeros_like(q)
-        for k in range(visits + 1):
-            if k:
-                f_pow, q_pow = f_pow * f, q_pow * q
-            binom = float(math.comb(visits, k))
-            f_k = binom * f_pow * f_miss[visits - k]  # (n, 1)
-            q_k = binom * q_pow * q_miss[visits - k]  # (n, C)
-            pk = elsewhere * f_k + here * q_k
-            g_k = (gone * f_k) / np.where(pk > 0, pk, 1.0)
-            after += pk * loss(g_k)
-        values: FloatArray = np.maximum(before[:, None] - after, 0.0).sum(axis=0)
+        # Blocks of items small enough for the temporaries to stay in cache.
+        step = max(1, 32_768 // max(1, pd.shape[1]))
+        values: FloatArray = np.zeros(pd.shape[1])
+        for i in range(0, b.shape[0], step):
+            rows = slice(i, i + step)
+            values += _visit_values_block(
+                b[rows], pf[rows], pd[rows], loss, visits, decision, self.params.threshold
+            )
         return values
 
     def _visit_value_direct(
@@ -1111,7 +1159,8 @@ class ProbabilisticReasoner:
         p_gone = np.exp(self.log_belief_[:, 0])
         rows = np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold))
         # Only the reported rows, each reduction once for all of them.
-        loc = self.location_probabilities()[rows]
+        log_loc = self.log_belief_[rows, 1:]
+        loc = np.exp(log_loc - _logsumexp(log_loc, axis=1)[:, None])
         home = self.home_[rows]
         expected = home >= 0.5 * home.max(axis=1)[:, None]
         believed = np.argmax(loc, axis=1) if len(rows) else np.zeros(0, dtype=np.int64)
