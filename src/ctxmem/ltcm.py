@@ -178,7 +178,9 @@ class LongTermMemory:
         X = np.stack([pad_lv(x, d) for xs in self._examples.values() for x in xs])
         y = [c for c, xs in self._examples.items() for _ in xs]
         model = Sustain(self.params, dims=["continuous"] * d)
-        model.learn_many(X, y, epochs=self.epochs, rng=np.random.default_rng(self.seed))
+        # learn_many without its per-trial results (a dict per trial and context)
+        rng = np.random.default_rng(self.seed)
+        model._learn_many("LongTermMemory.learn", X, y, self.epochs, True, rng, collect=False)
         self.model_ = model
         self.size_ = d
         self.centroids_: FloatArray = np.array(model.centroids_, dtype=np.float64)

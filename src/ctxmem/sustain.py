@@ -217,8 +217,11 @@ class DimensionLayout:
             A nominal dimension with some but not all units NaN.
         """
         nan = np.isnan(x).astype(np.float64)
-        # number of NaN units in each dimension
-        count = nan @ (self.membership > 0).astype(np.float64)
+        # number of NaN units in each dimension (one unit per dimension: the NaN flags)
+        if self.n_units == self.n_dims:
+            count = nan
+        else:
+            count = nan @ (self.membership > 0).astype(np.float64)
         partial = (count > 0) & (count < self.sizes)
         if partial.any():
             j = int(np.argwhere(partial)[0][-1])
@@ -502,6 +505,11 @@ class Sustain:
         self._labels: list[Label] = label_list
         self._label_index: dict[Label, int] = {lab: i for i, lab in enumerate(label_list)}
         self._cluster_labels: list[Label | None] = []
+        # every dimension continuous: learn through _ContinuousTrainer (sparse eq. 5);
+        # _dense_reference = True keeps the dense trial of _learn (the reference the tests
+        # compare the sparse engine with)
+        self._continuous = n_units == n_dims
+        self._dense_reference = False
 
     @classmethod
     def continuous(
@@ -591,7 +599,12 @@ class Sustain:
         self, xf: FloatArray, known: BoolArray, positions: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """μ (k, D), A (k,), H_out (k,) for a NaN-free stimulus ``xf``."""
-        mu = dimension_distances(xf, positions, self._layout.membership)
+        if self._continuous:
+            # eq. 4 with one unit per dimension: the product with the identity membership,
+            # without its n_units² matrix product (the same numbers, bit for bit)
+            mu = np.abs(xf - positions)
+        else:
+            mu = dimension_distances(xf, positions, self._layout.membership)
         act = cluster_activations(mu, self._lambdas, self.params.r, known)
         return mu, act, competition_outputs(act, self.params.beta)
 
@@ -674,7 +687,18 @@ class Sustain:
         owner = "Sustain.learn_one"
         xa, known = self._check_x(x, owner)
         self._check_y(y, owner)
-        return self._learn(xa, known, y)
+        trainer = self._trainer()
+        if trainer is None:
+            return self._learn(xa, known, y)
+        res = trainer.learn(xa, known, y)
+        trainer.commit()
+        return res
+
+    def _trainer(self) -> _ContinuousTrainer | None:
+        """The sparse trainer for a continuous layout (None: learn with :meth:`_learn`)."""
+        if self._continuous and not self._dense_reference:
+            return _ContinuousTrainer(self, sparse=True)
+        return None
 
     def _learn(self, xa: FloatArray, known: BoolArray, y: Label | None) -> LearnResult:
         """One trial on a checked stimulus (``known``: its known dimensions)."""
@@ -763,7 +787,19 @@ class Sustain:
         ShapeError, ValidationError
             Checked for all rows before any learning, so a bad call changes nothing.
         """
-        owner = "Sustain.learn_many"
+        return self._learn_many("Sustain.learn_many", X, y, epochs, shuffle, rng, collect=True)
+
+    def _learn_many(
+        self,
+        owner: str,
+        X: Any,
+        y: Sequence[Label | None] | None,
+        epochs: int,
+        shuffle: bool,
+        rng: int | np.random.Generator | None,
+        collect: bool,
+    ) -> list[LearnResult]:
+        """:meth:`learn_many`, keeping the per-trial results only if ``collect``."""
         arr = as_float_array(X, "X", owner, shape=(None, self._layout.n_units), allow_nan=True)
         n = arr.shape[0]
         ys: list[Label | None] = [None] * n if y is None else list(y)
@@ -781,12 +817,33 @@ class Sustain:
             gen = rng
         else:
             gen = np.random.default_rng(check_int(rng, "rng", owner, low=0))
+        return self._learn_rows(checked, ys, epochs, shuffle, gen, collect)
+
+    def _learn_rows(
+        self,
+        checked: Sequence[tuple[FloatArray, BoolArray]],
+        ys: Sequence[Label | None],
+        epochs: int,
+        shuffle: bool,
+        gen: np.random.Generator,
+        collect: bool,
+    ) -> list[LearnResult]:
+        """Learn checked rows for ``epochs`` passes; the results only if ``collect``."""
+        n = len(checked)
         results: list[LearnResult] = []
+        trainer = self._trainer()
         for _ in range(epochs):
             order = gen.permutation(n) if shuffle else np.arange(n)
             for i in order:
                 xa, known = checked[i]
-                results.append(self._learn(xa, known, ys[i]))
+                if trainer is None:
+                    res = self._learn(xa, known, ys[i])
+                else:
+                    res = trainer.learn(xa, known, ys[i], proba=collect)
+                if collect:
+                    results.append(res)
+        if trainer is not None:
+            trainer.commit()
         return results
 
     # ------------------------------------------------------------------ persistence
@@ -876,6 +933,196 @@ class Sustain:
             f"Sustain({self.params!r}, dims={list(self._layout.dims)!r}, "
             f"n_clusters_={self.n_clusters_}, labels_={self.labels_!r})"
         )
+
+
+# --------------------------------------------------------------------------- continuous trainer
+
+#: Two activations closer than this may be ordered differently by the sparse sums than by
+#: the dense ones (their difference is a few ulp, far below it): the winner among them is
+#: then decided on activations recomputed exactly as the dense engine computes them.
+_TIE_MARGIN: Final = 1e-9
+
+
+class _ContinuousTrainer:
+    """Working copy of a continuous-dimension SUSTAIN's state while it learns.
+
+    Positions and weights live in buffers that grow by doubling and are updated in
+    place, so a trial costs what its stimulus and the clusters hold, not k × n_units.
+    With ``sparse`` the activations (eq. 5) are computed from the non-zero units alone:
+    where both the stimulus and cluster i are 0, μ_ij = 0 and dimension j adds exactly
+    its attention to the numerator, so A_i = (T + Σ_{j∈S_i} α_j (e^{−λ_j μ_ij} − 1)) / T
+    with T = Σ_j α_j and S_i the union of the two supports. ``sparse=False`` computes
+    eq. 5 densely, as :func:`cluster_activations` does.
+    """
+
+    def __init__(self, model: Sustain, sparse: bool) -> None:
+        self.model = model
+        self.sparse = sparse
+        pos = model._positions
+        k, n = pos.shape
+        self.k, self.n = k, n
+        cap = max(8, 2 * k)
+        self.pos = np.zeros((cap, n), dtype=np.float64)
+        self.pos[:k] = pos
+        self.n_lab = len(model._labels)
+        self.w = np.zeros((cap, max(4, 2 * self.n_lab)), dtype=np.float64)
+        self.w[:k, : self.n_lab] = model._weights
+        self.lam = model._lambdas.copy()
+        self.labels = list(model._labels)
+        self.label_index = dict(model._label_index)
+        self.cluster_labels = list(model._cluster_labels)
+        # every (cluster, unit) whose position may be non-zero, each once
+        self.held = np.zeros((cap, n), dtype=np.bool_)
+        self.held[:k] = pos != 0.0
+        rows, cols = np.nonzero(self.held[:k])
+        self.nz_cl = rows.astype(np.int64)
+        self.nz_dim = cols.astype(np.int64)
+        # held units in (cluster, unit) order, the order bincount sums them in: the same
+        # sums whether the trainer was made once for learn_many or for each learn_one
+        self.nz_flat = self.nz_cl * n + self.nz_dim  # index into pos.reshape(-1)
+
+    # -- buffers ------------------------------------------------------------------------
+    def _grow_rows(self) -> None:
+        cap = 2 * self.pos.shape[0]
+        for name in ("pos", "w", "held"):
+            old = getattr(self, name)
+            new = np.zeros((cap, old.shape[1]), dtype=old.dtype)
+            new[: self.k] = old[: self.k]
+            setattr(self, name, new)
+
+    def _add_label(self, y: Label) -> None:
+        if self.n_lab == self.w.shape[1]:
+            new = np.zeros((self.w.shape[0], 2 * self.n_lab), dtype=np.float64)
+            new[:, : self.n_lab] = self.w[:, : self.n_lab]
+            self.w = new
+        self.label_index[y] = self.n_lab
+        self.labels.append(y)
+        self.n_lab += 1
+
+    def _hold(self, i: int, units: IntArray) -> None:
+        """Add the units of cluster ``i`` not held yet, keeping the (cluster, unit) order."""
+        fresh = units[~self.held[i, units]]
+        if fresh.shape[0] == 0:
+            return
+        self.held[i, fresh] = True
+        flat = i * self.n + fresh
+        at = np.searchsorted(self.nz_flat, flat)
+        self.nz_flat = np.insert(self.nz_flat, at, flat)
+        self.nz_cl = np.insert(self.nz_cl, at, i)
+        self.nz_dim = np.insert(self.nz_dim, at, fresh)
+
+    # -- eq. 5 --------------------------------------------------------------------------
+    def _dense_rows(self, rows: Any, xf: FloatArray, known: BoolArray) -> FloatArray:
+        """Eq. 5 for clusters ``rows`` exactly as the dense engine computes it."""
+        mu = np.abs(xf - self.pos[rows])
+        return cluster_activations(mu, self.lam, self.model.params.r, known)
+
+    def _activations(self, xf: FloatArray, known: BoolArray, sx: IntArray) -> FloatArray:
+        k = self.k
+        if not self.sparse:
+            return self._dense_rows(slice(0, k), xf, known)
+        lam = self.lam
+        lam_max = np.max(np.where(known, lam, 0.0))
+        lam_max = lam_max if lam_max > 0.0 else 1.0
+        att = np.where(known, (lam / lam_max) ** self.model.params.r, 0.0)
+        total = att.sum()
+        # α_j (e^{−λ_j x_j} − 1) on the stimulus's units: every cluster that is 0 there
+        # adds it; a cluster that is not replaces it by its own term below
+        e0 = np.zeros(self.n, dtype=np.float64)
+        e0[sx] = att[sx] * np.expm1(-lam[sx] * xf[sx])
+        base = e0[sx].sum()
+        dm = self.nz_dim
+        h = self.pos.reshape(-1)[self.nz_flat]
+        vals = att[dm] * np.expm1(-lam[dm] * np.abs(xf[dm] - h))
+        vals -= e0[dm]
+        part = np.bincount(self.nz_cl, weights=vals, minlength=k)
+        act: FloatArray = (total + (base + part)) / total
+        return act
+
+    def _winner(self, act: FloatArray, xf: FloatArray, known: BoolArray) -> int:
+        win = int(np.argmax(act))  # first maximum: ties go to the earliest cluster
+        if not self.sparse:
+            return win
+        near = np.flatnonzero(act >= act[win] - _TIE_MARGIN)
+        if near.shape[0] > 1:
+            exact = self._dense_rows(near, xf, known)
+            act[near] = exact
+            win = int(near[int(np.argmax(exact))])
+        return win
+
+    # -- one trial ------------------------------------------------------------------------
+    def learn(
+        self, xa: FloatArray, known: BoolArray, y: Label | None, proba: bool = True
+    ) -> LearnResult:
+        """One trial, as :meth:`Sustain._learn` on a continuous layout.
+
+        ``proba=False`` leaves the result's probabilities out (empty), to save their dict.
+        """
+        model = self.model
+        p = model.params
+        xf = np.nan_to_num(xa, nan=0.0)
+        sx = np.flatnonzero(xf)
+        if y is not None and y not in self.label_index:
+            self._add_label(y)
+        n_lab = self.n_lab
+        k = self.k
+        if k > 0:
+            act = self._activations(xf, known, sx)
+            win = self._winner(act, xf, known)
+            if p.tau > 0.0 and abs(act[win] - p.tau) < _TIE_MARGIN:
+                act[win] = self._dense_rows([win], xf, known)[0]
+            hout = competition_outputs(act, p.beta)
+            outputs = hout[win] * self.w[win, :n_lab]
+        else:
+            outputs = np.zeros(n_lab)
+        probs = model._proba(outputs, self.labels) if proba else {}
+
+        # recruitment (eqs. 10-11)
+        if k == 0:
+            recruit = True
+        else:
+            recruit = bool(act[win] < p.tau) or (y is not None and self.cluster_labels[win] != y)
+        if recruit:
+            if k == self.pos.shape[0]:
+                self._grow_rows()
+            self.pos[k] = xf  # continuous fill is 0, where xf has 0 for unknown units
+            self.w[k, :] = 0.0
+            self.cluster_labels.append(y)
+            self.k = k + 1
+            self._hold(k, sx)
+            act_new = self._dense_rows([k], xf, known)
+            act = act_new if k == 0 else np.append(act, act_new)
+            hout = competition_outputs(act, p.beta)
+            win = k
+            outputs = hout[win] * self.w[win, :n_lab]
+
+        # learning, winner only (eqs. 12-14)
+        row = self.pos[win]
+        mu_win = np.abs(xf - row)
+        self.pos[win] = position_step(row, xf, p.eta, known)
+        self._hold(win, sx)
+        self.lam = lambda_step(self.lam, mu_win, p.eta, known)
+        if y is not None:
+            idx = self.label_index[y]
+            if self.labels[idx] == y:
+                correct = np.zeros(n_lab, dtype=np.bool_)
+                correct[idx] = True
+            else:
+                correct = np.array([lab == y for lab in self.labels], dtype=np.bool_)
+            targets = humble_targets(outputs, correct)
+            self.w[win, :n_lab] = self.w[win, :n_lab] + p.eta * (targets - outputs) * hout[win]
+        return LearnResult(probs, win, recruit, float(act[win]))
+
+    def commit(self) -> None:
+        """Write the learned state back into the model."""
+        model = self.model
+        model._positions = self.pos[: self.k].copy()
+        model._weights = self.w[: self.k, : self.n_lab].copy()
+        model._lambdas = self.lam
+        model._cluster_labels = self.cluster_labels
+        if self.n_lab != len(model._labels):
+            model._labels = self.labels
+            model._label_index = self.label_index
 
 
 def _is_hashable(value: Any) -> bool:
