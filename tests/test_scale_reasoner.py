@@ -254,3 +254,23 @@ def test_the_active_patrol_chooses_as_with_the_direct_computation() -> None:
             old.observe(seen, b, day)
         new.end_day(day)
         old.end_day(day)
+
+
+def test_tied_contexts_are_settled_by_the_direct_sum() -> None:
+    # two contexts taught alike are worth the same visit: rounding alone would pick one
+    r = GroceryReminder(reasoner="probabilistic", storage=())
+    ref = GroceryReminder(reasoner=ReferenceReasoner(), storage=())
+    for reminder in (r, ref):
+        for _ in range(3):
+            for ctx in ("pantry_shelf", "fridge", "hall"):
+                items = ["jam", "tea"] if ctx != "hall" else ["keys"]
+                reminder.teach(ctx, [Detection(i) for i in items])
+        reminder.learn_contexts()
+    assert isinstance(r.reasoner, ProbabilisticReasoner)
+    for visits in (1, 2, 3):
+        for decision in (False, True):
+            values = r.reasoner.visit_values(1, decision=decision, visits=visits)
+            assert math.isclose(values["pantry_shelf"], values["fridge"], rel_tol=1e-9)
+            assert r.reasoner.best_visit(
+                1, decision=decision, visits=visits
+            ) == ref.reasoner.best_visit(1, decision=decision, visits=visits)
