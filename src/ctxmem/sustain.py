@@ -832,6 +832,7 @@ class Sustain:
         n = len(checked)
         results: list[LearnResult] = []
         trainer = self._trainer()
+        prepared = [] if trainer is None else [trainer.prepare(xa) for xa, _ in checked]
         for _ in range(epochs):
             order = gen.permutation(n) if shuffle else np.arange(n)
             for i in order:
@@ -839,7 +840,7 @@ class Sustain:
                 if trainer is None:
                     res = self._learn(xa, known, ys[i])
                 else:
-                    res = trainer.learn(xa, known, ys[i], proba=collect)
+                    res = trainer.learn(xa, known, ys[i], collect, prepared[i])
                 if collect:
                     results.append(res)
         if trainer is not None:
@@ -1051,17 +1052,28 @@ class _ContinuousTrainer:
         return win
 
     # -- one trial ------------------------------------------------------------------------
+    @staticmethod
+    def prepare(xa: FloatArray) -> tuple[FloatArray, IntArray]:
+        """A stimulus with 0 for its NaN units, and its non-zero units."""
+        xf = np.nan_to_num(xa, nan=0.0)
+        return xf, np.flatnonzero(xf)
+
     def learn(
-        self, xa: FloatArray, known: BoolArray, y: Label | None, proba: bool = True
+        self,
+        xa: FloatArray,
+        known: BoolArray,
+        y: Label | None,
+        proba: bool = True,
+        prepared: tuple[FloatArray, IntArray] | None = None,
     ) -> LearnResult:
         """One trial, as :meth:`Sustain._learn` on a continuous layout.
 
-        ``proba=False`` leaves the result's probabilities out (empty), to save their dict.
+        ``proba=False`` leaves the result's probabilities out (empty), to save their dict;
+        ``prepared`` is :meth:`prepare` of ``xa``, when the caller has it.
         """
         model = self.model
         p = model.params
-        xf = np.nan_to_num(xa, nan=0.0)
-        sx = np.flatnonzero(xf)
+        xf, sx = self.prepare(xa) if prepared is None else prepared
         if y is not None and y not in self.label_index:
             self._add_label(y)
         n_lab = self.n_lab
