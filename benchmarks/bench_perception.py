@@ -1,6 +1,7 @@
 """Speed of ctxmem's perception on the CPU: backbones, detector, whole pipeline.
 
 Run:  python benchmarks/bench_perception.py [--repeats 11] [--threads 0] [--device cpu]
+      python benchmarks/bench_perception.py --darknet [--rounds 5]   (yolov3-tiny only)
 
 Prints medians (ms, and crops or frames per second). Each group of
 measurements runs round-robin (A, B, C, A, B, C, ...) so that a noisy machine
@@ -8,6 +9,14 @@ slows all of them alike, and each group holds its own baseline: the bare
 network forward on an already-prepared tensor, so the pipeline's own overhead
 (preprocessing, cropping, NCM, NMS, letterboxing) shows as the difference.
 About two minutes on 2 cores.
+
+``--darknet`` measures the yolov3-tiny forward only: the memory formats (NCHW,
+channels-last) and max pools (the explicit −∞ padding ctxmem used before, torch's
+padding with ``ceil_mode`` now), at 1 thread and at torch's default; then 1
+against 2 threads, idle and beside a busy-looping process, with OpenMP's default
+wait policy and with ``OMP_WAIT_POLICY=PASSIVE``. The wait policy is read when
+torch is imported, so each of those runs in a fresh process; the rounds go
+round-robin and the figure is the median over rounds of each run's median.
 """
 
 from __future__ import annotations
@@ -17,14 +26,20 @@ import copy
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
 import numpy as np
+
+# before torch is imported (OpenMP reads it then): idle threads sleep; the thread runs below set
+# their own policy in fresh processes
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import torch
 
 from ctxmem.perception.backbone import TorchBackbone, load_backbone
-from ctxmem.perception.darknet import DarknetDetector
+from ctxmem.perception.darknet import DarknetDetector, DarknetModel, _MaxPool, packaged_yolov3_tiny
 from ctxmem.perception.detector import DetectorParams
 from ctxmem.perception.pipeline import PerceptionPipeline
 from ctxmem.perception.preprocess import IMAGENET_NORMALIZATION, Preprocess
@@ -102,14 +117,112 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
                 )
 
 
+def with_padded_pools(model: DarknetModel) -> DarknetModel:
+    """A copy whose max pools pad with −∞ explicitly, as ctxmem did before."""
+    plain = copy.deepcopy(model)
+    for m in plain.layers:
+        if isinstance(m, _MaxPool):
+            m.forward = m.padded  # type: ignore[method-assign]
+    return plain
+
+
+def bench_darknet_formats(repeats: int) -> None:
+    """yolov3-tiny forward: NCHW vs channels-last, padded pools vs ceil_mode, 1 vs default."""
+    cfg, weights, _ = packaged_yolov3_tiny()
+    new_cl = DarknetModel.from_files(cfg, weights)  # channels-last by default
+    new_nchw = copy.deepcopy(new_cl).use_channels_last(False)
+    old_nchw = with_padded_pools(new_nchw)  # what ctxmem ran before
+    old_cl = with_padded_pools(new_cl)
+    x = torch.rand(1, 3, 416, 416)
+    default = torch.get_num_threads()
+    print("| yolov3-tiny 416×416 forward | threads | median ms | × old NCHW |\n|---|---|---|---|")
+    for n in sorted({1, default}):
+        torch.set_num_threads(n)
+        m = round_robin(
+            {
+                "NCHW, padded pools (before)": lambda: old_nchw(x),
+                "NCHW, ceil_mode pools": lambda: new_nchw(x),
+                "channels-last, padded pools": lambda: old_cl(x),
+                "channels-last, ceil_mode pools (now)": lambda: new_cl(x),
+            },
+            repeats,
+        )
+        base = m["NCHW, padded pools (before)"]
+        for k, v in m.items():
+            print(f"| {k} | {n} | {v * 1e3:.1f} | {v / base:.2f} |")
+    torch.set_num_threads(default)
+
+
+def darknet_child(threads: int, repeats: int) -> None:
+    """In a fresh process: the median ms of the yolov3-tiny forward at ``threads``."""
+    torch.set_num_threads(threads)
+    cfg, weights, _ = packaged_yolov3_tiny()
+    model = DarknetModel.from_files(cfg, weights)
+    x = torch.rand(1, 3, 416, 416)
+    m = round_robin({"f": lambda: model(x)}, repeats)
+    print(f"{m['f'] * 1e3:.3f}")
+
+
+def bench_darknet_threads(rounds: int, repeats: int) -> None:
+    """1 vs 2 threads, idle and beside a busy process, default and PASSIVE wait policy."""
+    configs = [
+        (policy, busy, n) for policy in (None, "PASSIVE") for busy in (False, True) for n in (1, 2)
+    ]
+    times: dict[tuple[str | None, bool, int], list[float]] = {c: [] for c in configs}
+    for _ in range(rounds):
+        for policy, busy, n in configs:
+            env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+            if policy:
+                env["OMP_WAIT_POLICY"] = policy
+            hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+            try:
+                out = subprocess.run(
+                    [sys.executable, __file__, "--child", str(n), "--repeats", str(repeats)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                ).stdout
+            finally:
+                if hog is not None:
+                    hog.kill()
+                    hog.wait()
+            times[(policy, busy, n)].append(float(out.split()[-1]))
+    print(
+        "\n| OMP_WAIT_POLICY | beside | 1 thread ms | 2 threads ms | 2 / 1 |\n|---|---|---|---|---|"
+    )
+    for policy in (None, "PASSIVE"):
+        for busy in (False, True):
+            one = statistics.median(times[(policy, busy, 1)])
+            two = statistics.median(times[(policy, busy, 2)])
+            what = "a busy-looping process" if busy else "nothing"
+            print(f"| {policy or '(unset)'} | {what} | {one:.1f} | {two:.1f} | {two / one:.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=11)
+    parser.add_argument("--darknet", action="store_true", help="yolov3-tiny speed only")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of the thread runs")
+    parser.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: default)")
     parser.add_argument("--device", default="cpu")
     args = parser.parse_args()
+    if args.child:
+        darknet_child(args.child, args.repeats)
+        return
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.darknet:
+        print(
+            f"torch {torch.__version__}, default {torch.get_num_threads()} threads, "
+            f"{platform.machine()}, {os.cpu_count()} CPUs; load average before: "
+            f"{os.getloadavg()[0]:.2f}\n"
+        )
+        bench_darknet_formats(args.repeats)
+        bench_darknet_threads(args.rounds, args.repeats)
+        print(f"\nload average after: {os.getloadavg()[0]:.2f}")
+        return
     print(
         f"torch {torch.__version__}, {torch.get_num_threads()} threads, "
         f"{platform.machine()}, device {args.device}\n"
