@@ -17,8 +17,11 @@ this package loads neither: each name below is imported on first use, so
   :func:`find_category_images` (the teaching folder's layout, without torch).
 
 Without torch, every name except :class:`NearestClassMean`, its save/load
-functions and :func:`find_category_images` raises
-:class:`~ctxmem.exceptions.MissingDependencyError` naming the extra to install.
+functions, :func:`find_category_images` and :func:`recommended_threads` raises
+:class:`~ctxmem.exceptions.MissingDependencyError` naming the extra to install
+(:func:`set_threads` when it is called). :func:`set_threads` and
+:func:`recommended_threads` are the thread policy of
+:mod:`~ctxmem.perception.threads`.
 
 See ``docs/perception.md`` for the guide.
 """
