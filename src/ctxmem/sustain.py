@@ -465,6 +465,12 @@ class Sustain:
     - A NaN dimension is unknown: it is left out of eq. 5 and neither its
       positions nor its λ learn.
 
+    A model whose dimensions are all continuous learns from the non-zero units of
+    the stimulus and the clusters (eq. 5 as per-cluster sums over them), so a trial
+    costs what they hold, not clusters × units. Its winners, recruits, positions and
+    λ are those of the dense computation; activations, weights and probabilities
+    differ from it by rounding only (at most 1e-12).
+
     Examples
     --------
     >>> m = Sustain.continuous(3, labels=["kitchen", "office"])
@@ -976,11 +982,11 @@ class _ContinuousTrainer:
         self.held = np.zeros((cap, n), dtype=np.bool_)
         self.held[:k] = pos != 0.0
         rows, cols = np.nonzero(self.held[:k])
-        self.nz_cl = rows.astype(np.int64)
         self.nz_dim = cols.astype(np.int64)
-        # held units in (cluster, unit) order, the order bincount sums them in: the same
+        # held units in (cluster, unit) order, the order their sums run in: the same
         # sums whether the trainer was made once for learn_many or for each learn_one
-        self.nz_flat = self.nz_cl * n + self.nz_dim  # index into pos.reshape(-1)
+        self.nz_flat = rows.astype(np.int64) * n + self.nz_dim  # cluster × n + unit, increasing
+        self.nz_val = pos[self.held[:k]]  # the positions there
 
     # -- buffers ------------------------------------------------------------------------
     def _grow_rows(self) -> None:
@@ -1009,8 +1015,18 @@ class _ContinuousTrainer:
         flat = i * self.n + fresh
         at = np.searchsorted(self.nz_flat, flat)
         self.nz_flat = np.insert(self.nz_flat, at, flat)
-        self.nz_cl = np.insert(self.nz_cl, at, i)
         self.nz_dim = np.insert(self.nz_dim, at, fresh)
+        self.nz_val = np.insert(self.nz_val, at, self.pos[i, fresh])
+
+    def _segments(self, k: int) -> IntArray:
+        """Where each cluster's held units start in the (cluster, unit) order."""
+        starts: IntArray = np.searchsorted(self.nz_flat, np.arange(k + 1) * self.n)
+        return starts
+
+    def _refresh(self, i: int) -> None:
+        """Copy cluster ``i``'s moved position into its held values."""
+        lo, hi = np.searchsorted(self.nz_flat, [i * self.n, (i + 1) * self.n])
+        self.nz_val[lo:hi] = self.pos[i, self.nz_dim[lo:hi]]
 
     # -- eq. 5 --------------------------------------------------------------------------
     def _dense_rows(self, rows: Any, xf: FloatArray, known: BoolArray) -> FloatArray:
@@ -1033,10 +1049,13 @@ class _ContinuousTrainer:
         e0[sx] = att[sx] * np.expm1(-lam[sx] * xf[sx])
         base = e0[sx].sum()
         dm = self.nz_dim
-        h = self.pos.reshape(-1)[self.nz_flat]
-        vals = att[dm] * np.expm1(-lam[dm] * np.abs(xf[dm] - h))
-        vals -= e0[dm]
-        part = np.bincount(self.nz_cl, weights=vals, minlength=k)
+        vals = np.empty(dm.shape[0] + 1, dtype=np.float64)
+        vals[:-1] = att[dm] * np.expm1(-lam[dm] * np.abs(xf[dm] - self.nz_val))
+        vals[:-1] -= e0[dm]
+        vals[-1] = 0.0  # so that every start indexes vals, an empty last cluster included
+        starts = self._segments(k)
+        part = np.add.reduceat(vals, starts[:-1])
+        part[starts[:-1] == starts[1:]] = 0.0  # clusters that hold no unit
         act: FloatArray = (total + (base + part)) / total
         return act
 
@@ -1113,6 +1132,7 @@ class _ContinuousTrainer:
         mu_win = np.abs(xf - row)
         self.pos[win] = position_step(row, xf, p.eta, known)
         self._hold(win, sx)
+        self._refresh(win)
         self.lam = lambda_step(self.lam, mu_win, p.eta, known)
         if y is not None:
             idx = self.label_index[y]
