@@ -6,7 +6,6 @@ the focus always visible.
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -15,7 +14,6 @@ from tests.gui.browser import (
     INSTALL_PLAYWRIGHT,
     Server,
     axe_violations,
-    chromium,
     describe,
     serious_violations,
     serve,
@@ -65,20 +63,6 @@ FOCUSED = """() => {
     shadow: style.boxShadow,
   };
 }"""
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    executable = shutil.which("chromium")
-    assert executable is not None
-    with chromium(executable) as context:
-        yield context
-
-
-@pytest.fixture
-def demo() -> Iterator[Server]:
-    with serve("--demo", "--seed", "0") as server:
-        yield server
 
 
 def open_page(browser: Any, server: Server, *, token: bool = True) -> Any:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from tests.gui.browser import INSTALL_CHROMIUM, INSTALL_PLAYWRIGHT, REPO, Server, chromium, serve
+from tests.gui.browser import INSTALL_CHROMIUM, INSTALL_PLAYWRIGHT, REPO, Server, serve
 
 if shutil.which("chromium") is None:
     pytest.skip(INSTALL_CHROMIUM, allow_module_level=True)
@@ -24,21 +24,6 @@ expect = sync_api.expect
 expect.set_options(timeout=20_000)  # a generous ceiling for each wait, never a sleep
 
 GONE = r"(Almost certainly|Very likely|Probably|Maybe) gone \((\d{1,3})%\)\."
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    executable = shutil.which("chromium")
-    assert executable is not None
-    with chromium(executable) as context:
-        yield context
-
-
-@pytest.fixture
-def demo() -> Iterator[Server]:
-    """A fresh simulated home (seed 0) for one test."""
-    with serve("--demo", "--seed", "0") as server:
-        yield server
 
 
 @pytest.fixture(scope="module")
