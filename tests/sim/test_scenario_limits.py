@@ -193,7 +193,7 @@ def test_estimate_work_grows_with_every_size() -> None:
     for key in ("weeks", "days_per_week", "visits_per_day", "views_per_context"):
         assert estimate_work(base.replace(**{key: getattr(base, key) + 1})) > w, key
     many_labels = (("kitchen", tuple(f"item{i}" for i in range(120))), ("desk", ("pen",)))
-    assert estimate_work(base.replace(contexts=many_labels)) > 5 * w
+    assert estimate_work(base.replace(contexts=many_labels)) > 4 * w  # every view encodes more
 
 
 def test_the_epochs_counted_are_the_runtime_default() -> None:
@@ -218,9 +218,13 @@ def test_a_scenario_needing_too_much_work_is_refused() -> None:
     assert f"at most {MAX_WORK_PER_RUN:,} units of work per run" in msg
     assert "views" in msg and "Lower weeks" in msg
     # a big household taught with many views: the learning alone is too much
-    ctx = {f"room{i}": [f"thing{i}_{j}" for j in range(10)] for i in range(60)}
-    with pytest.raises(ScenarioError, match="SUSTAIN learning trials over 600 object labels"):
-        scenario_from_dict(house(contexts=ctx, views_per_context=50))
+    ctx = {f"room{i}": [f"thing{i}_{j}" for j in range(40)] for i in range(50)}
+    with pytest.raises(ScenarioError, match="SUSTAIN learning trials over 2000 object labels"):
+        scenario_from_dict(house(contexts=ctx, views_per_context=200))
+    # the same household taught with 5 views a place learns from few objects a view: fine
+    assert estimate_work(scenario_from_dict(house(contexts=ctx, views_per_context=5))) < (
+        MAX_WORK_PER_RUN
+    )
 
 
 def test_the_shipped_scenarios_are_far_below_the_work_limit() -> None:

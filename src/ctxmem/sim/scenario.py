@@ -555,9 +555,9 @@ def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
       one unit per 10 object labels of the household, and at least one;
     * the **SUSTAIN learning trials**: each teaching view once per epoch
       (:data:`SUSTAIN_EPOCHS`). A trial compares the view with every cluster
-      on every pair of label dimensions; with up to one cluster per teaching
-      view, it costs ``teaching views × labels² / 25 000`` units, and at least
-      one.
+      on the objects they hold (SUSTAIN skips the units both leave at zero);
+      with up to one cluster per teaching view, it costs ``teaching views ×
+      objects per context / 7 500`` units, and at least one.
 
     A scenario refuses to need more than :data:`MAX_WORK_PER_RUN` units per
     seed; callers running many seeds use the estimate to refuse or warn
@@ -604,11 +604,12 @@ def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
 
 
 # Cost model of estimate_work, calibrated on runs of 3 to 40 contexts and 12 to
-# 150 labels: a view's cost grows with the labels it is encoded over; a SUSTAIN
-# trial's with clusters x labels^2 (the distance of the view to each cluster goes
-# through a labels x labels membership matrix), clusters bounded by teaching views.
+# 150 labels: a view's cost grows with the labels it is encoded over. A SUSTAIN
+# trial's grows with clusters x the objects a view holds, since SUSTAIN learns a
+# household from the non-zero units of each view and cluster only (clusters are
+# bounded by teaching views); 30 contexts x 50 objects learn in about 0.1 ms a trial.
 _LABELS_PER_VIEW_UNIT = 10
-_TRIAL_OPS_PER_UNIT = 25_000
+_TRIAL_OPS_PER_UNIT = 7_500
 
 
 def _work_parts(s: Scenario) -> tuple[int, int, int]:
@@ -623,7 +624,9 @@ def _work(s: Scenario) -> int:
     views, trials, labels = _work_parts(s)
     teaching = trials // SUSTAIN_EPOCHS
     view_cost = max(1.0, labels / _LABELS_PER_VIEW_UNIT)
-    trial_cost = max(1.0, teaching * labels**2 / _TRIAL_OPS_PER_UNIT)
+    held = [len(objs) for _, objs in s.contexts + s.storage]
+    per_view = sum(held) / max(1, len(held))
+    trial_cost = max(1.0, teaching * per_view / _TRIAL_OPS_PER_UNIT)
     return math.ceil(views * view_cost + trials * trial_cost)
 
 
