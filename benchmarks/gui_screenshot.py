@@ -14,93 +14,18 @@ chromium``.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import re
-import select
 import shutil
-import signal
-import subprocess
 import sys
-import tempfile
-import time
-import urllib.error
-import urllib.request
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))  # the launchers the browser tests use (tests/gui/browser.py)
+
+from tests.gui.browser import INSTALL_CHROMIUM, chromium, serve  # noqa: E402
+
 WIDTH, HEIGHT = 1280, 800
-START_TIMEOUT = 60.0  # seconds the server may take to start answering
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
-URL_LINE = re.compile(r"ctxmem serve: (http://[^/\s]+)/\?token=(\S+)")
-
-
-@contextmanager
-def demo_server(seed: int) -> Iterator[tuple[str, str]]:
-    """``ctxmem serve --demo`` on a free loopback port: yields (base URL, access code)."""
-    command = [sys.executable, "-m", "ctxmem", "serve", "--demo", "--seed", str(seed)]
-    command += ["--port", "0", "--no-browser"]
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    env.pop("CTXMEM_TOKEN", None)
-    process = subprocess.Popen(
-        command,
-        cwd=REPO,
-        env=env,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    assert process.stdout is not None
-    try:
-        deadline = time.monotonic() + START_TIMEOUT
-        output, match = "", None
-        while match is None:
-            ready, _, _ = select.select([process.stdout], [], [], 0.2)
-            line = process.stdout.readline() if ready else ""
-            output += line
-            match = URL_LINE.search(line)
-            if (ready and not line) or time.monotonic() > deadline:
-                raise RuntimeError("ctxmem serve --demo did not start:\n" + output)
-        url, token = match.group(1), match.group(2)
-        while True:
-            try:
-                urllib.request.urlopen(url + "/api/status", timeout=5).close()
-                break
-            except (urllib.error.URLError, ConnectionError):
-                if time.monotonic() > deadline:
-                    raise RuntimeError("ctxmem serve --demo did not answer:\n" + output) from None
-                time.sleep(0.1)
-        yield url, token
-    finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait(timeout=10)
-        process.stdout.close()
-
-
-def post(url: str, token: str, body: Any = None) -> Any:
-    data = b"" if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(url, data=data, method="POST")
-    request.add_header("Authorization", "Bearer " + token)
-    if body is not None:
-        request.add_header("Content-Type", "application/json")
-    with urllib.request.urlopen(request, timeout=60) as response:
-        return json.loads(response.read())
 
 
 def screenshot(context: Any, url: str, token: str, out: Path) -> None:
@@ -130,28 +55,6 @@ def screenshot(context: Any, url: str, token: str, out: Path) -> None:
         page.close()
 
 
-@contextmanager
-def chromium() -> Iterator[Any]:
-    """Debian's headless Chromium with a fresh profile (a Playwright ``BrowserContext``)."""
-    from playwright.sync_api import sync_playwright
-
-    executable = shutil.which("chromium")
-    if executable is None:
-        raise SystemExit("needs Chromium: apt-get install -y --no-install-recommends chromium")
-    with sync_playwright() as p, tempfile.TemporaryDirectory(prefix="ctxmem-chromium-") as profile:
-        context = p.chromium.launch_persistent_context(
-            user_data_dir=profile,
-            executable_path=executable,
-            headless=True,
-            args=CHROMIUM_ARGS,
-            viewport={"width": WIDTH, "height": HEIGHT},
-        )
-        try:
-            yield context
-        finally:
-            context.close()
-
-
 def main(argv: Sequence[str] | None = None, *, browser: Any = None) -> int:
     """Write the screenshot; ``browser``: a Playwright ``BrowserContext`` to use (by default
     a fresh Chromium of its own)."""
@@ -160,16 +63,19 @@ def main(argv: Sequence[str] | None = None, *, browser: Any = None) -> int:
     ap.add_argument("--days", type=int, default=4, help="simulated days before the picture")
     ap.add_argument("--seed", type=int, default=0, help="the simulated home's seed")
     args = ap.parse_args(argv)
-    with demo_server(args.seed) as (url, token):
+    with serve("--demo", "--seed", str(args.seed)) as server:
         for _ in range(args.days):
-            post(url + "/api/demo/next-day", token)
+            server.api("POST", "/api/demo/next-day")
         # The camera shows the kitchen, the place with the most things in it.
-        post(url + "/api/robot/goto", token, {"context": "kitchen"})
+        server.api("POST", "/api/robot/goto", {"context": "kitchen"})
         if browser is not None:
-            screenshot(browser, url, token, args.out)
+            screenshot(browser, server.url, server.token, args.out)
         else:
-            with chromium() as context:
-                screenshot(context, url, token, args.out)
+            executable = shutil.which("chromium")
+            if executable is None:
+                raise SystemExit(INSTALL_CHROMIUM)
+            with chromium(executable, width=WIDTH, height=HEIGHT) as context:
+                screenshot(context, server.url, server.token, args.out)
     print(f"wrote {args.out}")
     return 0
 
