@@ -16,6 +16,7 @@ MODULES = [
     "ctxmem.grocery",
     "ctxmem.household",
     "ctxmem.sustain",
+    "ctxmem._catlearn",
     "ctxmem.patrol",
     "ctxmem.sim.compare",
 ]

@@ -49,6 +49,7 @@ from typing import Any, Final, Literal
 
 import numpy as np
 
+from ctxmem._catlearn import RRandom, slp_sustain
 from ctxmem._typing import BoolArray, FloatArray, IntArray, Label
 from ctxmem._validation import as_float_array, check_bool, check_int, check_number, must
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
@@ -59,6 +60,7 @@ __all__ = [
     "DimSpec",
     "DimensionLayout",
     "LearnResult",
+    "RRandom",
     "Sustain",
     "SustainParams",
     "cluster_activations",
@@ -68,6 +70,7 @@ __all__ = [
     "lambda_step",
     "position_step",
     "response_probabilities",
+    "slp_sustain",
 ]
 
 #: The ``dims`` entry that declares a continuous (one real-valued unit) dimension.
