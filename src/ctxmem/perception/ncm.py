@@ -178,8 +178,8 @@ def class_distances(x: FloatArray, means: FloatArray, metric: str) -> FloatArray
     cos = (x @ means.T) / np.maximum(xn * mn.T, 1e-300)
     cos[(xn[:, 0] == 0), :] = 0.0
     cos[:, (mn[:, 0] == 0)] = 0.0
-    out = 1.0 - np.clip(cos, -1.0, 1.0)
-    return out
+    dist: FloatArray = 1.0 - np.clip(cos, -1.0, 1.0)
+    return dist
 
 
 def gap_floors(means: FloatArray, metric: str, fraction: float) -> FloatArray:
