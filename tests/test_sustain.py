@@ -245,7 +245,7 @@ def test_bad_params_are_refused_by_name(name: str, value: object) -> None:
 
 
 @pytest.mark.parametrize(
-    "dims", [[], "222", [1], [2, 0], [2, "cont"], [True], [2.5], None, 3, [[2]]]
+    "dims", [[], "222", [0], [2, 0], [2, "cont"], [True], [2.5], None, 3, [[2]]]
 )
 def test_malformed_dims_are_refused(dims: object) -> None:
     with pytest.raises(ValidationError, match="dims"):

@@ -55,6 +55,7 @@ from ctxmem.sustain import (
     lambda_step,
     position_step,
     response_probabilities,
+    winning_cluster,
 )
 
 __all__ = [
@@ -300,7 +301,7 @@ def simulate_shj_batch(plan: ShjPlan, params: SustainParams | None = None) -> Sh
     """Run every subject of a plan at once, one vectorised trial at a time.
 
     The same algebra as :class:`~ctxmem.sustain.Sustain` (the shared pure
-    functions), with the same conventions: ties to the earliest cluster, the
+    functions), with the same conventions: ties (within ``TIE_RTOL``) to the earliest cluster, the
     recruit wins after recruitment, winner-only updates.
     """
     plan = _check_plan(plan, "simulate_shj_batch")
@@ -355,7 +356,7 @@ def _batch_trial(
     lam = st.lambdas[live]
     w_all = st.weights[live, :k]
     mu, act, hout = _forward_batch(x, pos, n, lam, p)
-    win = np.argmax(act, axis=1)  # first maximum: ties go to the earliest cluster
+    win = winning_cluster(act)  # ties go to the earliest cluster
     outputs = hout[loc, win, None] * w_all[loc, win]
     proba = response_probabilities(outputs, p.d)  # (m, 2)
     response = np.where(plan.uniforms[live, b, j] < proba[:, 0], 0, 1)

@@ -18,8 +18,10 @@ The maths sits in small pure functions (:func:`dimension_distances`,
 
 Dimensions are declared with ``dims``: an ``int`` n ≥ 2 is a nominal
 dimension coded by n one-hot units; the string ``"continuous"`` is one
-real-valued unit. ``Sustain.continuous(d)`` declares d continuous dimensions
-(the object dimensions of the conceptual space of :mod:`ctxmem.encoding`).
+real-valued unit; the ``int`` 1 is one real-valued unit whose distance eq. 4
+halves, as catlearn does for every dimension. ``Sustain.continuous(d)``
+declares d continuous dimensions (the object dimensions of the conceptual
+space of :mod:`ctxmem.encoding`).
 
 Examples
 --------
@@ -51,12 +53,20 @@ import numpy as np
 
 from ctxmem._catlearn import RRandom, slp_sustain
 from ctxmem._typing import BoolArray, FloatArray, IntArray, Label
-from ctxmem._validation import as_float_array, check_bool, check_int, check_number, must
+from ctxmem._validation import (
+    as_float_array,
+    check_bool,
+    check_in,
+    check_int,
+    check_number,
+    must,
+)
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 
 __all__ = [
     "CONTINUOUS",
     "LAMBDA_FLOOR",
+    "TIE_RTOL",
     "DimSpec",
     "DimensionLayout",
     "LearnResult",
@@ -71,18 +81,26 @@ __all__ = [
     "position_step",
     "response_probabilities",
     "slp_sustain",
+    "winning_cluster",
 ]
 
 #: The ``dims`` entry that declares a continuous (one real-valued unit) dimension.
 CONTINUOUS: Final = "continuous"
 
-#: One entry of ``dims``: n ≥ 2 one-hot units of a nominal dimension, or ``"continuous"``.
+#: One entry of ``dims``: n ≥ 2 one-hot units of a nominal dimension, ``"continuous"``, or 1
+#: (one unit, its distance halved as catlearn halves it).
 DimSpec = int | Literal["continuous"]
 
 #: Smallest tuning a dimension may reach. Eq. 13 can only push λ below zero when
 #: λμ > 1 and μ > 13/η (continuous dimensions with a wide range); λ ≤ 0 has no
 #: meaning in eq. 5, so λ is held at this floor instead (attention ~ λ^r ≈ 0).
 LAMBDA_FLOOR: Final = 1e-6
+
+#: Activations within this relative distance of the largest are tied: eq. 5 sums the same
+#: terms in another order for two clusters equally far from a stimulus on different
+#: dimensions, and floating-point sums in another order may differ by a few ulp. The
+#: earliest tied cluster wins (:func:`winning_cluster`).
+TIE_RTOL: Final = 1e-12
 
 _STATE_FORMAT: Final = "ctxmem.sustain"
 _STATE_VERSION: Final = 1
@@ -151,12 +169,14 @@ class DimensionLayout:
     unit_dim : IntArray, shape (n_units,)
         The dimension of each unit.
     membership : FloatArray, shape (n_units, n_dims)
-        ``membership[u, j]`` is 1/2 when unit u codes nominal dimension j, 1 when it
-        is continuous dimension j, else 0; so μ = |x − h| @ membership (eq. 4).
+        ``membership[u, j]`` is 1/2 when unit u codes nominal (or one-unit, ``1``)
+        dimension j, 1 when it is continuous dimension j, else 0; so
+        μ = |x − h| @ membership (eq. 4).
     fill : FloatArray, shape (n_units,)
         The position a new cluster takes on a unit whose dimension is unknown
-        (NaN) in the recruiting stimulus: 1/n for a nominal unit (the centre of the
-        simplex), 0 for a continuous one (the conceptual space's "absent").
+        (NaN) in the recruiting stimulus: 1/n for a unit of an n-unit nominal
+        dimension (the centre of the simplex), 0 for a one-unit or continuous one
+        (the conceptual space's "absent").
     """
 
     dims: tuple[DimSpec, ...]
@@ -186,17 +206,17 @@ class DimensionLayout:
         """
         if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence) or len(dims) == 0:
             raise ValidationError(
-                must("dims", owner, "a non-empty sequence of ints >= 2 and 'continuous'", dims)
+                must("dims", owner, "a non-empty sequence of ints >= 1 and 'continuous'", dims)
             )
         norm: list[DimSpec] = []
         for i, spec in enumerate(dims):
             if isinstance(spec, str) and spec == CONTINUOUS:
                 norm.append(CONTINUOUS)
-            elif isinstance(spec, (int, np.integer)) and not isinstance(spec, bool) and spec >= 2:
+            elif isinstance(spec, (int, np.integer)) and not isinstance(spec, bool) and spec >= 1:
                 norm.append(int(spec))
             else:
                 raise ValidationError(
-                    must(f"dims[{i}]", owner, "an int >= 2 (nominal) or 'continuous'", spec)
+                    must(f"dims[{i}]", owner, "an int >= 1 (units) or 'continuous'", spec)
                 )
         sizes = np.array([1 if s == CONTINUOUS else s for s in norm], dtype=np.int64)
         unit_dim = np.repeat(np.arange(len(norm), dtype=np.int64), sizes)
@@ -205,7 +225,7 @@ class DimensionLayout:
         for u, j in enumerate(unit_dim):
             nominal = norm[j] != CONTINUOUS
             membership[u, j] = 0.5 if nominal else 1.0
-            fill[u] = 1.0 / float(sizes[j]) if nominal else 0.0
+            fill[u] = 1.0 / float(sizes[j]) if sizes[j] >= 2 else 0.0
         return cls(tuple(norm), sizes, unit_dim, membership, fill)
 
     def known_dims(self, x: FloatArray, name: str = "x", owner: str = "Sustain") -> BoolArray:
@@ -300,6 +320,34 @@ def cluster_activations(
     num = (attention[..., None, :] * np.exp(-lambdas[..., None, :] * mu)).sum(axis=-1)
     act: FloatArray = num / total
     return act
+
+
+def winning_cluster(act: FloatArray) -> IntArray:
+    """The winner of eq. 6's competition: the earliest cluster tied for the largest activation.
+
+    Two activations are tied when they differ by at most :data:`TIE_RTOL` of the largest,
+    so that an exact tie left a few ulp apart by the order of a sum still goes to the
+    earliest cluster.
+
+    Parameters
+    ----------
+    act : FloatArray, shape (..., k)
+        Activations (eq. 5), non-negative; k ≥ 1.
+
+    Returns
+    -------
+    IntArray, shape (...)
+
+    Examples
+    --------
+    >>> a = 0.1 + 0.2 + 0.3  # 0.6000000000000001
+    >>> b = 0.3 + 0.2 + 0.1  # 0.6: the same terms, summed in another order
+    >>> int(np.argmax([b, a])), int(winning_cluster(np.array([b, a])))
+    (1, 0)
+    """
+    top = act.max(axis=-1, keepdims=True)
+    out: IntArray = np.argmax(act >= top * (1.0 - TIE_RTOL), axis=-1)
+    return out
 
 
 def competition_outputs(act: FloatArray, beta: float) -> FloatArray:
@@ -398,12 +446,24 @@ class LearnResult:
         Whether a new cluster was recruited on this trial (it is then the winner).
     activation : float
         The winner's activation A (eq. 5) after recruitment.
+    output : float
+        The winner's output after competition, H_out (eq. 6), after recruitment.
+    recognition : float
+        The recognition score R = Σ_i H_out,i over all clusters (Love & Gureckis
+        2007, eq. A6), after recruitment.
     """
 
     proba: dict[Label, float]
     winner: int
     recruited: bool
     activation: float
+    output: float = 0.0
+    recognition: float = 0.0
+
+    def endorsement(self, k: float = 0.19) -> float:
+        """Probability of calling the stimulus old, R / (R + k) (eq. A11; k > 0)."""
+        k = check_number(k, "k", "LearnResult.endorsement", low=0.0, low_inclusive=False)
+        return self.recognition / (self.recognition + k)
 
 
 def _readonly(a: FloatArray) -> FloatArray:
@@ -421,7 +481,8 @@ class Sustain:
         The model parameters (default: the SHJ fit, ``SustainParams()``).
     dims : sequence of DimSpec
         The stimulus dimensions in the order of the input units: an int n ≥ 2 is
-        a nominal dimension of n one-hot units, ``"continuous"`` one real unit.
+        a nominal dimension of n one-hot units, ``"continuous"`` one real unit, and
+        1 one real unit whose distance is halved (catlearn's one-unit dimension).
         For d continuous dimensions use :meth:`continuous`.
     labels : sequence of hashable, optional
         Category labels known from the start, in output-unit order. The label is
@@ -430,7 +491,20 @@ class Sustain:
         Declaring them matters only for the probabilities reported before a
         label is first seen (e.g. P = 0.5 on the very first SHJ trial).
     seed : int or numpy.random.Generator, optional
-        Seeds the generator :meth:`learn_many` shuffles with.
+        Seeds the generator :meth:`learn_many` shuffles with (and ``ties="random"``
+        draws with).
+    rule : {"ctxmem", "catlearn"}, default "ctxmem"
+        ``"catlearn"`` learns as catlearn's ``slpSUSTAIN`` does (see Notes): after a
+        recruit the weights learn from the outputs computed before it; a supervised
+        trial recruits when the most active output unit is not the trial's label or
+        the two lowest outputs are equal (τ is not used); and a recruit that would
+        duplicate a cluster of the same label at the same point updates that cluster
+        instead.
+    ties : {"first", "random"}, default "first"
+        Which of several tied clusters wins: the earliest, or one drawn at random.
+    maxcat : int, default 0
+        Unsupervised trials recruit only while there are fewer than ``maxcat``
+        clusters (0: no cap).
 
     Attributes
     ----------
@@ -462,11 +536,18 @@ class Sustain:
       recruit when the best activation is below τ, and learn positions and λ only.
     - After a recruit, activations and outputs are recomputed and the new cluster
       is the winner (even if an older cluster sits at the same point). Otherwise
-      ties go to the earliest cluster.
+      ties go to the earliest cluster, activations within :data:`TIE_RTOL` of each
+      other counting as tied (:func:`winning_cluster`).
     - Only the winner learns (eqs. 12-14), with one rate η; μ in eq. 13 is the
       winner's distance before its move.
     - A NaN dimension is unknown: it is left out of eq. 5 and neither its
       positions nor its λ learn.
+
+    With ``rule="catlearn"`` (and two or more labels declared) the trial-by-trial
+    numbers are those of :func:`slp_sustain` on the same trials with ``ties="first"``
+    (to 1e-12). ctxmem's default recomputes the outputs after a recruit because the
+    recruit is the cluster that learns: its weights then move toward the target from
+    its own output (0), not from the output of the cluster that lost.
 
     A model whose dimensions are all continuous learns from the non-zero units of
     the stimulus and the clusters (eq. 5 as per-cluster sums over them), so a trial
@@ -490,6 +571,9 @@ class Sustain:
         *,
         labels: Sequence[Label] = (),
         seed: int | np.random.Generator | None = None,
+        rule: Literal["ctxmem", "catlearn"] = "ctxmem",
+        ties: Literal["first", "random"] = "first",
+        maxcat: int = 0,
     ) -> None:
         owner = "Sustain"
         if params is None:
@@ -502,6 +586,9 @@ class Sustain:
         self.dims = dims
         self.labels = labels
         self.seed = seed
+        self.rule = check_in(rule, "rule", owner, ("ctxmem", "catlearn"))
+        self.ties = check_in(ties, "ties", owner, ("first", "random"))
+        self.maxcat = check_int(maxcat, "maxcat", owner, low=0)
         self._layout = DimensionLayout.parse(dims, owner)
         label_list = self._check_labels(labels, "labels", owner)
         if seed is not None and not isinstance(seed, np.random.Generator):
@@ -517,7 +604,7 @@ class Sustain:
         # every dimension continuous: learn through _ContinuousTrainer (sparse eq. 5);
         # _dense_reference = True keeps the dense trial of _learn (the reference the tests
         # compare the sparse engine with)
-        self._continuous = n_units == n_dims
+        self._continuous = all(spec == CONTINUOUS for spec in self._layout.dims)
         self._dense_reference = False
 
     @classmethod
@@ -664,7 +751,7 @@ class Sustain:
                 "This Sustain has learned no labelled trial yet: call learn_one(x, y) first."
             )
         _, act, hout = self._forward(np.nan_to_num(xa, nan=0.0), known, self._positions)
-        win = int(np.argmax(act))
+        win = int(winning_cluster(act))
         return self._proba(hout[win] * self._weights[win], self._labels)
 
     def predict_one(self, x: Any) -> Label:
@@ -705,7 +792,8 @@ class Sustain:
 
     def _trainer(self) -> _ContinuousTrainer | None:
         """The sparse trainer for a continuous layout (None: learn with :meth:`_learn`)."""
-        if self._continuous and not self._dense_reference:
+        default = self.rule == "ctxmem" and self.ties == "first" and self.maxcat == 0
+        if self._continuous and not self._dense_reference and default:
             return _ContinuousTrainer(self, sparse=True)
         return None
 
@@ -723,11 +811,14 @@ class Sustain:
         positions = self._positions
         cluster_labels = list(self._cluster_labels)
 
+        catlearn = self.rule == "catlearn"
+        correct = np.array([lab == y for lab in labels], dtype=np.bool_)
+
         # forward pass: the response before learning
         k = positions.shape[0]
         if k > 0:
             mu, act, hout = self._forward(xf, known, positions)
-            win = int(np.argmax(act))  # first maximum: ties go to the earliest cluster
+            win = self._winner(act)
             outputs = hout[win] * weights[win]
         else:
             outputs = np.zeros(len(labels))
@@ -736,26 +827,40 @@ class Sustain:
         # recruitment (eqs. 10-11)
         if k == 0:
             recruit = True
+        elif y is None:
+            recruit = bool(act.max() < p.tau) and (self.maxcat == 0 or k < self.maxcat)
+        elif catlearn:
+            recruit = _catlearn_recruits(outputs, correct)
         else:
-            recruit = bool(act[win] < p.tau) or (y is not None and cluster_labels[win] != y)
+            recruit = bool(act[win] < p.tau) or cluster_labels[win] != y
+        new = np.where(known_units, xf, self._layout.fill)
+        same = -1
+        if recruit and catlearn and k > 0:
+            same = _same_cluster(positions, cluster_labels, new, y)
+            recruit = same < 0
         if recruit:
-            new = np.where(known_units, xf, self._layout.fill)
             positions = np.vstack([positions, new[None, :]])
             weights = np.vstack([weights, np.zeros((1, len(labels)))])
             cluster_labels.append(y)
             mu, act, hout = self._forward(xf, known, positions)
-            win = positions.shape[0] - 1
-            outputs = hout[win] * weights[win]
+            if catlearn:  # the first most active cluster wins; the outputs stay
+                win = self._winner(act)
+            else:  # the recruit wins and learns from its own outputs
+                win = positions.shape[0] - 1
+                outputs = hout[win] * weights[win]
+        h_win = hout[win]
+        if same >= 0:  # catlearn: the duplicate is updated, with no output unless it won
+            h_win = hout[same] if same == win else 0.0
+            win = same
 
         # learning, winner only (eqs. 12-14)
         positions = positions.copy()
         positions[win] = position_step(positions[win], xf, p.eta, known_units)
         lambdas = lambda_step(self._lambdas, mu[win], p.eta, known)
         if y is not None:
-            correct = np.array([lab == y for lab in labels], dtype=np.bool_)
             targets = humble_targets(outputs, correct)
             weights = weights.copy()
-            weights[win] = weights[win] + p.eta * (targets - outputs) * hout[win]
+            weights[win] = weights[win] + p.eta * (targets - outputs) * h_win
 
         # commit
         self._positions, self._weights, self._lambdas = positions, weights, lambdas
@@ -763,7 +868,14 @@ class Sustain:
         if len(labels) != len(self._labels):
             self._labels = labels
             self._label_index = {lab: i for i, lab in enumerate(labels)}
-        return LearnResult(proba, win, recruit, float(act[win]))
+        return LearnResult(proba, win, recruit, float(act[win]), float(h_win), float(hout.sum()))
+
+    def _winner(self, act: FloatArray) -> int:
+        """The winning cluster, by :func:`winning_cluster` or a draw among the tied."""
+        if self.ties == "first":
+            return int(winning_cluster(act))
+        tied = np.flatnonzero(act >= act.max() * (1.0 - TIE_RTOL))
+        return int(tied[self._rng.integers(tied.shape[0])])
 
     def learn_many(
         self,
@@ -873,6 +985,7 @@ class Sustain:
             "lambdas": self._lambdas.tolist(),
             "weights": self._weights.tolist(),
             "cluster_labels": list(self._cluster_labels),
+            "options": {"rule": self.rule, "ties": self.ties, "maxcat": self.maxcat},
             "rng": self._rng.bit_generator.state,
         }
 
@@ -907,7 +1020,17 @@ class Sustain:
             raise ValidationError(
                 must("state['params']", owner, "the fields of SustainParams", params_d)
             ) from e
-        model = cls(params, state["dims"], labels=[_hashable(v) for v in state["labels"]])
+        options = state.get("options", {})
+        if not isinstance(options, dict):
+            raise ValidationError(must("state['options']", owner, "a dict", options))
+        try:
+            model = cls(
+                params, state["dims"], labels=[_hashable(v) for v in state["labels"]], **options
+            )
+        except TypeError as e:
+            raise ValidationError(
+                must("state['options']", owner, "a dict of rule, ties and maxcat", options)
+            ) from e
         lay = model._layout
         k = len(state["cluster_labels"])
         n_lab = len(model._labels)
@@ -939,8 +1062,13 @@ class Sustain:
         return model
 
     def __repr__(self) -> str:
+        options = "".join(
+            f", {name}={getattr(self, name)!r}"
+            for name, default in (("rule", "ctxmem"), ("ties", "first"), ("maxcat", 0))
+            if getattr(self, name) != default
+        )
         return (
-            f"Sustain({self.params!r}, dims={list(self._layout.dims)!r}, "
+            f"Sustain({self.params!r}, dims={list(self._layout.dims)!r}{options}, "
             f"n_clusters_={self.n_clusters_}, labels_={self.labels_!r})"
         )
 
@@ -1063,14 +1191,13 @@ class _ContinuousTrainer:
         return act
 
     def _winner(self, act: FloatArray, xf: FloatArray, known: BoolArray) -> int:
-        win = int(np.argmax(act))  # first maximum: ties go to the earliest cluster
+        win = int(winning_cluster(act))  # ties go to the earliest cluster
         if not self.sparse:
             return win
-        near = np.flatnonzero(act >= act[win] - _TIE_MARGIN)
+        near = np.flatnonzero(act >= act.max() - _TIE_MARGIN)
         if near.shape[0] > 1:
-            exact = self._dense_rows(near, xf, known)
-            act[near] = exact
-            win = int(near[int(np.argmax(exact))])
+            act[near] = self._dense_rows(near, xf, known)
+            win = int(winning_cluster(act))
         return win
 
     # -- one trial ------------------------------------------------------------------------
@@ -1158,6 +1285,31 @@ class _ContinuousTrainer:
         if self.n_lab != len(model._labels):
             model._labels = self.labels
             model._label_index = self.label_index
+
+
+def _catlearn_recruits(outputs: FloatArray, correct: BoolArray) -> bool:
+    """catlearn's supervised rule: the most active output unit is wrong, or the two lowest tie.
+
+    A single known label is compared with the 0 of a value not seen yet (see
+    :meth:`Sustain._proba`).
+    """
+    out = outputs if outputs.shape[0] >= 2 else np.append(outputs, 0.0)
+    right = correct if correct.shape[0] >= 2 else np.append(correct, False)
+    if not right[int(np.argmax(out))]:
+        return True
+    low = np.sort(out)
+    return bool(low[0] == low[1])
+
+
+def _same_cluster(
+    positions: FloatArray, cluster_labels: Sequence[Label | None], new: FloatArray, y: Label | None
+) -> int:
+    """The first cluster of label ``y`` exactly at ``new`` (catlearn reuses it), or -1."""
+    at = np.flatnonzero((positions == new[None, :]).all(axis=1))
+    for i in at:
+        if cluster_labels[int(i)] == y:
+            return int(i)
+    return -1
 
 
 def _is_hashable(value: Any) -> bool:
