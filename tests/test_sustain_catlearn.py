@@ -28,12 +28,19 @@ def _run_sustain(name: str, rule: str) -> dict[str, np.ndarray]:
     cs, nu = st["colskip"], sum(st["dims"])
     labels = list(range(tr.shape[1] - cs - nu))
     params = SustainParams(r=st["r"], beta=st["beta"], d=st["d"], eta=st["eta"], tau=st["tau"])
+    init: dict[str, Any] = {}
+    if st["cluster"] is not None:  # catlearn's clusters hold the category units too
+        init = {
+            "centroids": st["cluster"][:, :nu],
+            "weights": st["w"][:, nu:],
+            "lambdas": st["lambda"],
+            "cluster_labels": [int(i) for i in np.argmax(st["cluster"][:, nu:], axis=1)],
+        }
     probs, output, recognition = [], [], []
     model: Sustain | None = None
     for row in tr:
-        if row[0] == 1:
-            model = Sustain(params, dims=st["dims"], labels=labels, rule=rule)  # type: ignore[arg-type]
-        assert model is not None
+        if row[0] == 1 or model is None:
+            model = Sustain(params, dims=st["dims"], labels=labels, rule=rule, **init)  # type: ignore[arg-type]
         x, y = row[cs : cs + nu], int(np.argmax(row[cs + nu :]))
         if row[0] == 2:
             probs.append(list(model.predict_proba_one(x).values()))
@@ -68,6 +75,19 @@ def test_the_catlearn_rule_gives_catlearns_numbers(name: str) -> None:
     x = want["xtdo"]
     np.testing.assert_allclose(got["output"][learn], x["activation"][learn], rtol=1e-12)
     np.testing.assert_allclose(got["rec"][learn], x["recognition_score"][learn], rtol=1e-12)
+
+
+def test_the_catlearn_rule_from_an_initial_state() -> None:
+    """G4 starts from given clusters; up to its reset (trial 64) Sustain gives catlearn's numbers.
+
+    catlearn's reset trial (ctrl 1) with a given state restores it and learns without a
+    recruitment test; a fresh Sustain's first trial may recruit, so the runs part there.
+    """
+    st, tr, _ = _fixture("G4_init_state")
+    reset = int(np.flatnonzero(tr[:, 0] == 1)[0])
+    want = slp_sustain(st, tr, ties="first")["probs"][:reset]
+    got = _run_sustain("G4_init_state", "catlearn")["probs"][:reset]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
 
 
 @pytest.mark.parametrize("name", ["G1_nosof94_first", "G3_three_categories"])
@@ -179,3 +199,38 @@ def test_recognition_and_endorsement() -> None:
     assert second.endorsement(0.5) == pytest.approx(second.recognition / (second.recognition + 0.5))
     with pytest.raises(ValidationError, match="'k' parameter of LearnResult.endorsement"):
         second.endorsement(0)
+
+
+def test_an_initial_state_is_the_state_restored() -> None:
+    kw: dict[str, Any] = {
+        "centroids": [[1, 0, 1, 0], [0, 1, 0, 1]],
+        "weights": [[0.3, 0.0], [0.0, 0.3]],
+        "lambdas": [1.5, 0.5],
+        "cluster_labels": ["a", "b"],
+    }
+    m = Sustain(dims=[2, 2], labels=["a", "b"], **kw)
+    assert m.n_clusters_ == 2 and m.cluster_labels_ == ("a", "b")
+    np.testing.assert_array_equal(m.lambdas_, [1.5, 0.5])
+    back = Sustain.from_state(m.get_state())
+    assert back.predict_proba_one([1, 0, 0, 1]) == m.predict_proba_one([1, 0, 0, 1])
+    plain = Sustain(dims=[2, 2], labels=["a", "b"], centroids=kw["centroids"])
+    np.testing.assert_array_equal(plain.weights_, np.zeros((2, 2)))
+    assert plain.cluster_labels_ == (None, None)
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"centroids": [[1, 0, 1]]}, "'centroids' parameter of Sustain must be an array of shape"),
+        (
+            {"weights": [[1, 2]]},
+            "'weights' parameter of Sustain must be an array of shape \\(0, 2\\)",
+        ),
+        ({"lambdas": [1, -1]}, "'lambdas' parameter of Sustain must be positive"),
+        ({"centroids": [[1, 0, 1, 0]], "cluster_labels": ["c"]}, "None or declared labels"),
+        ({"cluster_labels": ["a"]}, "'cluster_labels' parameter of Sustain must be of length 0"),
+    ],
+)
+def test_a_bad_initial_state_is_refused(kw: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValidationError, match=message):
+        Sustain(dims=[2, 2], labels=["a", "b"], **kw)

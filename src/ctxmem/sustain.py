@@ -505,6 +505,10 @@ class Sustain:
     maxcat : int, default 0
         Unsupervised trials recruit only while there are fewer than ``maxcat``
         clusters (0: no cap).
+    centroids, weights, lambdas, cluster_labels : optional
+        An initial state: cluster positions (k, n_units), their weights to the
+        declared labels (k, n_labels; default 0), the tunings (n_dims,; default 1)
+        and the label each cluster stands for (default None for each).
 
     Attributes
     ----------
@@ -574,6 +578,10 @@ class Sustain:
         rule: Literal["ctxmem", "catlearn"] = "ctxmem",
         ties: Literal["first", "random"] = "first",
         maxcat: int = 0,
+        centroids: Any = None,
+        weights: Any = None,
+        lambdas: Any = None,
+        cluster_labels: Sequence[Label | None] | None = None,
     ) -> None:
         owner = "Sustain"
         if params is None:
@@ -601,6 +609,10 @@ class Sustain:
         self._labels: list[Label] = label_list
         self._label_index: dict[Label, int] = {lab: i for i, lab in enumerate(label_list)}
         self._cluster_labels: list[Label | None] = []
+        if centroids is not None or weights is not None or lambdas is not None:
+            self._set_state(centroids, weights, lambdas, cluster_labels, owner)
+        elif cluster_labels is not None:
+            self._set_state(None, None, None, cluster_labels, owner)
         # every dimension continuous: learn through _ContinuousTrainer (sparse eq. 5);
         # _dense_reference = True keeps the dense trial of _learn (the reference the tests
         # compare the sparse engine with)
@@ -1031,26 +1043,14 @@ class Sustain:
             raise ValidationError(
                 must("state['options']", owner, "a dict of rule, ties and maxcat", options)
             ) from e
-        lay = model._layout
-        k = len(state["cluster_labels"])
-        n_lab = len(model._labels)
-        pos = as_float_array(state["centroids"], "state['centroids']", owner)
-        pos = pos.reshape(0, lay.n_units) if pos.size == 0 else pos
-        pos = as_float_array(pos, "state['centroids']", owner, shape=(k, lay.n_units))
-        w = as_float_array(state["weights"], "state['weights']", owner)
-        w = w.reshape(k, n_lab) if w.size == 0 else w
-        w = as_float_array(w, "state['weights']", owner, shape=(k, n_lab))
-        lam = as_float_array(state["lambdas"], "state['lambdas']", owner, shape=(lay.n_dims,))
-        if (lam <= 0).any():
-            raise ValidationError(must("state['lambdas']", owner, "positive", lam))
+        if not isinstance(state["cluster_labels"], list):
+            raise ValidationError(
+                must("state['cluster_labels']", owner, "a list", state["cluster_labels"])
+            )
         clabels = [None if v is None else _hashable(v) for v in state["cluster_labels"]]
-        for lab in clabels:
-            if lab is not None and lab not in model._label_index:
-                raise ValidationError(
-                    must("state['cluster_labels']", owner, "labels from state['labels']", lab)
-                )
-        model._positions, model._weights, model._lambdas = pos.copy(), w.copy(), lam.copy()
-        model._cluster_labels = clabels
+        model._set_state(
+            state["centroids"], state["weights"], state["lambdas"], clabels, owner, "state"
+        )
         rng_state = state.get("rng")
         if rng_state is not None:
             try:
@@ -1060,6 +1060,63 @@ class Sustain:
                     must("state['rng']", owner, "a numpy PCG64 state", rng_state)
                 ) from e
         return model
+
+    def _set_state(
+        self,
+        centroids: Any,
+        weights: Any,
+        lambdas: Any,
+        cluster_labels: Sequence[Label | None] | None,
+        owner: str,
+        within: str = "",
+    ) -> None:
+        """Check and set clusters, weights and tunings (all or nothing)."""
+
+        def name(key: str) -> str:
+            return f"{within}[{key!r}]" if within else key
+
+        lay = self._layout
+        n_lab = len(self._labels)
+        listed = isinstance(cluster_labels, Sequence) and not isinstance(cluster_labels, str)
+        rows = len(cluster_labels) if listed and cluster_labels is not None else None
+        if centroids is None:
+            pos = np.zeros((0, lay.n_units))
+        else:
+            pos = as_float_array(centroids, name("centroids"), owner)
+            pos = pos.reshape(0, lay.n_units) if pos.size == 0 else pos
+            pos = as_float_array(pos, name("centroids"), owner, shape=(rows, lay.n_units))
+        k = pos.shape[0]
+        if weights is None:
+            w = np.zeros((k, n_lab))
+        else:
+            w = as_float_array(weights, name("weights"), owner)
+            w = w.reshape(k, n_lab) if w.size == 0 else w
+            w = as_float_array(w, name("weights"), owner, shape=(k, n_lab))
+        if lambdas is None:
+            lam = np.ones(lay.n_dims)
+        else:
+            lam = as_float_array(lambdas, name("lambdas"), owner, shape=(lay.n_dims,))
+            if (lam <= 0).any():
+                raise ValidationError(must(name("lambdas"), owner, "positive", lam))
+        if cluster_labels is None:
+            clabels: list[Label | None] = [None] * k
+        else:
+            if isinstance(cluster_labels, (str, bytes)) or not isinstance(cluster_labels, Sequence):
+                raise ValidationError(
+                    must(name("cluster_labels"), owner, "a sequence of labels", cluster_labels)
+                )
+            clabels = list(cluster_labels)
+            if len(clabels) != k:
+                raise ShapeError(
+                    must(name("cluster_labels"), owner, f"of length {k} (the clusters)", clabels)
+                )
+            for lab in clabels:
+                if lab is not None and (not _is_hashable(lab) or lab not in self._label_index):
+                    raise ValidationError(
+                        must(name("cluster_labels"), owner, "None or declared labels", lab)
+                    )
+        self._positions, self._weights, self._lambdas = pos.copy(), w.copy(), lam.copy()
+        self._cluster_labels = clabels
 
     def __repr__(self) -> str:
         options = "".join(
