@@ -7,7 +7,7 @@ How a page's blocks are run:
 * ``sh`` blocks run with ``bash -euo pipefail``, the virtual environment's ``bin`` first on
   ``PATH`` (so ``ctxmem`` is the installed command, and ``. .venv/bin/activate`` works).
 * Both run in a sandbox: a temporary copy of the repository's README, ``docs/``,
-  ``benchmarks/`` and ``src/`` (with ``.venv`` linked), so a block may name
+  ``benchmarks/``, ``src/`` and ``tests/data/`` (with ``.venv`` linked), so a block may name
   ``docs/examples/my-house.json`` as a reader at the repository root would, and whatever it
   writes lands in the copy, never in the repository.
 * The line just before a block (blank lines aside) may hold a marker:
@@ -175,7 +175,7 @@ def _make_sandbox() -> Path:
     """A temporary copy of what the docs refer to, with the virtual environment linked."""
     box = Path(tempfile.mkdtemp(prefix="ctxmem-docs-"))
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
-    for name in ("docs", "benchmarks", "src"):
+    for name in ("docs", "benchmarks", "src", "tests/data"):  # tests/data: benchmark inputs
         if (ROOT / name).is_dir():
             shutil.copytree(ROOT / name, box / name, ignore=ignore)
     shutil.copy2(ROOT / "README.md", box / "README.md")
