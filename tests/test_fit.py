@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ctxmem.bench import load_nosofsky1994, run_shj
 from ctxmem.cli import main
@@ -403,3 +405,29 @@ def test_ctrl_c_during_a_parallel_fit_exits_130_quietly_and_ends_the_workers() -
         os.killpg(p.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
         out, err = p.communicate(timeout=60)  # EOF only once every worker is gone too
     assert p.returncode == 130 and err == b"" and out == b""
+
+
+# -- the search box ----------------------------------------------------------------------
+
+
+@settings(max_examples=50)
+@given(
+    u=st.lists(st.floats(-2.0, 3.0), min_size=4, max_size=4),
+    lows=st.lists(st.floats(0.01, 0.5), min_size=4, max_size=4),
+    spans=st.lists(st.floats(1.01, 100.0), min_size=4, max_size=4),
+)
+def test_the_log_box_maps_the_unit_cube_onto_the_bounds_and_back(
+    u: list[float], lows: list[float], spans: list[float]
+) -> None:
+    from ctxmem.fit import _LogBox
+
+    low = tuple(lows)
+    high = tuple(a * s for a, s in zip(lows, spans, strict=True))
+    high = (*high[:3], max(min(high[3], 1.0), low[3] * 1.01))  # eta stays at most 1
+    start = SustainParams(*low)
+    box = _LogBox(low, high, start)
+    p = box.to_params(u)
+    for k, lo, hi in zip(FITTED_PARAMETERS, low, high, strict=True):
+        assert lo <= getattr(p, k) <= hi, k
+    np.testing.assert_allclose(box.to_unit(p), np.clip(u, 0, 1), atol=1e-9)
+    assert box.to_params(box.to_unit(start)) is start  # the start comes back exactly

@@ -106,14 +106,14 @@ DEFAULT_BOUNDS: Final[Mapping[str, tuple[float, float]]] = {
     "r": (0.5, 30.0),
     "beta": (0.25, 10.0),
     "d": (1.0, 50.0),
-    "eta": (0.005, 0.5),
+    "eta": (0.005, 1.0),
 }
 
 #: Subjects per type of the default fit (an evaluation takes about 0.25 s on one core).
 DEFAULT_SUBJECTS: Final = 100
 
 #: Default iterations: generations of differential evolution, or Nelder–Mead iterations.
-DEFAULT_MAXITER: Final[Mapping[str, int]] = {"differential-evolution": 12, "nelder-mead": 150}
+DEFAULT_MAXITER: Final[Mapping[str, int]] = {"differential-evolution": 12, "nelder-mead": 60}
 
 #: Differential evolution's population per parameter (population = popsize × 4).
 DEFAULT_POPSIZE: Final = 8
@@ -220,7 +220,8 @@ class _LogBox:
     """Bounds of the fitted parameters and the map between them and the unit cube.
 
     ``start`` maps to ``to_unit(start)`` and back to itself exactly (the logarithms
-    would otherwise round its last digits), so the start's objective is the start's.
+    would otherwise round its last digits), so the start's objective is the start's;
+    so does any point within 1e-12 of it.
     """
 
     low: tuple[float, ...]
@@ -229,7 +230,8 @@ class _LogBox:
 
     def to_params(self, u: Any) -> SustainParams:
         x = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
-        if np.array_equal(x, self.to_unit(self.start)):
+        # scipy rescales its points (x - 0.5) + 0.5, which may move the start by an ulp
+        if np.allclose(x, self.to_unit(self.start), rtol=0.0, atol=1e-12):
             return self.start
         lo = np.log(np.asarray(self.low))
         hi = np.log(np.asarray(self.high))
@@ -555,7 +557,7 @@ def fit_shj(
         differ from ``seed``.
     workers : int, default 1
         Local processes that evaluate a generation (1 to ``MAX_WORKERS``; 1 runs
-        here). Differential evolution only.
+        here). Differential evolution only; not used when ``dask`` is given.
     dask : str or distributed.Client, optional
         A scheduler address (connected to for this fit, then closed) or a client, to
         evaluate the generations on a Dask cluster instead. Differential evolution only.
@@ -604,16 +606,11 @@ def fit_shj(
     if progress is not None and not callable(progress):
         raise ValidationError(must("progress", _OWNER, "a callable or None", progress))
     if m == "nelder-mead" and (n_workers != 1 or cluster is not None):
-        name, value = ("workers", workers) if n_workers != 1 else ("dask", dask)
-        raise ValidationError(
-            must(
-                name,
-                _OWNER,
-                "1 (workers) and None (dask) with method='nelder-mead', "
-                "which evaluates one candidate at a time",
-                value,
-            )
+        name, value, wanted = (
+            ("workers", workers, "1") if n_workers != 1 else ("dask", dask, "None")
         )
+        rule = f"{wanted} with method='nelder-mead', which evaluates one candidate at a time"
+        raise ValidationError(must(name, _OWNER, rule, value))
 
     objective = ShjObjective(n, sd, table)
     unit = _UnitObjective(objective, box)
