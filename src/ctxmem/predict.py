@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -666,81 +666,210 @@ def day_transition(
         g'   = g (1 − restock) + (1 − g) run_out
         b_c' = (1 − run_out) [(1 − move) b_c + move (1 − g) dest_c] + g restock home_c
 
-    with ``dest`` where moved items go (``log_destination``, shape (C,); uniform
-    ``1 / C`` by default).
+    with ``dest`` where moved items go (``log_destination``, shape (C,), a distribution;
+    uniform ``1 / C`` by default).
 
     P(gone) evolves on its own, whatever the locations: without evidence it drifts
     from the prior toward ``run_out / (run_out + restock)``, which is how old
-    evidence fades. Computed in logs (log-sum-exp), so nothing underflows.
+    evidence fades. Nothing underflows: P(gone), P(present) and the locations given
+    presence are advanced apart, the first two in logs (see ``_transition``).
     """
+    if days <= 0:
+        return log_belief
     n_ctx = log_belief.shape[1] - 1
+    if log_destination is None:
+        destination = np.full(n_ctx, 1.0 / n_ctx)
+    else:
+        destination = np.exp(log_destination - _logsumexp(log_destination, axis=0))
+    beliefs = _transition(_factor(log_belief), days, params, _factor_home(log_home), destination)
+    return _joint(beliefs)
+
+
+class _Beliefs(NamedTuple):
+    """Beliefs over the 1 + C states held as three factors, one row per item.
+
+    ``log_gone`` and ``log_present`` (n,) are log P(gone) and log P(in some patrolled
+    context); ``log_where`` (n, C) is log P(in context c | present), each row normalised,
+    and ``where`` its exp (kept beside it: the day's transition and the active patrol
+    read the probabilities). Held apart, P(present) is never computed as 1 − P(gone),
+    and a view costs O(n) logs and exps, not O(n C).
+    """
+
+    log_gone: FloatArray
+    log_present: FloatArray
+    log_where: FloatArray
+    where: FloatArray
+
+
+class _Home(NamedTuple):
+    """The initial location belief ``home`` (n, C) as a mass times a distribution."""
+
+    where: FloatArray  # (n, C), home / mass: each row sums to 1
+    log_where: FloatArray
+    log_mass: FloatArray  # (n,), log Σ_c home_c: 0 for a tracked item
+
+
+def _factor(log_belief: FloatArray) -> _Beliefs:
+    """Split log-beliefs (n, 1 + C) into their factors (see :class:`_Beliefs`)."""
+    loc = log_belief[:, 1:]
+    log_present = _logsumexp(loc, axis=1)
+    with np.errstate(invalid="ignore"):
+        # an item surely gone has no location: any will do, its joint stays -inf
+        log_where = np.where(
+            np.isfinite(log_present)[:, None], loc - log_present[:, None], -np.log(loc.shape[1])
+        )
+    return _Beliefs(log_belief[:, 0].copy(), log_present, log_where, np.exp(log_where))
+
+
+def _joint(beliefs: _Beliefs) -> FloatArray:
+    """The log-beliefs (n, 1 + C) of factored ``beliefs``."""
+    log_gone, log_present, log_where, _ = beliefs
+    out = np.empty((log_where.shape[0], 1 + log_where.shape[1]))
+    out[:, 0] = log_gone
+    np.add(log_where, log_present[:, None], out=out[:, 1:])
+    return out
+
+
+def _factor_home(log_home: FloatArray) -> _Home:
+    log_mass = _logsumexp(log_home, axis=1)
+    log_where = log_home - log_mass[:, None]
+    return _Home(np.exp(log_where), log_where, log_mass)
+
+
+#: A row whose day mix (below) has a weight under this is mixed in logs: there an exp()
+#: that underflowed could matter.
+_SAFE_MIX = 1e-280
+
+
+def _transition(
+    beliefs: _Beliefs,
+    days: int,
+    params: BeliefParams,
+    home: _Home,
+    destination: FloatArray,
+    *,
+    with_logs: bool = True,
+) -> _Beliefs:
+    """:func:`day_transition` on factored beliefs.
+
+    With g = P(gone), P = P(present), L_c = P(in c | present), ``home`` = m H (m its
+    mass, H a distribution) and ``dest`` a distribution, the day's
+    ``b_c' = (1 − run_out)[(1 − move) P L_c + move P dest_c] + g restock m H_c``
+    sums to ``P' = (1 − run_out) P + g restock m``, hence::
+
+        g'   = g (1 − restock) + P run_out
+        P'   = P (1 − run_out) + g restock m
+        L_c' = w [(1 − move) L_c + move dest_c] + (1 − w) H_c,   w = (1 − run_out) P / P'
+
+    g' and P' add two (n,) terms each, in logs. L' mixes distributions, so it is summed
+    as probabilities, and one log per entry gives log L', where the joint form takes
+    three log-sum-exps over (n, 1 + C). A probability L_c that underflowed costs nothing
+    while the rest of the mix, ``w move dest_c + (1 − w) H_c``, is far above it; the rare
+    rows where it is not (``move`` zero, nothing restocked) are mixed in logs.
+
+    With ``with_logs=False`` the last day's log L' is not computed: the ``log_where``
+    returned is the day before's, every other factor is advanced.
+    """
     with np.errstate(divide="ignore"):
         l_ro, l_keep = np.log(params.run_out), np.log1p(-params.run_out)
         l_rs, l_stay_gone = np.log(params.restock), np.log1p(-params.restock)
         l_mv, l_stay = np.log(params.move), np.log1p(-params.move)
-    l_dest = np.full(n_ctx, -np.log(n_ctx)) if log_destination is None else log_destination
-    b = log_belief
-    for _ in range(days):
-        g, loc = b[:, :1], b[:, 1:]
-        present = _logsumexp(loc, axis=1)[:, None]
-        g_new = np.logaddexp(g + l_stay_gone, present + l_ro)
-        loc_new = np.logaddexp(
-            l_keep + np.logaddexp(loc + l_stay, present + l_mv + l_dest),
-            g + l_rs + log_home,
-        )
-        b = np.concatenate([g_new, loc_new], axis=1)
-        b = b - _logsumexp(b, axis=1)[:, None]
-    return b
+        log_dest = np.log(destination)
+    log_gone, log_present, log_where, where = beliefs
+    where = where.copy()
+    for day in range(days):
+        back = log_gone + l_rs + home.log_mass  # log g restock m
+        kept = log_present + l_keep  # log (1 − run_out) P
+        gone = np.logaddexp(log_gone + l_stay_gone, log_present + l_ro)
+        present = np.logaddexp(back, kept)
+        with np.errstate(invalid="ignore"):
+            w = np.exp(kept - present)
+            w_back = np.exp(back - present)  # 1 − w
+        nowhere = ~np.isfinite(present)  # nothing present, nothing back: locations kept
+        w[nowhere], w_back[nowhere] = 1.0, 0.0
+        mix = w_back[:, None] * home.where
+        mix += np.multiply.outer(w * params.move, destination)
+        in_logs = np.flatnonzero(mix.min(axis=1) < _SAFE_MIX)
+        where *= (w * (1.0 - params.move))[:, None]
+        where += mix
+        where /= where.sum(axis=1, keepdims=True)
+        before = log_where
+        if with_logs or day < days - 1:
+            log_where = np.log(where)
+        if len(in_logs):
+            with np.errstate(divide="ignore"):
+                moved = np.logaddexp(before[in_logs] + l_stay, l_mv + log_dest)
+                mixed = np.logaddexp(
+                    np.log(w[in_logs])[:, None] + moved,
+                    np.log(w_back[in_logs])[:, None] + home.log_where[in_logs],
+                )
+            mixed -= _logsumexp(mixed, axis=1)[:, None]
+            where[in_logs] = np.exp(mixed)
+            if log_where is not before:
+                log_where[in_logs] = mixed
+        total = np.logaddexp(gone, present)
+        log_gone, log_present = gone - total, present - total
+    return _Beliefs(log_gone, log_present, log_where, where)
 
 
-def _visit_values_block(
-    b: FloatArray,
-    pf: FloatArray,
-    pd: FloatArray,
+def _visit_gains(
+    gone: FloatArray,
+    here: FloatArray,
+    others: FloatArray,
+    f: FloatArray,
+    p_detect: FloatArray,
     loss: Callable[[FloatArray], FloatArray],
     visits: int,
     decision: bool,
     t: float,
 ) -> FloatArray:
-    """The visit values of a block of items, shape (C,) (see ``_visit_values_all``)."""
-    before = loss(b[:, 0])
-    f = pf[:, None]  # (n, 1)
-    q = 1.0 - (1.0 - pd) * (1.0 - f)  # (n, C)
-    gone = b[:, :1]  # (n, 1)
-    here = b[:, 1:]  # (n, C)
-    others = here.sum(axis=1, keepdims=True) - here  # the other contexts, (n, C)
-    # (1 − q)^m for m = 0 … visits; q^k is carried along the loop over k.
-    f_miss = [np.ones_like(f)]
-    q_miss = [np.ones_like(q)]
+    """How much ``visits`` views of a context are expected to reduce each item's loss.
+
+    ``gone``, ``here`` and ``others`` are P(gone), P(in the viewed context) and P(in
+    another context); ``f`` and ``p_detect`` the false-detection rate and the detection
+    rate in the viewed context. Any shapes that broadcast together (the result has the
+    broadcast shape): (n, 1) per item and (n, C) per item and context, or (E,) for E
+    pairs of them.
+
+    A view detects the item with q = 1 − (1 − p_detect)(1 − f) where it is and with f in
+    every other state, so k detections among the views have binomial chances Q_k and F_k:
+    P(gone, k) = gone F_k and P(present, k) = others F_k + here Q_k.
+    """
+    before = loss(gone)
+    miss = (1.0 - p_detect) * (1.0 - f)  # 1 − q
+    q = 1.0 - miss
+    # (1 − f)^m and (1 − q)^m for m = 0 … visits; f^k and q^k are carried along the loop.
+    f_miss, q_miss = [np.ones_like(f)], [np.ones_like(q)]
     for _ in range(visits):
         f_miss.append(f_miss[-1] * (1.0 - f))
-        q_miss.append(q_miss[-1] * (1.0 - q))
+        q_miss.append(q_miss[-1] * miss)
+    shape = np.broadcast_shapes(here.shape, others.shape, q.shape)
+    after, rest, part = np.zeros(shape), np.empty(shape), np.empty(shape)
     f_pow, q_pow = np.ones_like(f), np.ones_like(q)
-    after = np.zeros_like(q)
-    rest, q_k = np.empty_like(q), np.empty_like(q)
     for k in range(visits + 1):
         if k:
             f_pow = f_pow * f
-            q_pow *= q
+            q_pow = q_pow * q
         binom = float(math.comb(visits, k))
-        f_k = binom * f_pow * f_miss[visits - k]  # (n, 1)
-        np.multiply(q_pow, q_miss[visits - k], out=q_k)
-        q_k *= binom
-        gone_k = gone * f_k  # P(gone, k detections), (n, 1)
-        # P(present, k detections) = P(k) − P(gone, k), (n, C)
-        np.multiply(others, f_k, out=rest)
-        np.multiply(here, q_k, out=q_k)
-        rest += q_k
+        f_k = binom * f_pow * f_miss[visits - k]
+        q_k = binom * q_pow * q_miss[visits - k]
+        gone_k = gone * f_k  # P(gone, k detections)
         if decision:
-            # P(k) · risk(P(gone | k)) = min((1 − t) P(gone, k), t P(present, k))
-            rest *= t
+            # P(k) · risk(P(gone | k)) = min((1 − t) P(gone, k), t P(present, k)); t goes
+            # into the factors F_k and Q_k, which are per item where p_detect is.
+            np.multiply(others, t * f_k, out=rest)
+            np.multiply(here, t * q_k, out=part)
+            rest += part
             np.minimum(rest, (1.0 - t) * gone_k, out=rest)
             after += rest
         else:
+            np.multiply(others, f_k, out=rest)
+            np.multiply(here, q_k, out=part)
+            rest += part  # P(present, k)
             pk = rest + gone_k
             after += pk * loss(gone_k / np.where(pk > 0, pk, 1.0))
-    values: FloatArray = np.maximum(before[:, None] - after, 0.0).sum(axis=0)
-    return values
+    gains: FloatArray = np.maximum(before - after, 0.0)
+    return gains
 
 
 class ProbabilisticReasoner:
@@ -759,8 +888,9 @@ class ProbabilisticReasoner:
     (Beta priors of :class:`BeliefParams` for few views) and, with
     ``params.learn_rates``, refined from the patrol views at the end of each day,
     unless overridden.
-    Beliefs are kept as normalised log-probabilities: years of visits neither
-    underflow nor drift.
+    Beliefs are kept as normalised log-probabilities, P(gone), P(present) and where
+    an item is if present apart (:attr:`log_belief_` joins them): years of visits
+    neither underflow nor drift, and a view costs O(n) logs and exps.
 
     Parameters
     ----------
@@ -796,6 +926,10 @@ class ProbabilisticReasoner:
         n_views = np.array([len(v) for v in views], dtype=np.float64)
         k_det = np.stack([(v > 0).sum(axis=0) for v in views], axis=1).astype(np.float64)
         self._taught = (k_det, np.broadcast_to(n_views, k_det.shape).copy(), there)
+        # What _rates needs of the taught views, per item: the (few) contexts it lives in
+        # and its detections and views weighted by how much each context holds it.
+        self._lives_in = np.nonzero(there >= 0.5)
+        self._taught_own = ((there * k_det).sum(axis=1), (there * self._taught[1]).sum(axis=1))
         self._online = np.zeros((2, *k_det.shape))  # soft counts of detections, views
         self._moved_to = np.ones(len(contexts))  # pseudo-counts of move destinations
         p_ctx, p_false, p_item = self._rates()
@@ -834,17 +968,18 @@ class ProbabilisticReasoner:
         pr = self.params
         k_det, n_views, there = self._taught
         on_k, on_n = self._online
-        own = there
-        k_own = own * k_det + on_k
-        n_own = own * n_views + on_n
+        k_own = self._taught_own[0] + on_k.sum(axis=1)  # (d,)
+        n_own = self._taught_own[1] + on_n.sum(axis=1)
         p_all = _shrunk(np.sum(k_own), np.sum(n_own), *pr.detection_prior)
-        p_item = _shrunk_to(
-            np.sum(k_own, axis=1), np.sum(n_own, axis=1), p_all, strength=pr.item_pooling
-        )
-        p_ctx = np.where(
-            there >= 0.5,
-            _shrunk_to(k_det + on_k, n_views + on_n, p_item[:, None], strength=pr.context_pooling),
-            p_item[:, None],
+        p_item = _shrunk_to(k_own, n_own, p_all, strength=pr.item_pooling)
+        # In a context it lives in (there >= 0.5) an item's rate is shrunk toward the
+        # item's; in every other context it is the item's.
+        lives_in = self._lives_in
+        p_home = _shrunk_to(
+            k_det[lives_in] + on_k[lives_in],
+            n_views[lives_in] + on_n[lives_in],
+            p_item[lives_in[0]],
+            strength=pr.context_pooling,
         )
         # The false-detection rates come from the taught views alone: computed once a binding.
         cached = getattr(self, "_taught_false", None)
@@ -863,12 +998,15 @@ class ProbabilisticReasoner:
             self._taught_false = cached
         p_false = cached[2].copy()
         if pr.detection_rate is not None:
-            p_ctx = np.full_like(p_ctx, pr.detection_rate)
+            p_home = np.full_like(p_home, pr.detection_rate)
             p_item = np.full_like(p_item, pr.detection_rate)
         if pr.false_detection_rate is not None:
             p_false = np.full_like(p_false, pr.false_detection_rate)
         p_false = np.clip(p_false, 1e-4, 0.5)
-        p_ctx = np.clip(p_ctx, np.minimum(p_false[:, None] + 1e-3, 0.999), 0.999)
+        low = np.minimum(p_false + 1e-3, 0.999)
+        p_ctx = np.empty_like(there)
+        p_ctx[:] = np.clip(p_item, low, 0.999)[:, None]
+        p_ctx[lives_in] = np.clip(p_home, low[lives_in[0]], 0.999)
         p_item = np.clip(p_item, p_false + 1e-3, 0.999)
         return p_ctx, p_false, p_item
 
@@ -882,23 +1020,36 @@ class ProbabilisticReasoner:
         if self.params.learn_rates and getattr(self, "_day_views", None):
             self._learn_from_day()  # the last day before shopping teaches too
         pr = self.params
-        self._log_home: FloatArray = np.log(self.home_)
+        self._home = _factor_home(np.log(self.home_))
         # Looked up by every view: an item's home contexts hold it at least half as much
         # as its most likely one.
         self._home_half_top: FloatArray = 0.5 * self.home_.max(axis=1)
+        self._least_home = np.argmin(self.home_, axis=1)  # where its rate is the common one
         self._context_index: dict[str, int] = {c: i for i, c in enumerate(self.contexts_)}
-        self.log_belief_: FloatArray = np.concatenate(
-            [
-                np.full((len(self.labels_), 1), np.log(pr.prior_missing)),
-                np.log1p(-pr.prior_missing) + self._log_home,
-            ],
-            axis=1,
+        self._beliefs = _Beliefs(  # the locations are updated in place by observe
+            np.full(len(self.labels_), np.log(pr.prior_missing)),
+            np.log1p(-pr.prior_missing) + self._home.log_mass,
+            self._home.log_where.copy(),
+            self._home.where.copy(),
         )
         self.day_: int | None = None
         self._day_views = []
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
+
+    @property
+    def log_belief_(self) -> FloatArray:
+        """Log-beliefs (n_items, 1 + C): column 0 "gone", column 1 + c "in context c".
+
+        A new array at each reading, joined from the factors the reasoner keeps;
+        assigning one replaces the beliefs.
+        """
+        return _joint(self._beliefs)
+
+    @log_belief_.setter
+    def log_belief_(self, value: FloatArray) -> None:
+        self._beliefs = _factor(np.array(value, dtype=np.float64))
 
     # -- evidence -------------------------------------------------------------------------
     def _require_bound(self, caller: str) -> None:
@@ -909,17 +1060,23 @@ class ProbabilisticReasoner:
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
-            self.log_belief_ = day_transition(
-                self.log_belief_, day - self.day_, self.params, self._log_home, self._log_dest()
+            self._beliefs = _transition(
+                self._beliefs, day - self.day_, self.params, self._home, self._destination()
             )
         if self.day_ is None or day > self.day_:
             self.day_ = day
 
-    def _log_dest(self) -> FloatArray:
-        """Where moved items go: uniform at first, then where items turned up away from home."""
+    def _destination(self) -> FloatArray:
+        """Where moved items go, shape (C,): uniform at first, then where items turned up
+        away from home."""
         if not self.params.learn_moves:
-            return np.full(len(self.contexts_), -np.log(len(self.contexts_)))
-        out: FloatArray = np.log(self._moved_to / self._moved_to.sum())
+            return np.full(len(self.contexts_), 1.0 / len(self.contexts_))
+        out: FloatArray = self._moved_to / self._moved_to.sum()
+        return out
+
+    def _log_dest(self) -> FloatArray:
+        """The log of :meth:`_destination`."""
+        out: FloatArray = np.log(self._destination())
         return out
 
     def _learn_from_day(self) -> None:
@@ -932,13 +1089,17 @@ class ProbabilisticReasoner:
         detection rate down. Being computed once per day, it does not depend on the
         order of the day's views.
         """
-        here = np.exp(self.log_belief_[:, 1:])  # P(in context c), (n, C)
-        away = self.home_ < self._home_half_top[:, None]  # not a home context
+        _, log_present, log_where, _ = self._beliefs
+        here_in: dict[int, FloatArray] = {}  # P(in context c) of the viewed contexts, (n,)
         for c, detected in self._day_views:
-            self._online[0, :, c] += here[:, c] * detected
-            self._online[1, :, c] += here[:, c]
+            if c not in here_in:
+                here_in[c] = np.exp(log_present + log_where[:, c])
+            here = here_in[c]
+            self._online[0, :, c] += here * detected
+            self._online[1, :, c] += here
             # where moved items turn up: detections away from home, weighed by belief
-            self._moved_to[c] += float(np.sum((here[:, c] * detected * away[:, c])[self.tracked_]))
+            away = self.home_[:, c] < self._home_half_top  # not a home context
+            self._moved_to[c] += float(np.sum((here * detected * away)[self.tracked_]))
         self._day_views = []
         self.p_detect_, self.p_false_, self.p_item_ = self._rates()
 
@@ -962,18 +1123,32 @@ class ProbabilisticReasoner:
         detected[: lv.shape[0]] = lv > 0
         self._advance(observation.day)
         c = self._context_index[observation.context]
+        log_gone, log_present, log_where, where = self._beliefs
         # Informative: the LTCM expects the item here, or the detections say it may be here.
-        # (Only column c of location_probabilities() is needed.)
-        loc = self.log_belief_[:, 1:]
-        here = np.exp(loc[:, c] - _logsumexp(loc, axis=1))
+        here = where[:, c].copy()  # P(in c | present)
         expected_here = (self.home_[:, c] >= self._home_half_top) | (here >= 0.2)
         if self.params.learn_rates:
             self._day_views.append((c, detected))
-        post = self.log_belief_ + observation_log_likelihood(
-            detected, c, self.p_detect_, self.p_false_
-        )
-        post -= _logsumexp(post, axis=1)[:, None]
-        self.log_belief_ = post
+        # Bayes' rule with observation_log_likelihood: every state but "in c" gives the view
+        # the same likelihood, which cancels; "in c" gives it `ratio` times that. Detected,
+        # ratio = q / f with q = 1 − (1 − p_d)(1 − f), that is 1 + p_d (1 − f) / f; missed,
+        # ratio = (1 − q) / (1 − f) = 1 − p_d. The locations given presence are weighted
+        # and divided by their sum, grow = others + here ratio, with `others` the other
+        # contexts' share summed as it is (1 − here would lose it where here is near 1);
+        # P(present) is multiplied by grow against P(gone).
+        p_d, f = self.p_detect_[:, c], self.p_false_
+        ratio_less_one = np.where(detected, p_d * (1.0 - f) / f, -p_d)
+        ratio = 1.0 + ratio_less_one
+        others = where[:, :c].sum(axis=1) + where[:, c + 1 :].sum(axis=1)
+        grow = others + here * ratio
+        log_grow = np.log(grow)
+        log_where -= log_grow[:, None]
+        log_where[:, c] += np.log1p(ratio_less_one)
+        where *= (1.0 / grow)[:, None]
+        where[:, c] = here * ratio / grow
+        log_present = log_present + log_grow - np.log(others + here)
+        total = np.logaddexp(log_gone, log_present)
+        self._beliefs = _Beliefs(log_gone - total, log_present - total, log_where, where)
         self._informative = np.where(detected, 0, self._informative + expected_here)
         for j in np.flatnonzero(detected):
             self._last_seen[int(j)] = (observation.day, observation.context)
@@ -987,13 +1162,13 @@ class ProbabilisticReasoner:
     def missing_probabilities(self) -> dict[str, float]:
         """P(gone from the patrolled contexts) of every tracked item."""
         self._require_bound("ProbabilisticReasoner.missing_probabilities")
-        p = np.exp(self.log_belief_[:, 0])
+        p = np.exp(self._beliefs.log_gone)
         return {self.labels_[j]: float(p[j]) for j in np.flatnonzero(self.tracked_)}
 
     def location_probabilities(self) -> FloatArray:
         """P(in context c | present), shape (n_items, C), columns in ``contexts_`` order."""
         self._require_bound("ProbabilisticReasoner.location_probabilities")
-        loc = np.exp(self.log_belief_[:, 1:] - _logsumexp(self.log_belief_[:, 1:], axis=1)[:, None])
+        loc: FloatArray = np.exp(self._beliefs.log_where)
         return loc
 
     def beliefs_on(self, day: int) -> FloatArray:
@@ -1001,10 +1176,31 @@ class ProbabilisticReasoner:
         self._require_bound("ProbabilisticReasoner.beliefs_on")
         check_int(day, "day", "ProbabilisticReasoner.beliefs_on", low=0)
         if self.day_ is not None and day > self.day_:
-            return day_transition(
-                self.log_belief_, day - self.day_, self.params, self._log_home, self._log_dest()
+            beliefs = _transition(
+                self._beliefs, day - self.day_, self.params, self._home, self._destination()
             )
-        return self.log_belief_.copy()
+            return _joint(beliefs)
+        return self.log_belief_
+
+    def _probabilities_on(self, day: int) -> FloatArray:
+        """The beliefs of :meth:`beliefs_on` as probabilities, exp'ed factor by factor."""
+        self._require_bound("ProbabilisticReasoner.beliefs_on")
+        check_int(day, "day", "ProbabilisticReasoner.beliefs_on", low=0)
+        beliefs = self._beliefs
+        if self.day_ is not None and day > self.day_:
+            beliefs = _transition(
+                beliefs,
+                day - self.day_,
+                self.params,
+                self._home,
+                self._destination(),
+                with_logs=False,
+            )
+        log_gone, log_present, _, where = beliefs
+        out = np.empty((len(log_gone), 1 + where.shape[1]))
+        out[:, 0] = np.exp(log_gone)
+        np.multiply(where, np.exp(log_present)[:, None], out=out[:, 1:])
+        return out
 
     def visit_values(
         self, day: int, *, decision: bool = False, visits: int = 1
@@ -1038,30 +1234,26 @@ class ProbabilisticReasoner:
     def best_visit(self, day: int, *, decision: bool = False, visits: int = 1) -> str:
         """The patrolled context of the highest :meth:`visit_values` (the earliest on a tie).
 
-        Same arguments as :meth:`visit_values`. The values of all contexts are computed
-        at once; where some are so close that rounding could order them either way (no
-        visit is worth anything, or two contexts are worth the same), those contexts are
-        valued again one by one, by the direct sum over every state, and the choice is
-        made on these values: it is the one the direct computation makes.
+        Same arguments as :meth:`visit_values`. Values within rounding of the highest
+        are ties: where no visit is worth anything, or two contexts are worth the same,
+        rounding alone would otherwise order them, and a change of an ulp in the beliefs
+        would change the choice.
         """
         check_int(visits, "visits", "ProbabilisticReasoner.best_visit", low=1)
         b, loss = self._visit_setup(day, decision)
         values = self._visit_values_all(b, loss, visits, decision)
-        # Both computations err by a few ulp per term: (1 + C) states, visits + 1 counts,
-        # n items, losses at most 1 (bits or risk). Within twice that, order them exactly.
+        # The values err by a few ulp per term: (1 + C) states, visits + 1 counts, n items,
+        # losses at most 1 (bits or risk). Within twice that of the highest, it is a tie.
         n, n_states = b.shape
         tolerance = 8.0 * (n_states + 20) * (visits + 1) * max(n, 1) * np.finfo(float).eps
-        near = np.flatnonzero(values >= values.max() - 2.0 * tolerance)
-        if len(near) == 1:
-            return self.contexts_[int(near[0])]
-        direct = [self._visit_value_direct(b, loss, visits, int(c)) for c in near]
-        return self.contexts_[int(near[int(np.argmax(direct))])]
+        best = np.flatnonzero(values >= values.max() - 2.0 * tolerance)[0]
+        return self.contexts_[int(best)]
 
     def _visit_setup(
         self, day: int, decision: bool
     ) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
         """The tracked items' beliefs at the start of ``day`` (n, 1 + C) and the loss."""
-        b = np.exp(self.beliefs_on(day))[self.tracked_]  # (n, S)
+        b = self._probabilities_on(day)[self.tracked_]  # (n, S)
         t = self.params.threshold
 
         def loss(p: FloatArray) -> FloatArray:
@@ -1085,37 +1277,41 @@ class ProbabilisticReasoner:
         f in every other state (gone or elsewhere), so P(k detections | state) takes two
         values per context and P(k) = (1 − b_c) F_k + b_c Q_ck: O(n C K) for all C
         contexts, not O(n C² K) as one (n, 1 + C, K) block per context.
+
+        An item's detection rate is the same in every context but the few it lives in
+        (see ``_rates``): every context is first valued with that common rate, the
+        chances of k detections computed per item rather than per item and context, and
+        the pairs of a rate of their own are then valued again, the difference added.
         """
+        t = self.params.threshold
         pf = self.p_false_[self.tracked_]
         pd = self.p_detect_[self.tracked_]
+        n, n_ctx = pd.shape
+        common = pd[np.arange(n), self._least_home[self.tracked_]]
+        own_rows, own_cols = np.nonzero(pd != common[:, None])
+        if len(own_rows) > pd.size // 4:  # rates set otherwise: no common rate to use
+            common, own_rows = pd, own_rows[:0]
+        else:
+            common = common[:, None]
+        present = b[:, 1:].sum(axis=1)
         # Blocks of items small enough for the temporaries to stay in cache.
-        step = max(1, 32_768 // max(1, pd.shape[1]))
-        values: FloatArray = np.zeros(pd.shape[1])
-        for i in range(0, b.shape[0], step):
+        step = max(1, 32_768 // max(1, n_ctx))
+        values: FloatArray = np.zeros(n_ctx)
+        for i in range(0, n, step):
             rows = slice(i, i + step)
-            values += _visit_values_block(
-                b[rows], pf[rows], pd[rows], loss, visits, decision, self.params.threshold
+            here = b[rows, 1:]
+            others = present[rows, None] - here  # the other contexts, (n, C)
+            gains = _visit_gains(
+                b[rows, :1], here, others, pf[rows, None], common[rows], loss, visits, decision, t
             )
+            values += gains.sum(axis=0)
+        if len(own_rows):
+            here = b[own_rows, 1 + own_cols]
+            pair = (b[own_rows, 0], here, present[own_rows] - here, pf[own_rows])
+            own = _visit_gains(*pair, pd[own_rows, own_cols], loss, visits, decision, t)
+            shared = _visit_gains(*pair, common[own_rows, 0], loss, visits, decision, t)
+            values += np.bincount(own_cols, weights=own - shared, minlength=n_ctx)
         return values
-
-    def _visit_value_direct(
-        self, b: FloatArray, loss: Callable[[FloatArray], FloatArray], visits: int, c: int
-    ) -> float:
-        """The value of ``visits`` views of context ``c``, summed over every state."""
-        before = loss(b[:, 0])
-        ks = np.arange(visits + 1)
-        binom = np.array([math.comb(visits, int(k)) for k in ks], dtype=np.float64)
-        detected = np.ones(len(self.labels_), dtype=bool)
-        like = np.exp(observation_log_likelihood(detected, c, self.p_detect_, self.p_false_))[
-            self.tracked_
-        ]  # P(detect | state), (n, S)
-        # P(k detections in `visits` views | state), (n, S, K)
-        pk_s = binom * like[..., None] ** ks * (1 - like[..., None]) ** (visits - ks)
-        joint = b[..., None] * pk_s
-        pk = joint.sum(axis=1)  # (n, K)
-        g_k = joint[:, 0, :] / np.where(pk > 0, pk, 1.0)
-        gain = before - np.sum(pk * loss(g_k), axis=1)
-        return float(np.sum(np.maximum(gain, 0.0)))
 
     def spares(self, views: Mapping[str, FloatArray], items: Sequence[str]) -> dict[str, str]:
         """Which of ``items`` have a spare in storage, from one view of each storage context.
@@ -1156,39 +1352,53 @@ class ProbabilisticReasoner:
         self._require_bound("ProbabilisticReasoner.report")
         check_int(day, "day", "ProbabilisticReasoner.report", low=0)
         self._advance(day)
-        p_gone = np.exp(self.log_belief_[:, 0])
+        log_gone, _, log_where, _ = self._beliefs
+        p_gone = np.exp(log_gone)
         rows = np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold))
         # Only the reported rows, each reduction once for all of them.
-        log_loc = self.log_belief_[rows, 1:]
-        loc = np.exp(log_loc - _logsumexp(log_loc, axis=1)[:, None])
-        home = self.home_[rows]
-        expected = home >= 0.5 * home.max(axis=1)[:, None]
-        believed = np.argmax(loc, axis=1) if len(rows) else np.zeros(0, dtype=np.int64)
-        believed_p = loc.max(axis=1) if len(rows) else np.zeros(0)
+        believed = np.argmax(log_where[rows], axis=1) if len(rows) else np.zeros(0, np.int64)
+        believed_p = np.exp(log_where[rows, believed])
         p_detect = self.p_detect_[rows].max(axis=1) if len(rows) else np.zeros(0)
+        # The expected contexts of every reported item, in one pass: row r's are
+        # names[ends[r - 1]:ends[r]].
+        at, ctx = np.nonzero(self.home_[rows] >= self._home_half_top[rows, None])
+        names = [self.contexts_[i] for i in ctx.tolist()]
+        ends = np.cumsum(np.bincount(at, minlength=len(rows))).tolist()
+        # Strongest first; probabilities equal to 12 decimals, as rounding leaves items
+        # that are alike, in name order.
+        order = np.round(p_gone[rows], 12).tolist()
         items = []
-        for r, j in enumerate(rows):
-            seen = self._last_seen.get(int(j))
+        start = 0
+        for j, end, p, where, where_p, p_d, p_f, since in zip(
+            rows.tolist(),
+            ends,
+            p_gone[rows].tolist(),
+            believed.tolist(),
+            believed_p.tolist(),
+            p_detect.tolist(),
+            self.p_false_[rows].tolist(),
+            self._informative[rows].tolist(),
+            strict=True,
+        ):
+            seen = self._last_seen.get(j)
             items.append(
                 MissingItem(
                     self.labels_[j],
-                    float(p_gone[j]),
-                    probability=float(p_gone[j]),
+                    p,
+                    probability=p,
                     explanation={
                         "last_seen": None if seen is None else {"day": seen[0], "context": seen[1]},
-                        "expected_in": [self.contexts_[i] for i in np.flatnonzero(expected[r])],
-                        "believed_in": {
-                            "context": self.contexts_[int(believed[r])],
-                            "probability": float(believed_p[r]),
-                        },
-                        "informative_visits_since": int(self._informative[j]),
-                        "p_detect": float(p_detect[r]),
-                        "p_false": float(self.p_false_[j]),
+                        "expected_in": names[start:end],
+                        "believed_in": {"context": self.contexts_[where], "probability": where_p},
+                        "informative_visits_since": since,
+                        "p_detect": p_d,
+                        "p_false": p_f,
                     },
                 )
             )
-        items.sort(key=lambda i: (-i.strength, i.name))
-        return MissingReport(day, self.name, tuple(items))
+            start = end
+        ranked = sorted(zip(order, items, strict=True), key=lambda e: (-e[0], e[1].name))
+        return MissingReport(day, self.name, tuple(item for _, item in ranked))
 
 
 # -- the registry of reasoners ---------------------------------------------------------------
