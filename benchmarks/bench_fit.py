@@ -10,7 +10,8 @@ child process: the baseline first (one objective evaluation at Love et al.'s par
 median of 5), then differential evolution on 1 and on 2 worker processes (same seed: the
 same fit, only the wall time differs), then Nelder-Mead from Love et al.'s parameters.
 Prints a markdown table: best parameters, in-sample and held-out RMSE beside Love et
-al.'s, evaluations, wall time.
+al.'s, evaluations, wall time of the search, and CPU time of the whole call (search and scoring,
+this process and its worker processes: on a shared machine wall time also counts other work).
 """
 
 from __future__ import annotations
@@ -52,8 +53,13 @@ def _child(args: argparse.Namespace) -> None:
         kwargs: dict[str, Any] = {"method": method, "subjects": subjects, "seed": args.seed}
         if args.maxiter is not None:
             kwargs["maxiter"] = args.maxiter
+        before = os.times()
         fit = fit_shj(**kwargs, **extra)
-        rows.append(fit.as_dict())
+        after = os.times()
+        row = fit.as_dict()
+        # CPU of this process and of the worker processes it ended (the pool's)
+        row["cpu_s"] = sum(after[i] - before[i] for i in range(4))
+        rows.append(row)
     print(json.dumps({"evaluation_s": statistics.median(times), "fits": rows}))
 
 
@@ -103,11 +109,11 @@ def main() -> None:
     print(f"commit: {commit or 'unknown'}{changed}")
     header = (
         "| BLAS threads | method | workers | r / beta / d / eta | RMSE in sample "
-        "| RMSE held out | Love 2004 in sample | Love 2004 held out | evaluations | wall |"
+        "| RMSE held out | Love 2004 in sample | Love 2004 held out | evaluations | wall | CPU |"
     )
     print()
     print(header)
-    print("|" + "---|" * 10)
+    print("|" + "---|" * 11)
     notes = []
     for label, threads in (("default", None), ("1", "1")):
         result = _run_child(args, threads)
@@ -115,7 +121,8 @@ def main() -> None:
             print(
                 f"| {label} | {f['method']} | {f['workers']} | {_p(f['params'])} "
                 f"| {f['rmse']:.4f} | {f['holdout_rmse']:.4f} | {f['reference_rmse']:.4f} "
-                f"| {f['reference_holdout_rmse']:.4f} | {f['evaluations']} | {f['seconds']:.1f} s |"
+                f"| {f['reference_holdout_rmse']:.4f} | {f['evaluations']} "
+                f"| {f['seconds']:.1f} s | {f['cpu_s']:.1f} s |"
             )
         f0 = result["fits"][0]
         notes.append(
