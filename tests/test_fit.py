@@ -24,7 +24,7 @@ from ctxmem.fit import DEFAULT_BOUNDS, FITTED_PARAMETERS, ShjFit, ShjObjective, 
 from ctxmem.sustain import SustainParams
 
 #: A tiny differential evolution: 8 candidates a generation, 2 generations (24 evaluations).
-TINY_DE: dict[str, Any] = {"subjects": 6, "maxiter": 2, "popsize": 2}
+TINY_DE: dict[str, Any] = {"subjects": 4, "maxiter": 2, "popsize": 2}
 
 OFF_DEFAULT = SustainParams(r=4.0, beta=2.5, d=8.0, eta=0.2)
 
@@ -106,7 +106,7 @@ def test_differential_evolution_spends_its_budget_inside_the_bounds() -> None:
     assert fit.bounds["r"] == (2.0, 12.0) and fit.bounds["d"] == DEFAULT_BOUNDS["d"]
     assert inside(fit)
     assert fit.rmse <= fit.start_rmse  # Love et al.'s parameters are in the first generation
-    assert fit.rmse == ShjObjective(6, 0)(fit.params)
+    assert fit.rmse == ShjObjective(4, 0)(fit.params)
 
 
 def test_nelder_mead_is_never_worse_than_its_start_and_stays_inside_the_bounds() -> None:
@@ -146,10 +146,10 @@ def test_fitting_curves_of_known_parameters_recovers_them() -> None:
 def test_the_winner_is_scored_on_a_fresh_plan() -> None:
     fit = fit_shj(holdout_seed=11, **TINY_DE)
     assert fit.holdout_seed == 11
-    assert fit.holdout_rmse == ShjObjective(6, 11)(fit.params)
+    assert fit.holdout_rmse == ShjObjective(4, 11)(fit.params)
     assert fit.reference == SustainParams()
-    assert fit.reference_rmse == ShjObjective(6, 0)(SustainParams())
-    assert fit.reference_holdout_rmse == ShjObjective(6, 11)(SustainParams())
+    assert fit.reference_rmse == ShjObjective(4, 0)(SustainParams())
+    assert fit.reference_holdout_rmse == ShjObjective(4, 11)(SustainParams())
     assert fit_shj(**TINY_DE).holdout_seed == 1
 
 
@@ -160,7 +160,7 @@ def test_the_result_as_json_and_text() -> None:
     assert doc["params"] == fit.params.as_dict()
     assert doc["reference_love2004"] == SustainParams().as_dict()
     assert np.array(doc["error_curves"]).shape == (6, 16)
-    assert doc["evaluations"] == 24 and doc["subjects_per_type"] == 6 and doc["seed"] == 0
+    assert doc["evaluations"] == 24 and doc["subjects_per_type"] == 4 and doc["seed"] == 0
     text = fit.format_text()
     assert "best" in text and "Love 2004" in text and "held out" in text
     assert f"{fit.rmse:7.4f}" in text and "24 evaluations in 2 generations" in text
@@ -286,7 +286,7 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     return code, out, err
 
 
-TINY_ARGS = ("--subjects", "6", "--maxiter", "2", "--popsize", "2")
+TINY_ARGS = ("--subjects", "4", "--maxiter", "2", "--popsize", "2")
 
 
 def test_the_command_prints_the_fit(capsys: pytest.CaptureFixture[str]) -> None:
@@ -431,3 +431,12 @@ def test_the_log_box_maps_the_unit_cube_onto_the_bounds_and_back(
         assert lo <= getattr(p, k) <= hi, k
     np.testing.assert_allclose(box.to_unit(p), np.clip(u, 0, 1), atol=1e-9)
     assert box.to_params(box.to_unit(start)) is start  # the start comes back exactly
+
+
+def test_the_docstring_examples_run() -> None:
+    import doctest
+
+    import ctxmem.fit
+
+    result = doctest.testmod(ctxmem.fit, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0

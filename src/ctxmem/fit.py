@@ -34,7 +34,7 @@ held-out RMSE shows how much of the in-sample fit is the plan's noise.
 
 Examples
 --------
->>> fit = fit_shj(method="nelder-mead", subjects=10, maxiter=3)
+>>> fit = fit_shj(method="nelder-mead", subjects=5, maxiter=2)
 >>> fit.rmse <= fit.start_rmse
 True
 
@@ -179,8 +179,8 @@ class ShjObjective:
     Examples
     --------
     >>> from ctxmem.bench import run_shj
-    >>> objective = ShjObjective(subjects=20, seed=3)
-    >>> objective(SustainParams()) == run_shj(20, 3).rmse
+    >>> objective = ShjObjective(subjects=5, seed=3)
+    >>> objective(SustainParams()) == run_shj(5, 3).rmse
     True
     """
 
@@ -583,7 +583,7 @@ def fit_shj(
 
     Examples
     --------
-    >>> fit = fit_shj(subjects=10, maxiter=1, popsize=2)
+    >>> fit = fit_shj(subjects=5, maxiter=1, popsize=2)
     >>> fit.evaluations, fit.rmse <= fit.start_rmse
     (16, True)
     """
