@@ -65,6 +65,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "ctxmem.sim.cli",
     "ctxmem.perception.cli",
     "ctxmem.bench",
+    "ctxmem.fit",
     "ctxmem.store_cli",
     "ctxmem.robot.cli",
     "ctxmem.gui.cli",
