@@ -497,3 +497,21 @@ def test_values_equal_but_for_rounding_choose_the_first_context(
     worth = np.array([0.0, 3e-17, 0.2, 0.2 + 1e-17])  # two equal, but for rounding
     monkeypatch.setattr(p, "_visit_values_all", lambda *args: worth)
     assert p.best_visit(1, decision=True, visits=3) == p.contexts_[2]
+
+
+@pytest.mark.parametrize("changed", ["one", "all"])
+def test_visit_values_follow_detection_rates_set_by_hand(changed: str) -> None:
+    new, _ = household(4, 6, 5, 20, "probabilistic")
+    old, _ = household(4, 6, 5, 20, ReferenceReasoner())
+    rng = np.random.default_rng(1)
+    rates = new.reasoner.p_detect_.copy()  # type: ignore[attr-defined]
+    if changed == "one":  # a context the item does not live in
+        rates[0, int(np.argmin(new.reasoner.home_[0]))] = 0.5  # type: ignore[attr-defined]
+    else:
+        rates = rng.uniform(0.3, 0.99, rates.shape)
+    for r in (new, old):
+        r.reasoner.p_detect_ = rates.copy()  # type: ignore[attr-defined]
+    for decision in (False, True):
+        a = new.reasoner.visit_values(1, decision=decision, visits=2)  # type: ignore[attr-defined]
+        b = old.reasoner.visit_values(1, decision=decision, visits=2)  # type: ignore[attr-defined]
+        np.testing.assert_allclose(list(a.values()), list(b.values()), rtol=1e-9, atol=1e-12)

@@ -776,7 +776,7 @@ def _transition(
         l_mv, l_stay = np.log(params.move), np.log1p(-params.move)
         log_dest = np.log(destination)
     log_gone, log_present, log_where, where = beliefs
-    where = where.copy()
+    home_floor = home.where.min(axis=1)
     for day in range(days):
         back = log_gone + l_rs + home.log_mass  # log g restock m
         kept = log_present + l_keep  # log (1 − run_out) P
@@ -789,8 +789,10 @@ def _transition(
         w[nowhere], w_back[nowhere] = 1.0, 0.0
         mix = w_back[:, None] * home.where
         mix += np.multiply.outer(w * params.move, destination)
-        in_logs = np.flatnonzero(mix.min(axis=1) < _SAFE_MIX)
-        where *= (w * (1.0 - params.move))[:, None]
+        in_logs = np.flatnonzero(
+            w_back * home_floor + w * params.move * destination.min() < _SAFE_MIX
+        )
+        where = where * (w * (1.0 - params.move))[:, None]
         where += mix
         where /= where.sum(axis=1, keepdims=True)
         before = log_where
@@ -947,7 +949,10 @@ class ProbabilisticReasoner:
         self._ltcm = ltcm
         self.contexts_: tuple[str, ...] = contexts
         self.labels_: tuple[str, ...] = ltcm.vocabulary.labels[:d]
+        self._label_array = np.array(self.labels_, dtype=str)  # to rank reports by
         self.tracked_: BoolArray = tracked
+        # The same entries among the tracked items (every item that lives somewhere is one).
+        self._lives_in_tracked = (np.cumsum(tracked)[self._lives_in[0]] - 1, self._lives_in[1])
         self.home_: FloatArray = home
         self.p_detect_: FloatArray = p_ctx
         self.p_false_: FloatArray = p_false
@@ -1288,7 +1293,14 @@ class ProbabilisticReasoner:
         pd = self.p_detect_[self.tracked_]
         n, n_ctx = pd.shape
         common = pd[np.arange(n), self._least_home[self.tracked_]]
-        own_rows, own_cols = np.nonzero(pd != common[:, None])
+        differs = pd != common[:, None]
+        # As _rates sets them, the rates of their own are among the contexts items live in.
+        own_rows, own_cols = self._lives_in_tracked
+        at_home = differs[own_rows, own_cols]
+        if np.count_nonzero(differs) == np.count_nonzero(at_home):
+            own_rows, own_cols = own_rows[at_home], own_cols[at_home]
+        else:
+            own_rows, own_cols = np.nonzero(differs)
         if len(own_rows) > pd.size // 4:  # rates set otherwise: no common rate to use
             common, own_rows = pd, own_rows[:0]
         else:
@@ -1355,6 +1367,9 @@ class ProbabilisticReasoner:
         log_gone, _, log_where, _ = self._beliefs
         p_gone = np.exp(log_gone)
         rows = np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold))
+        # Strongest first; probabilities equal to 12 decimals, as rounding leaves items
+        # that are alike, in name order.
+        rows = rows[np.lexsort((self._label_array[rows], -np.round(p_gone[rows], 12)))]
         # Only the reported rows, each reduction once for all of them.
         believed = np.argmax(log_where[rows], axis=1) if len(rows) else np.zeros(0, np.int64)
         believed_p = np.exp(log_where[rows, believed])
@@ -1364,9 +1379,6 @@ class ProbabilisticReasoner:
         at, ctx = np.nonzero(self.home_[rows] >= self._home_half_top[rows, None])
         names = [self.contexts_[i] for i in ctx.tolist()]
         ends = np.cumsum(np.bincount(at, minlength=len(rows))).tolist()
-        # Strongest first; probabilities equal to 12 decimals, as rounding leaves items
-        # that are alike, in name order.
-        order = np.round(p_gone[rows], 12).tolist()
         items = []
         start = 0
         for j, end, p, where, where_p, p_d, p_f, since in zip(
@@ -1397,8 +1409,7 @@ class ProbabilisticReasoner:
                 )
             )
             start = end
-        ranked = sorted(zip(order, items, strict=True), key=lambda e: (-e[0], e[1].name))
-        return MissingReport(day, self.name, tuple(item for _, item in ranked))
+        return MissingReport(day, self.name, tuple(items))
 
 
 # -- the registry of reasoners ---------------------------------------------------------------
