@@ -129,7 +129,7 @@ _OWNER: Final = "fit_shj"
 # --------------------------------------------------------------------------- the objective
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=2)  # the fitting plan and the held-out one
 def _cached_plan(n_per_type: int, seed: int) -> ShjPlan:
     """The plan of (subjects, seed), drawn once per process (a worker draws it once too)."""
     return make_shj_plan(n_per_type, seed)
@@ -246,9 +246,6 @@ class _LogBox:
         lo = np.log(np.asarray(self.low))
         hi = np.log(np.asarray(self.high))
         return np.asarray(np.clip((p - lo) / (hi - lo), 0.0, 1.0), dtype=np.float64)
-
-    def as_dict(self) -> dict[str, list[float]]:
-        return {k: [a, b] for k, a, b in zip(FITTED_PARAMETERS, self.low, self.high, strict=True)}
 
 
 @dataclass(frozen=True, eq=False)
