@@ -36,6 +36,24 @@ def same_fit(a: ShjFit, b: ShjFit) -> None:
     np.testing.assert_array_equal(a.curves, b.curves)
 
 
+@pytest.fixture
+def evaluated(monkeypatch: pytest.MonkeyPatch) -> list[SustainParams]:
+    """Every parameter set the objective is called with (in this process)."""
+    seen: list[SustainParams] = []
+    call = ShjObjective.__call__
+
+    def recording(self: ShjObjective, params: SustainParams) -> float:
+        seen.append(params)
+        return call(self, params)
+
+    monkeypatch.setattr(ShjObjective, "__call__", recording)
+    return seen
+
+
+def within(params: SustainParams, bounds: dict[str, tuple[float, float]]) -> bool:
+    return all(lo <= getattr(params, k) <= hi for k, (lo, hi) in bounds.items())
+
+
 def inside(fit: ShjFit) -> bool:
     return all(
         lo <= getattr(fit.params, k) <= hi
@@ -99,9 +117,14 @@ def test_the_same_seed_gives_the_same_fit_and_another_seed_another() -> None:
     assert fit_shj(seed=4, **TINY_DE).params != a.params
 
 
-def test_differential_evolution_spends_its_budget_inside_the_bounds() -> None:
+def test_differential_evolution_spends_its_budget_inside_the_bounds(
+    evaluated: list[SustainParams],
+) -> None:
     bounds = {"r": (2.0, 12.0), "eta": (0.05, 0.3)}
     fit = fit_shj(bounds=bounds, **TINY_DE)
+    searched = evaluated[: fit.evaluations]  # then come the scores of the winner and Love's
+    assert SustainParams() in searched  # the start is in the first generation
+    assert all(within(p, fit.bounds) for p in searched)
     assert fit.evaluations == 3 * 8 and fit.iterations == 2 and fit.popsize == 2
     assert fit.bounds["r"] == (2.0, 12.0) and fit.bounds["d"] == DEFAULT_BOUNDS["d"]
     assert inside(fit)
@@ -109,10 +132,15 @@ def test_differential_evolution_spends_its_budget_inside_the_bounds() -> None:
     assert fit.rmse == ShjObjective(4, 0)(fit.params)
 
 
-def test_nelder_mead_is_never_worse_than_its_start_and_stays_inside_the_bounds() -> None:
+def test_nelder_mead_is_never_worse_than_its_start_and_stays_inside_the_bounds(
+    evaluated: list[SustainParams],
+) -> None:
     start = SustainParams(r=3.0, beta=2.0, d=6.0, eta=0.05)
     bounds = {"r": (2.9, 3.2), "beta": (1.5, 2.1), "eta": (0.04, 0.06)}  # start near a face
     fit = fit_shj(method="nelder-mead", subjects=8, maxiter=6, start=start, bounds=bounds)
+    searched = evaluated[: fit.evaluations]  # then come the scores of the winner and Love's
+    assert searched[0] == start and len(searched) > 5
+    assert all(within(p, fit.bounds) for p in searched)
     assert fit.start == start and fit.start_rmse == ShjObjective(8, 0)(start)
     assert fit.rmse <= fit.start_rmse
     assert fit.iterations <= 6 and fit.popsize is None
