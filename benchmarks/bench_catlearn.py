@@ -10,7 +10,7 @@ Run from the repository root::
 The trial matrix is the one ``nosof94sustain()`` builds (600 subjects x 256 trials,
 153,600 rows; ``tests/data/catlearn/G2_nosof94sustain_tr.csv.gz``). It prints the median
 wall time of ``--repeats`` runs of ``slp_sustain(st, tr, ties="first")`` and, with ``--r``,
-of catlearn's ``slpSUSTAIN`` on the same matrix (``library(catlearn)``, or the R sources in
+of ``--r-repeats`` runs of catlearn's ``slpSUSTAIN`` on the same matrix (``library(catlearn)``, or the R sources in
 ``$CATLEARN_R``), and checks that the two give the same probabilities.
 """
 
@@ -95,18 +95,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--r", action="store_true", help="also time catlearn (needs Rscript)")
+    ap.add_argument(
+        "--r-repeats", type=int, default=1, help="catlearn's runs (minutes each; default 1)"
+    )
     args = ap.parse_args()
     print(machine())
     print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'default')}")
     tr = load()
     py, probs = time_python(tr, args.repeats)
-    print(f"slp_sustain: {tr.shape[0]} trials, median {py:.2f} s of {args.repeats}")
+    print(f"slp_sustain: {tr.shape[0]} trials, median {py:.2f} s of {args.repeats}", flush=True)
     if args.r:
         if shutil.which("Rscript") is None:
             raise SystemExit("--r needs Rscript on PATH (Debian: apt-get install r-base-core)")
-        r, r_probs = time_r(args.repeats)
+        r, r_probs = time_r(args.r_repeats)
         diff = float(np.abs(r_probs - probs).max())
-        print(f"catlearn slpSUSTAIN: median {r:.2f} s of {args.repeats}")
+        print(f"catlearn slpSUSTAIN: median {r:.2f} s of {args.r_repeats}")
         print(f"speed-up {r / py:.1f}x; largest probability difference {diff:.1e}")
 
 
