@@ -371,7 +371,7 @@ rates = st.sampled_from([0.0, 1e-300, 0.02, 0.1, 0.5, 0.9])
     run_out=rates,
     restock=rates,
     move=rates,
-    spread=st.sampled_from([1.0, 30.0, 800.0]),
+    spread=st.sampled_from([1.0, 30.0, 800.0, 3000.0]),
 )
 def test_day_transition_agrees_with_the_log_space_formula(
     seed: int,
@@ -383,7 +383,7 @@ def test_day_transition_agrees_with_the_log_space_formula(
     move: float,
     spread: float,
 ) -> None:
-    # spread 800: some probabilities far below the smallest double, where a day's mix in
+    # spread 800 or 3000: probabilities far below the smallest double, where a day's mix in
     # probabilities would lose them and the rows are mixed in logs instead
     rng = np.random.default_rng(seed)
     params = BeliefParams(run_out=run_out, restock=restock, move=move)
@@ -515,3 +515,24 @@ def test_visit_values_follow_detection_rates_set_by_hand(changed: str) -> None:
         a = new.reasoner.visit_values(1, decision=decision, visits=2)  # type: ignore[attr-defined]
         b = old.reasoner.visit_values(1, decision=decision, visits=2)  # type: ignore[attr-defined]
         np.testing.assert_allclose(list(a.values()), list(b.values()), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("spread", [30.0, 3000.0])
+def test_beliefs_far_below_the_smallest_double_agree(spread: float) -> None:
+    new, holds = household(6, 4, 5, 15, "probabilistic")
+    old, _ = household(6, 4, 5, 15, ReferenceReasoner())
+    rng = np.random.default_rng(3)
+    b = -spread * rng.random(new.reasoner.log_belief_.shape)  # type: ignore[attr-defined]
+    b -= _logsumexp(b, axis=1)[:, None]
+    for r in (new, old):
+        r.reasoner.log_belief_ = b  # type: ignore[attr-defined]
+    for day in (1, 2, 4):
+        for c in (0, 2, 3):
+            seen = [Detection(i) for i in holds[c] if rng.random() < 0.6]
+            for r in (new, old):
+                r.observe(seen, new.patrolled_contexts[c], day)
+            assert_beliefs_agree(new.reasoner, old.reasoner)  # type: ignore[arg-type]
+        ra, rb = new.end_day(day), old.end_day(day)
+        assert (ra is None) == (rb is None)
+        if ra is not None and rb is not None:
+            assert_agree(ra.to_dict(), rb.to_dict())

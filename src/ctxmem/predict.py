@@ -783,10 +783,10 @@ def _transition(
         gone = np.logaddexp(log_gone + l_stay_gone, log_present + l_ro)
         present = np.logaddexp(back, kept)
         with np.errstate(invalid="ignore"):
-            w = np.exp(kept - present)
-            w_back = np.exp(back - present)  # 1 − w
+            log_w, log_w_back = kept - present, back - present  # w and 1 − w
         nowhere = ~np.isfinite(present)  # nothing present, nothing back: locations kept
-        w[nowhere], w_back[nowhere] = 1.0, 0.0
+        log_w[nowhere], log_w_back[nowhere] = 0.0, -np.inf
+        w, w_back = np.exp(log_w), np.exp(log_w_back)
         mix = w_back[:, None] * home.where
         mix += np.multiply.outer(w * params.move, destination)
         in_logs = np.flatnonzero(
@@ -797,14 +797,13 @@ def _transition(
         where /= where.sum(axis=1, keepdims=True)
         before = log_where
         if with_logs or day < days - 1:
-            log_where = np.log(where)
+            with np.errstate(divide="ignore"):  # only rows mixed in logs below can hold a 0
+                log_where = np.log(where)
         if len(in_logs):
-            with np.errstate(divide="ignore"):
-                moved = np.logaddexp(before[in_logs] + l_stay, l_mv + log_dest)
-                mixed = np.logaddexp(
-                    np.log(w[in_logs])[:, None] + moved,
-                    np.log(w_back[in_logs])[:, None] + home.log_where[in_logs],
-                )
+            moved = np.logaddexp(before[in_logs] + l_stay, l_mv + log_dest)
+            mixed = np.logaddexp(
+                log_w[in_logs, None] + moved, log_w_back[in_logs, None] + home.log_where[in_logs]
+            )
             mixed -= _logsumexp(mixed, axis=1)[:, None]
             where[in_logs] = np.exp(mixed)
             if log_where is not before:
