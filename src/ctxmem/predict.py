@@ -816,7 +816,7 @@ def _transition(
 def _visit_gains(
     gone: FloatArray,
     here: FloatArray,
-    others: FloatArray,
+    present: FloatArray,
     f: FloatArray,
     p_detect: FloatArray,
     loss: Callable[[FloatArray], FloatArray],
@@ -826,15 +826,17 @@ def _visit_gains(
 ) -> FloatArray:
     """How much ``visits`` views of a context are expected to reduce each item's loss.
 
-    ``gone``, ``here`` and ``others`` are P(gone), P(in the viewed context) and P(in
-    another context); ``f`` and ``p_detect`` the false-detection rate and the detection
+    ``gone``, ``here`` and ``present`` are P(gone), P(in the viewed context) and P(in
+    some context); ``f`` and ``p_detect`` the false-detection rate and the detection
     rate in the viewed context. Any shapes that broadcast together (the result has the
     broadcast shape): (n, 1) per item and (n, C) per item and context, or (E,) for E
     pairs of them.
 
     A view detects the item with q = 1 − (1 − p_detect)(1 − f) where it is and with f in
     every other state, so k detections among the views have binomial chances Q_k and F_k:
-    P(gone, k) = gone F_k and P(present, k) = others F_k + here Q_k.
+    P(gone, k) = gone F_k and P(present, k) = (present − here) F_k + here Q_k, taken as
+    present F_k + here (Q_k − F_k): one product and one sum over items × contexts where
+    the factors are per item.
     """
     before = loss(gone)
     miss = (1.0 - p_detect) * (1.0 - f)  # 1 − q
@@ -844,8 +846,8 @@ def _visit_gains(
     for _ in range(visits):
         f_miss.append(f_miss[-1] * (1.0 - f))
         q_miss.append(q_miss[-1] * miss)
-    shape = np.broadcast_shapes(here.shape, others.shape, q.shape)
-    after, rest, part = np.zeros(shape), np.empty(shape), np.empty(shape)
+    shape = np.broadcast_shapes(here.shape, present.shape, q.shape)
+    after, rest = np.zeros(shape), np.empty(shape)
     f_pow, q_pow = np.ones_like(f), np.ones_like(q)
     for k in range(visits + 1):
         if k:
@@ -857,16 +859,14 @@ def _visit_gains(
         gone_k = gone * f_k  # P(gone, k detections)
         if decision:
             # P(k) · risk(P(gone | k)) = min((1 − t) P(gone, k), t P(present, k)); t goes
-            # into the factors F_k and Q_k, which are per item where p_detect is.
-            np.multiply(others, t * f_k, out=rest)
-            np.multiply(here, t * q_k, out=part)
-            rest += part
+            # into the factors, which are per item where p_detect is.
+            np.multiply(here, t * (q_k - f_k), out=rest)
+            rest += t * f_k * present
             np.minimum(rest, (1.0 - t) * gone_k, out=rest)
             after += rest
         else:
-            np.multiply(others, f_k, out=rest)
-            np.multiply(here, q_k, out=part)
-            rest += part  # P(present, k)
+            np.multiply(here, q_k - f_k, out=rest)
+            rest += f_k * present  # P(present, k)
             pk = rest + gone_k
             after += pk * loss(gone_k / np.where(pk > 0, pk, 1.0))
     gains: FloatArray = np.maximum(before - after, 0.0)
@@ -1305,20 +1305,25 @@ class ProbabilisticReasoner:
         else:
             common = common[:, None]
         present = b[:, 1:].sum(axis=1)
-        # Blocks of items small enough for the temporaries to stay in cache.
-        step = max(1, 32_768 // max(1, n_ctx))
+        # Blocks of items, so that the temporaries stay within a few MB.
+        step = max(1, 131_072 // max(1, n_ctx))
         values: FloatArray = np.zeros(n_ctx)
         for i in range(0, n, step):
             rows = slice(i, i + step)
-            here = b[rows, 1:]
-            others = present[rows, None] - here  # the other contexts, (n, C)
             gains = _visit_gains(
-                b[rows, :1], here, others, pf[rows, None], common[rows], loss, visits, decision, t
+                b[rows, :1],
+                b[rows, 1:],
+                present[rows, None],
+                pf[rows, None],
+                common[rows],
+                loss,
+                visits,
+                decision,
+                t,
             )
             values += gains.sum(axis=0)
         if len(own_rows):
-            here = b[own_rows, 1 + own_cols]
-            pair = (b[own_rows, 0], here, present[own_rows] - here, pf[own_rows])
+            pair = (b[own_rows, 0], b[own_rows, 1 + own_cols], present[own_rows], pf[own_rows])
             own = _visit_gains(*pair, pd[own_rows, own_cols], loss, visits, decision, t)
             shared = _visit_gains(*pair, common[own_rows, 0], loss, visits, decision, t)
             values += np.bincount(own_cols, weights=own - shared, minlength=n_ctx)
