@@ -468,3 +468,29 @@ def test_the_docstring_examples_run() -> None:
 
     result = doctest.testmod(ctxmem.fit, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_guide_states_the_defaults_and_limits_the_code_applies() -> None:
+    from ctxmem.bench import MAX_SUBJECTS
+    from ctxmem.fit import (
+        DEFAULT_MAXITER,
+        DEFAULT_POPSIZE,
+        DEFAULT_SUBJECTS,
+        MAX_MAXITER,
+        MAX_POPSIZE,
+        MAX_WORKERS,
+    )
+
+    text = (Path(__file__).parents[1] / "docs" / "fit.md").read_text(encoding="utf-8")
+    guide = " ".join(text.split())
+    de, nm = DEFAULT_MAXITER["differential-evolution"], DEFAULT_MAXITER["nelder-mead"]
+    for line in (
+        f"| 1 to {MAX_SUBJECTS:,} (`ctxmem.bench.MAX_SUBJECTS`) per type | {DEFAULT_SUBJECTS} |",
+        f"| 1 to {MAX_MAXITER:,} (`MAX_MAXITER`) generations or iterations | {de} or {nm} |",
+        f"| 2 to {MAX_POPSIZE} (`MAX_POPSIZE`), differential evolution only | {DEFAULT_POPSIZE} |",
+        f"| 1 to {MAX_WORKERS} (`MAX_WORKERS`) local processes",
+        f"`maxiter` generations (default {de}), `popsize` (default {DEFAULT_POPSIZE})",
+        f"`maxiter` iterations (default {nm})",
+        "| " + " | ".join(f"{lo:g} – {hi:g}" for lo, hi in DEFAULT_BOUNDS.values()) + " |",
+    ):
+        assert line in guide, line
