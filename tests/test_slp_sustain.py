@@ -340,3 +340,23 @@ def test_clusters_are_never_duplicated(tr: np.ndarray, params: dict[str, float])
     cluster = out["cluster"]
     assert cluster.shape[0] == np.unique(cluster, axis=0).shape[0]
     assert out["w"].shape == cluster.shape
+
+
+def test_supervised_and_unsupervised_trials_in_one_matrix() -> None:
+    """Rows of different widths (2 category units, 8 units in all) are padded with NaN."""
+    st, tr = _type_i()
+    mixed = tr[:6].copy()
+    mixed[3:, 0] = 3  # unsupervised: the response runs over all 8 units
+    out = slp_sustain(st, mixed, ties="first")
+    assert out["probs"].shape == (6, 8)
+    assert np.isnan(out["probs"][:3, 2:]).all()
+    np.testing.assert_allclose(out["probs"][3:].sum(axis=1), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.nansum(out["probs"][:3], axis=1), 1.0, rtol=1e-12)
+
+
+def test_ctrl_must_lie_before_the_stimulus() -> None:
+    st, tr = _type_i()
+    names = ["cond", "blk", "stim", "x1", "ctrl", "x2", "y1", "y2", "z1", "z2", "t1", "t2"]
+    frame = pd.DataFrame(tr, columns=names)
+    with pytest.raises(ValidationError, match=re.escape("""'st["colskip"]' parameter""")):
+        slp_sustain(st, frame, ties="first")
