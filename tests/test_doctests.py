@@ -17,6 +17,7 @@ MODULES = [
     "ctxmem.household",
     "ctxmem.sustain",
     "ctxmem._catlearn",
+    "ctxmem.decision",
     "ctxmem.patrol",
     "ctxmem.sim.compare",
 ]

@@ -1,0 +1,97 @@
+"""The report rules of ctxmem.decision, against enumeration of every outcome."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ctxmem.decision import best_f1_set, cost_set, expected_f1, expected_f1_by_size
+from ctxmem.exceptions import ShapeError, ValidationError
+
+PROBS = st.lists(st.floats(0.0, 1.0), min_size=0, max_size=7)
+
+
+def _f1(report: np.ndarray, gone: np.ndarray) -> float:
+    k, g, tp = int(report.sum()), int(gone.sum()), int((report & gone).sum())
+    return 1.0 if k + g == 0 else 2.0 * tp / (k + g)
+
+
+def _brute_expected_f1(p: np.ndarray, report: np.ndarray) -> float:
+    total = 0.0
+    for outcome in itertools.product([False, True], repeat=p.shape[0]):
+        gone = np.array(outcome, dtype=bool)
+        weight = float(np.prod(np.where(gone, p, 1.0 - p)))
+        total += weight * _f1(report, gone)
+    return total
+
+
+@settings(max_examples=150)
+@given(p=PROBS, bits=st.integers(0, 2**7 - 1))
+def test_expected_f1_is_the_average_over_outcomes(p: list[float], bits: int) -> None:
+    arr = np.array(p)
+    report = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
+    assert expected_f1(arr, report) == pytest.approx(_brute_expected_f1(arr, report), abs=1e-12)
+
+
+@settings(max_examples=60)
+@given(p=PROBS)
+def test_the_best_set_beats_every_other_set(p: list[float]) -> None:
+    arr = np.array(p)
+    best = best_f1_set(arr)
+    value = _brute_expected_f1(arr, best)
+    for bits in range(2 ** arr.shape[0]):
+        other = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
+        assert _brute_expected_f1(arr, other) <= value + 1e-12
+
+
+@settings(max_examples=100)
+@given(p=PROBS)
+def test_every_size_is_the_top_k(p: list[float]) -> None:
+    arr = np.array(p)
+    order, values = expected_f1_by_size(arr)
+    assert values.shape == (arr.shape[0] + 1,)
+    assert np.all(np.diff(arr[order]) <= 0)
+    for k in range(arr.shape[0] + 1):
+        report = np.zeros(arr.shape[0], dtype=bool)
+        report[order[:k]] = True
+        assert values[k] == pytest.approx(expected_f1(arr, report), abs=1e-12)
+
+
+def test_the_best_set_reports_nothing_when_nothing_is_likely_gone() -> None:
+    assert not best_f1_set([0.01, 0.02, 0.03]).any()
+    assert best_f1_set([0.99, 0.98]).all()
+    assert best_f1_set([]).shape == (0,)
+
+
+def test_the_cut_depends_on_the_household() -> None:
+    """An item at P(gone) 0.3 is left out beside unlikely or likely losses, reported among
+    many uncertain ones (where F1 rewards recall): no single threshold does that."""
+    assert not best_f1_set([0.3, 0.01, 0.01, 0.01])[0]
+    assert not best_f1_set([0.3, 0.95, 0.9, 0.85])[0]
+    assert best_f1_set([0.3] + [0.2] * 6).all()
+
+
+@settings(max_examples=100)
+@given(p=PROBS, fa=st.floats(0.01, 100), miss=st.floats(0.01, 100))
+def test_the_cost_rule_minimises_expected_cost(p: list[float], fa: float, miss: float) -> None:
+    arr = np.array(p)
+    chosen = cost_set(arr, false_alarm=fa, miss=miss)
+    cost = np.where(chosen, (1 - arr) * fa, arr * miss)
+    assert np.all(cost <= np.minimum((1 - arr) * fa, arr * miss) + 1e-12)
+
+
+def test_bad_input_is_refused() -> None:
+    with pytest.raises(ValidationError, match="'p' parameter of best_f1_set must be probabilities"):
+        best_f1_set([0.5, 1.5])
+    with pytest.raises(ShapeError, match="'p' parameter of expected_f1_by_size"):
+        expected_f1_by_size([[0.5]])
+    with pytest.raises(ValidationError, match="'report' parameter of expected_f1"):
+        expected_f1([0.5, 0.5], [1, 0])
+    with pytest.raises(ValidationError, match="'false_alarm' parameter of cost_set"):
+        cost_set([0.5], false_alarm=0)
+    with pytest.raises(ValidationError, match="'p' parameter of cost_set"):
+        cost_set([np.nan])
