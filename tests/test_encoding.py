@@ -137,3 +137,14 @@ def test_blank_names_are_refused(blank: str) -> None:
     with pytest.raises(ValidationError, match="'detections' parameter of Encoder.encode"):
         Encoder(v).encode([Detection("milk"), Detection(blank)], grow=True)
     assert v.labels == ("milk",)
+
+
+def test_normalized_names_are_remembered_within_a_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ctxmem.encoding as enc
+
+    monkeypatch.setattr(enc, "_NORMALIZED", {})
+    monkeypatch.setattr(enc, "_NORMALIZED_MAX", 5)
+    names = [f"  Item\t{i} " for i in range(20)]
+    assert [enc.normalize_name(n) for n in names] == [f"item {i}" for i in range(20)]
+    assert [enc.normalize_name(n) for n in names] == [f"item {i}" for i in range(20)]
+    assert len(enc._NORMALIZED) == 5

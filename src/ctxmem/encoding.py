@@ -96,8 +96,19 @@ def normalize_name(name: str) -> str:
     >>> normalize_name("Cafe\u0301") == normalize_name("caf\u00e9")
     True
     """
-    folded = unicodedata.normalize("NFC", unicodedata.normalize("NFC", name).casefold())
-    return " ".join(folded.split())
+    key = _NORMALIZED.get(name)
+    if key is None:
+        folded = unicodedata.normalize("NFC", unicodedata.normalize("NFC", name).casefold())
+        key = " ".join(folded.split())
+        if len(_NORMALIZED) < _NORMALIZED_MAX:
+            _NORMALIZED[name] = key
+    return key
+
+
+#: Names already normalised (a view's detections name the same few hundred labels again
+#: and again); capped so that a stream of distinct names cannot grow it without bound.
+_NORMALIZED: dict[str, str] = {}
+_NORMALIZED_MAX = 100_000
 
 
 def _check_label(label: Any, name: str, owner: str) -> str:
@@ -305,8 +316,9 @@ class Encoder:
         kept = self._checked(detections, grow or ignore_unknown, name, owner)
         if not grow:
             kept = [d for d in kept if d.label in self.vocabulary]
-        for det in kept:  # only after every detection was checked: no half-grown vocabulary
-            self.vocabulary.add(det.label)
+        else:
+            for det in kept:  # only after every detection was checked: no half-grown vocabulary
+                self.vocabulary.add(det.label)
         lv = np.zeros(len(self.vocabulary))
         for det in kept:
             j = self.vocabulary.index(det.label)
