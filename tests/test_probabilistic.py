@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from ctxmem.decision import best_f1_set
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import NotFittedError, ValidationError
 from ctxmem.household import GroceryReminder
@@ -343,3 +345,41 @@ def test_where_moved_items_turn_up_is_learned() -> None:
     np.testing.assert_allclose(fixed._log_dest(), uniform)
     b = day_transition(p.log_belief_, 1, p.params, np.log(p.home_), p._log_dest())
     np.testing.assert_allclose(np.exp(b).sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize(
+    ("params", "rule"),
+    [
+        (BeliefParams(decision="expected-f1"), lambda p: best_f1_set(p)),
+        (BeliefParams(decision="cost", false_alarm_cost=1.0, miss_cost=4.0), lambda p: p > 0.2),
+        (BeliefParams(decision="cost", false_alarm_cost=2.0, miss_cost=1.0), lambda p: p > 2 / 3),
+        (BeliefParams(threshold=0.3), lambda p: p >= 0.3),
+    ],
+)
+def test_a_report_chooses_its_items_by_the_decision_rule(
+    params: BeliefParams, rule: Callable[[np.ndarray], np.ndarray]
+) -> None:
+    p = ProbabilisticReasoner(params)
+    p.bind(REMINDER.ltcm)
+    k = CONTEXTS.index("kitchen")
+    o = CONTEXTS.index("home_office")
+    partly = tuple(name in ("cereal",) for name in LABELS)  # milk and apple not seen
+    mouse_once = tuple(name in ("book", "keyboard") for name in LABELS)  # nor the mouse, once
+    for day in (1, 2):
+        for _ in range(3):
+            p.observe(view(k, partly, day))
+    p.observe(view(o, mouse_once, 2))
+    report = p.report(REMINDER.stcm, 2)
+    probs = p.missing_probabilities()
+    names = np.array(LABELS)
+    gone = np.array([probs[name] for name in LABELS])
+    want = set(names[rule(gone)].tolist())
+    assert set(report.missing) == want
+    assert 0 < len(want) < len(LABELS) or params.decision == "threshold"
+
+
+def test_decision_parameters_are_checked() -> None:
+    with pytest.raises(ValidationError, match="'decision' parameter of BeliefParams"):
+        BeliefParams(decision="vote")
+    with pytest.raises(ValidationError, match="'miss_cost' parameter of BeliefParams"):
+        BeliefParams(miss_cost=0.0)

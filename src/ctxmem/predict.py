@@ -34,12 +34,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Final, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
 from ctxmem._typing import BoolArray, FloatArray
-from ctxmem._validation import as_float_array, check_int, check_number, must
+from ctxmem._validation import as_float_array, check_in, check_int, check_number, must
+from ctxmem.decision import best_f1_set, cost_set
 from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
 
@@ -454,6 +455,10 @@ class ProductReasoner:
 # -- the probabilistic reasoner --------------------------------------------------------------
 
 
+#: The rules a report may choose its items by (:attr:`BeliefParams.decision`).
+DECISIONS: Final = ("threshold", "expected-f1", "cost")
+
+
 @dataclass(frozen=True, slots=True)
 class BeliefParams:
     """The probabilistic reasoner's model of the household and of perception.
@@ -501,6 +506,15 @@ class BeliefParams:
         other item), before the storage views of the reports since the last reset.
     detection_rate, false_detection_rate : float, optional
         Override the rates estimated from the taught views for every item.
+    decision : {"threshold", "expected-f1", "cost"}, default "threshold"
+        How a report chooses its items from their P(gone): those reaching
+        ``threshold``; the set of highest expected F1 under the beliefs
+        (:func:`ctxmem.decision.best_f1_set`); or the set of least expected cost,
+        P(gone) · ``miss_cost`` > (1 − P(gone)) · ``false_alarm_cost``
+        (:func:`ctxmem.decision.cost_set`).
+    false_alarm_cost, miss_cost : float, default 1.0
+        The costs of ``decision="cost"``: reminding of an item that is there, and
+        not reminding of one that is gone (positive; only their ratio matters).
     """
 
     prior_missing: float = 0.05
@@ -519,9 +533,15 @@ class BeliefParams:
     spare_prior: float = 0.9
     detection_rate: float | None = None
     false_detection_rate: float | None = None
+    decision: str = "threshold"
+    false_alarm_cost: float = 1.0
+    miss_cost: float = 1.0
 
     def __post_init__(self) -> None:
         owner = "BeliefParams"
+        check_in(self.decision, "decision", owner, DECISIONS)
+        for name in ("false_alarm_cost", "miss_cost"):
+            check_number(getattr(self, name), name, owner, low=0.0, low_inclusive=False)
         for name in ("prior_missing", "threshold", "spare_prior"):  # open interval (0, 1)
             check_number(
                 getattr(self, name),
@@ -1360,8 +1380,21 @@ class ProbabilisticReasoner:
                 found[name] = self.storage_contexts_[k]
         return found
 
+    def _chosen(self, p_gone: FloatArray) -> Any:
+        """The tracked items a report names, by ``params.decision``."""
+        pr = self.params
+        tracked = np.flatnonzero(self.tracked_)
+        p = p_gone[tracked]
+        if pr.decision == "expected-f1":
+            keep = best_f1_set(p)
+        elif pr.decision == "cost":
+            keep = cost_set(p, pr.false_alarm_cost, pr.miss_cost)
+        else:
+            keep = p >= pr.threshold
+        return tracked[keep]
+
     def report(self, stcm: ShortTermMemory, day: int) -> MissingReport:
-        """Items whose P(gone) reaches ``params.threshold``, with their explanations.
+        """Items chosen by ``params.decision`` from their P(gone), with their explanations.
 
         The short-term memory is not read: the beliefs already hold every view.
         """
@@ -1370,7 +1403,7 @@ class ProbabilisticReasoner:
         self._advance(day)
         log_gone, _, log_where, _ = self._beliefs
         p_gone = np.exp(log_gone)
-        rows = np.flatnonzero(self.tracked_ & (p_gone >= self.params.threshold))
+        rows = self._chosen(p_gone)
         # Strongest first; probabilities equal to 12 decimals, as rounding leaves items
         # that are alike, in name order.
         rows = rows[np.lexsort((self._label_array[rows], -np.round(p_gone[rows], 12)))]
