@@ -13,11 +13,11 @@ The default seeds are tuning seeds, disjoint from the seeds 0-99 the docs report
 from __future__ import annotations
 
 import argparse
-import statistics
 from typing import Any
 
+from threshold_sweep import mean_figures, row
+
 from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
-from ctxmem.sim.runner import run_seeds
 
 RULES: dict[str, dict[str, Any]] = {
     "threshold 0.45": {},
@@ -39,15 +39,7 @@ def main() -> None:
         for rule, kw in RULES.items():
             name = f"probabilistic[{rule}]"
             REASONERS[name] = lambda kw=kw: ProbabilisticReasoner(BeliefParams(**kw))  # type: ignore[misc]
-            res = run_seeds(exp, range(lo, hi), reasoner=name, patrol=args.patrol, workers=None)
-            fig = {
-                k: statistics.fmean(getattr(r.totals, k) for r in res)
-                for k in ("recall", "precision", "f1", "false_alarms_per_week")
-            }
-            print(
-                f"{exp}   | {rule:<14} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
-                f"{fig['f1']:.3f} | {fig['false_alarms_per_week']:.2f}"
-            )
+            print(row(exp, f"{rule:<14}", mean_figures(exp, range(lo, hi), name, args.patrol)))
 
 
 if __name__ == "__main__":

@@ -25,6 +25,22 @@ def make(threshold: float) -> ProbabilisticReasoner:
     return ProbabilisticReasoner(BeliefParams(threshold=threshold))
 
 
+def mean_figures(exp: int, seeds: range, reasoner: str, patrol: str) -> dict[str, float]:
+    """Recall, precision, F1 and false alarms per week of ``reasoner``, means over ``seeds``."""
+    res = run_seeds(exp, seeds, reasoner=reasoner, patrol=patrol, workers=None)
+    return {
+        k: statistics.fmean(getattr(r.totals, k) for r in res)
+        for k in ("recall", "precision", "f1", "false_alarms_per_week")
+    }
+
+
+def row(exp: int, setting: str, fig: dict[str, float]) -> str:
+    return (
+        f"{exp}   | {setting} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
+        f"{fig['f1']:.3f} | {fig['false_alarms_per_week']:.2f}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1000:1100")
@@ -37,15 +53,7 @@ def main() -> None:
         for t in THRESHOLDS:
             name = f"probabilistic@{t}"
             REASONERS[name] = lambda t=t: make(t)  # type: ignore[misc]
-            res = run_seeds(exp, range(lo, hi), reasoner=name, patrol=args.patrol, workers=None)
-            fig = {
-                k: statistics.fmean(getattr(r.totals, k) for r in res)
-                for k in ("recall", "precision", "f1", "false_alarms_per_week")
-            }
-            print(
-                f"{exp}   | {t:<9} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
-                f"{fig['f1']:.3f} | {fig['false_alarms_per_week']:.2f}"
-            )
+            print(row(exp, f"{t:<9}", mean_figures(exp, range(lo, hi), name, args.patrol)))
 
 
 if __name__ == "__main__":

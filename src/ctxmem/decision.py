@@ -65,14 +65,22 @@ def _by_size(p: FloatArray) -> tuple[IntArray, FloatArray]:
     q = p[order]
     inside = _poisson_binomial_prefixes(q)
     outside = _poisson_binomial_prefixes(q[::-1])[::-1]  # outside[k]: items k … n-1
-    values = np.zeros(n + 1)
-    values[0] = float(outside[0][0])  # nothing reported: F1 = 1 only if nothing is gone
-    for k in range(1, n + 1):
-        a = np.arange(k + 1, dtype=np.float64)
-        b = np.arange(n - k + 1, dtype=np.float64)
-        f1 = 2.0 * a[:, None] / (k + a[:, None] + b[None, :])
-        values[k] = float(inside[k] @ f1 @ outside[k])
+    values = np.array([_expected_f1(inside[k], outside[k]) for k in range(n + 1)])
     return order, values
+
+
+def _expected_f1(inside: FloatArray, outside: FloatArray) -> float:
+    """E[F1] of a report of k = len(inside) - 1 items from the distributions of the gone.
+
+    ``inside[a]``: P(a reported items are gone); ``outside[b]``: P(b others are gone).
+    F1 = 2a / (k + a + b), and 1 for an empty report when nothing is gone.
+    """
+    k = inside.shape[0] - 1
+    if k == 0:
+        return float(outside[0])
+    a = np.arange(k + 1, dtype=np.float64)
+    b = np.arange(outside.shape[0], dtype=np.float64)
+    return float(inside @ (2.0 * a[:, None] / (k + a[:, None] + b[None, :])) @ outside)
 
 
 def expected_f1_by_size(p: Any) -> tuple[IntArray, FloatArray]:
@@ -120,12 +128,7 @@ def expected_f1(p: Any, report: Any) -> float:
         raise ValidationError(must("report", owner, f"a bool array of shape {arr.shape}", report))
     inside = _poisson_binomial_prefixes(arr[mask])[-1]
     outside = _poisson_binomial_prefixes(arr[~mask])[-1]
-    k = int(mask.sum())
-    if k == 0:
-        return float(outside[0])
-    a = np.arange(inside.shape[0], dtype=np.float64)
-    b = np.arange(outside.shape[0], dtype=np.float64)
-    return float(inside @ (2.0 * a[:, None] / (k + a[:, None] + b[None, :])) @ outside)
+    return _expected_f1(inside, outside)
 
 
 def best_f1_set(p: Any) -> BoolArray:
