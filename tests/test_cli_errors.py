@@ -132,6 +132,11 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("bench shj --subjects nan", "'nan'"),
     ("bench shj --seed -1", "'--seed'"),
     ("bench shj --engine fast", "'batch', 'loop'"),
+    # fit shj
+    ("fit shj --subjects 0", "'--subjects'"),
+    ("fit shj --maxiter 0", "'--maxiter'"),
+    ("fit shj --bounds r=5:1", "'--bounds'"),
+    ("fit shj --start 1,2,3", "'--start'"),
     # check
     ("check --db {missing}", "does not exist"),
     ("check --db {dir}", "is a folder"),
@@ -215,6 +220,8 @@ USAGE_ERRORS: list[tuple[str, str]] = [
     ("bench --bogus", "ctxmem bench"),
     ("bench shj --bogus", "ctxmem bench shj"),
     ("bench shj -x", "ctxmem bench shj"),
+    ("fit", "ctxmem fit"),
+    ("fit shj --bogus", "ctxmem fit shj"),
     ("teach-objects --bogus", "ctxmem teach-objects"),
     ("check", "ctxmem check"),
     ("check --db", "ctxmem check"),
@@ -258,7 +265,7 @@ def _command(argv: list[str]) -> str:
         if w.startswith("-") or w in ("", "a.json") or "/" in w:
             break
         words.append(w)
-        if w != "bench":
+        if w not in ("bench", "fit"):  # commands with subcommands
             break
     return " ".join(words)
 
