@@ -10,8 +10,9 @@ Run from the repository root::
 The trial matrix is the one ``nosof94sustain()`` builds (600 subjects x 256 trials,
 153,600 rows; ``tests/data/catlearn/G2_nosof94sustain_tr.csv.gz``). It prints the median
 wall time of ``--repeats`` runs of ``slp_sustain(st, tr, ties="first")`` and, with ``--r``,
-of ``--r-repeats`` runs of catlearn's ``slpSUSTAIN`` on the same matrix (``library(catlearn)``, or the R sources in
-``$CATLEARN_R``), and checks that the two give the same probabilities.
+of ``--r-repeats`` runs of catlearn's ``slpSUSTAIN`` on the same matrix
+(``library(catlearn)``, or the R sources in ``$CATLEARN_R``), and checks that the two give
+the same probabilities.
 """
 
 from __future__ import annotations
