@@ -493,11 +493,7 @@ def _check_dask(dask: Any) -> Any:
 def _connect(address: str) -> Any:
     from ctxmem.sim.sweep import connect_dask
 
-    try:
-        return connect_dask(address)
-    except ValidationError as e:
-        # connect_dask words its message for sweep(); the argument at fault here is fit_shj's
-        raise ValidationError(str(e).replace(" of sweep ", f" of {_OWNER} ", 1)) from e
+    return connect_dask(address, owner=_OWNER)
 
 
 # --------------------------------------------------------------------------- the fit

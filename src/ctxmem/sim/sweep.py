@@ -85,10 +85,11 @@ def _stop_pool(pool: Any) -> None:
         proc.join(timeout=5)
 
 
-def connect_dask(address: str, timeout: float | None = None) -> Any:
+def connect_dask(address: str, timeout: float | None = None, owner: str = "sweep") -> Any:
     """A ``distributed.Client`` of the scheduler at ``address``, within ``timeout`` seconds.
 
-    ``timeout`` defaults to :data:`DASK_CONNECT_TIMEOUT_S`.
+    ``timeout`` defaults to :data:`DASK_CONNECT_TIMEOUT_S`; ``owner`` is the function whose
+    ``dask`` parameter an error message names.
 
     Raises
     ------
@@ -104,7 +105,7 @@ def connect_dask(address: str, timeout: float | None = None) -> Any:
 
     def bad(why: str) -> ValidationError:
         return ValidationError(
-            "The 'dask' parameter of sweep must be the address of a reachable Dask scheduler, "
+            f"The 'dask' parameter of {owner} must be the address of a reachable Dask scheduler, "
             f"like 'tcp://host:8786'. Got {describe(address)} instead: {why}."
         )
 
