@@ -345,9 +345,14 @@ def winning_cluster(act: FloatArray) -> IntArray:
     >>> int(np.argmax([b, a])), int(winning_cluster(np.array([b, a])))
     (1, 0)
     """
-    top = act.max(axis=-1, keepdims=True)
-    out: IntArray = np.argmax(act >= top * (1.0 - TIE_RTOL), axis=-1)
+    out: IntArray = np.argmax(_tied(act), axis=-1)
     return out
+
+
+def _tied(act: FloatArray) -> BoolArray:
+    """Which clusters are tied for the largest activation (within :data:`TIE_RTOL`)."""
+    tied: BoolArray = act >= act.max(axis=-1, keepdims=True) * (1.0 - TIE_RTOL)
+    return tied
 
 
 def competition_outputs(act: FloatArray, beta: float) -> FloatArray:
@@ -886,7 +891,7 @@ class Sustain:
         """The winning cluster, by :func:`winning_cluster` or a draw among the tied."""
         if self.ties == "first":
             return int(winning_cluster(act))
-        tied = np.flatnonzero(act >= act.max() * (1.0 - TIE_RTOL))
+        tied = np.flatnonzero(_tied(act))
         return int(tied[self._rng.integers(tied.shape[0])])
 
     def learn_many(
