@@ -27,6 +27,7 @@ from ctxmem.sim.runner import (
 )
 from ctxmem.sim.scenario import (
     EXAMPLE_SCENARIO,
+    HOUSEHOLD_SCENARIOS,
     LIMITS,
     NOISE_PRESETS,
     Event,
@@ -45,6 +46,7 @@ from ctxmem.sim.world import Truth, World
 
 __all__ = [
     "EXAMPLE_SCENARIO",
+    "HOUSEHOLD_SCENARIOS",
     "LIMITS",
     "NOISE_PRESETS",
     "Event",

@@ -209,7 +209,8 @@ def _common(p: argparse.ArgumentParser) -> None:
         nargs="?",
         type=_path,
         metavar="SCENARIO.json",
-        help="a scenario file (see docs/simulator.md); or use --experiment",
+        help="a scenario file (see docs/simulator.md) or the name of a shipped household "
+        "(docs/households.md); or use --experiment",
     )
     p.add_argument(
         "--experiment",
@@ -349,7 +350,11 @@ def register(subparsers: Any) -> None:
         "paired differences from the first.",
     )
     cmp.add_argument(
-        "scenario", nargs="?", type=_path, metavar="SCENARIO.json", help="a scenario file"
+        "scenario",
+        nargs="?",
+        type=_path,
+        metavar="SCENARIO.json",
+        help="a scenario file or the name of a shipped household",
     )
     cmp.add_argument(
         "--experiment", "-e", type=_experiment, metavar="{1,2,3}", help="a paper experiment"
@@ -395,14 +400,25 @@ def register(subparsers: Any) -> None:
     cmp.set_defaults(func=compare_command)
 
 
-def _scenario_arg(args: argparse.Namespace) -> int | Path:
+def _scenario_arg(args: argparse.Namespace) -> int | str | Path:
+    """The experiment number, a shipped household's name or the scenario file's path.
+
+    A file of that name in the working directory wins over a shipped household.
+    """
+    from ctxmem.sim.scenario import HOUSEHOLD_SCENARIOS
+
     if (args.scenario is None) == (args.experiment is None):
         raise ValidationError(
             "Give exactly one of --experiment {1,2,3} and SCENARIO.json. "
             f"Got experiment={args.experiment!r} and scenario="
             f"{None if args.scenario is None else str(args.scenario)!r}."
         )
-    return int(args.experiment) if args.experiment is not None else Path(args.scenario)
+    if args.experiment is not None:
+        return int(args.experiment)
+    path = Path(args.scenario)
+    if str(args.scenario) in HOUSEHOLD_SCENARIOS and not path.exists():
+        return str(args.scenario)
+    return path
 
 
 def _load(args: argparse.Namespace, **overrides: Any) -> Scenario:

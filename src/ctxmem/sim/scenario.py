@@ -68,6 +68,7 @@ __all__ = [
     "BUILTIN_SCENARIOS",
     "EVENT_KINDS",
     "EXAMPLE_SCENARIO",
+    "HOUSEHOLD_SCENARIOS",
     "LIMITS",
     "MAX_CONTEXTS",
     "MAX_DAYS_PER_WEEK",
@@ -105,6 +106,18 @@ EVENT_KINDS: tuple[str, ...] = ("remove", "move", "restock")
 
 #: Experiment number -> the scenario file shipped in ``ctxmem/sim/scenarios``.
 BUILTIN_SCENARIOS: dict[int, str] = {1: "paper-exp1", 2: "paper-exp2", 3: "paper-exp3"}
+
+#: Households shipped beside the paper's experiments, each built to test one way a home
+#: differs from the paper's (``docs/households.md``): name -> what it tests. Load one by
+#: name with :func:`builtin_scenario` or ``ctxmem simulate NAME``.
+HOUSEHOLD_SCENARIOS: dict[str, str] = {
+    "large-home": "8 patrolled rooms + 2 storage spaces, 40 items, 4 weeks, 6 visits a day",
+    "two-places": "items with a copy in two rooms: one copy gone is not a reminder",
+    "noisy-detector": "miss 0.55, confuse 0.15, one phantom object a visit",
+    "frequent-moves": "one or two items carried to another room every day",
+    "nothing-missing": "only moves for two weeks: every reminder is a false alarm",
+    "spare-runs-out": "spares in the pantry fetched, then used up themselves",
+}
 
 #: The example household shipped next to the paper's experiments (a flat with a
 #: storage cupboard and a few events); ``load_scenario(EXAMPLE_SCENARIO)`` reads it.
@@ -1212,18 +1225,26 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def builtin_scenario(experiment: int | str) -> Scenario:
-    """One of the paper's three experiments, as shipped with ctxmem.
+    """One of the scenarios shipped with ctxmem: the paper's three experiments or a household.
 
     Parameters
     ----------
-    experiment : {1, 2, 3} or {"paper-exp1", "paper-exp2", "paper-exp3"}
+    experiment : {1, 2, 3}, {"paper-exp1", "paper-exp2", "paper-exp3"} or a name of
+        :data:`HOUSEHOLD_SCENARIOS`
 
     Raises
     ------
     ScenarioError
-        Any other value.
+        Any other value, naming the choices.
+
+    Examples
+    --------
+    >>> builtin_scenario("two-places").name
+    'two-places'
     """
-    if isinstance(experiment, str) and experiment in BUILTIN_SCENARIOS.values():
+    if isinstance(experiment, str) and (
+        experiment in BUILTIN_SCENARIOS.values() or experiment in HOUSEHOLD_SCENARIOS
+    ):
         stem = experiment
     elif (
         isinstance(experiment, int)
@@ -1232,9 +1253,10 @@ def builtin_scenario(experiment: int | str) -> Scenario:
     ):
         stem = BUILTIN_SCENARIOS[experiment]
     else:
+        names = ", ".join(repr(n) for n in (*BUILTIN_SCENARIOS.values(), *HOUSEHOLD_SCENARIOS))
         raise ScenarioError(
             "The 'experiment' parameter of builtin_scenario must be one of 1, 2, 3 "
-            f"(or 'paper-exp1', 'paper-exp2', 'paper-exp3'). Got {_show(experiment)} instead."
+            f"(or one of {names}). Got {_show(experiment)} instead."
         )
     text = resources.files("ctxmem.sim").joinpath("scenarios", f"{stem}.json").read_text("utf-8")
     src = f"{stem}.json"
@@ -1257,7 +1279,7 @@ def resolve_scenario(experiment: int | str | Path | Scenario | Mapping[str, Any]
     if isinstance(experiment, int) and not isinstance(experiment, bool):
         return builtin_scenario(experiment)
     if isinstance(experiment, str):
-        if experiment in BUILTIN_SCENARIOS.values():
+        if experiment in BUILTIN_SCENARIOS.values() or experiment in HOUSEHOLD_SCENARIOS:
             return builtin_scenario(experiment)
         if experiment.isascii() and experiment.isdigit():
             return builtin_scenario(int(experiment) if len(experiment) < 10 else experiment)
