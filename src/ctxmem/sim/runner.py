@@ -125,6 +125,11 @@ class ReportRecord:
     items : tuple of dict
         The reasoner's full records (:meth:`~ctxmem.predict.MissingItem.to_dict`):
         strength or probability, and the explanation of each reported item.
+    p_gone : tuple of (str, float)
+        P(gone from the patrolled contexts) of every tracked item when the report
+        closed, sorted by name, from a reasoner with ``missing_probabilities()``
+        (the probabilistic one); empty for a reasoner without (the product one).
+        :mod:`ctxmem.sim.calibration` scores these against the truth.
     """
 
     week: int
@@ -138,9 +143,10 @@ class ReportRecord:
     storage_score: Score
     visits: tuple[str, ...]
     items: tuple[dict[str, Any], ...] = ()
+    p_gone: tuple[tuple[str, float], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form."""
+        """JSON form (``p_gone`` as a mapping of item to probability)."""
         return {
             "week": self.week,
             "day": self.day,
@@ -150,6 +156,7 @@ class ReportRecord:
             ),
             "visits": list(self.visits),
             "items": list(self.items),
+            "p_gone": dict(self.p_gone),
         }
 
 
@@ -373,6 +380,18 @@ def _check_seed(seed: Any) -> int:
     return int(seed)
 
 
+def _p_gone(reasoner: object) -> tuple[tuple[str, float], ...]:
+    """Every tracked item's P(gone), sorted by name; ``()`` for a reasoner without them.
+
+    Only read: ``missing_probabilities`` changes no state and draws nothing, so a run
+    with these recorded is the run without them.
+    """
+    probabilities = getattr(reasoner, "missing_probabilities", None)
+    if not callable(probabilities):
+        return ()
+    return tuple(sorted((str(k), float(v)) for k, v in probabilities().items()))
+
+
 def run_scenario(
     scenario: Scenario,
     seed: int,
@@ -452,6 +471,7 @@ def run_scenario(
                     storage_score=score(report.in_storage, truth.in_storage),
                     visits=tuple(since),
                     items=tuple(i.to_dict() for i in report.items),
+                    p_gone=_p_gone(robot.reminder.reasoner),
                 )
                 reports.append(latest)
                 since = []
