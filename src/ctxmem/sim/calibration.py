@@ -93,7 +93,10 @@ def wilson_interval(successes: int, trials: int, z: float = _Z95) -> tuple[float
     denom = 1.0 + z2 / n
     centre = (p + z2 / (2.0 * n)) / denom
     half = z / denom * math.sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # Exact at the ends (0 and 1 where k is 0 or n), and never short of p by rounding.
+    lo = 0.0 if successes == 0 else min(p, max(0.0, centre - half))
+    hi = 1.0 if successes == trials else max(p, min(1.0, centre + half))
+    return lo, hi
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,15 +200,11 @@ class Calibration:
 
     def table(self) -> str:
         """The bins as a text table under a line of the summary figures."""
-        source = {
-            "weekly": "each week's handed-over report",
-            "reports": "every report",
-            None: "pairs",
-        }[self.which]
-        head = f"calibration of P(gone) over {self.n:,} pairs ({source}"
-        if self.runs:
-            head += f", {self.runs} runs of {', '.join(self.scenarios)}"
-        head += ")"
+        head = f"calibration of P(gone) over {self.n:,} pairs"
+        if self.which is not None:
+            source = "each week's handed-over report" if self.which == "weekly" else "every report"
+            runs = f", {self.runs} runs of {', '.join(self.scenarios)}" if self.runs else ""
+            head += f" ({source}{runs})"
         lines = [
             head,
             f"ECE {self.ece:.4f}   MCE {self.max_calibration_error:.4f}   "

@@ -1,4 +1,4 @@
-"""``ctxmem simulate``, ``ctxmem sweep`` and ``ctxmem compare``.
+"""``ctxmem simulate``, ``ctxmem sweep``, ``ctxmem compare`` and ``ctxmem calibration``.
 
 Examples
 --------
@@ -9,6 +9,7 @@ Examples
     ctxmem simulate docs/examples/my-house.json --seed 3 --json   # one JSON document
     ctxmem sweep --experiment 1 --seeds 0:100 --out sweep/   # heat map + CSV
     ctxmem compare --experiment 2 --seeds 0:100 --reasoners product,probabilistic
+    ctxmem calibration --experiment 1 --seeds 0:100 --patrol active --plot rel.png
 
 Every flag is checked when the command line is read (the limits are this module's
 ``MAX_*`` constants and the scenario's), and every command estimates its work
@@ -258,7 +259,7 @@ def _workers_and_ceiling(p: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers: Any) -> None:
-    """Add ``simulate``, ``sweep`` and ``compare`` to the ``ctxmem`` command."""
+    """Add ``simulate``, ``sweep``, ``compare`` and ``calibration`` to the ``ctxmem`` command."""
     sim = subparsers.add_parser(
         "simulate",
         help="run the paper's experiments (or a scenario file) in the simulated household",
@@ -398,6 +399,80 @@ def register(subparsers: Any) -> None:
     _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
     cmp.set_defaults(func=compare_command)
+
+    _register_calibration(subparsers)
+
+
+def _register_calibration(subparsers: Any) -> None:
+    from ctxmem.sim.calibration import CALIBRATION_SOURCES, MAX_BINS
+
+    cal = subparsers.add_parser(
+        "calibration",
+        help="how well P(gone) matches how often items are gone: reliability table and ECE",
+        description="Run a scenario over many seeds with a reasoner that keeps P(gone) and "
+        "compare, bin by bin, the predicted probability with the fraction of items truly "
+        "gone (95% Wilson intervals); print the expected calibration error (ECE), the "
+        "largest bin's gap (MCE) and the Brier score.",
+    )
+    cal.add_argument(
+        "scenario",
+        nargs="?",
+        type=_path,
+        metavar="SCENARIO.json",
+        help="a scenario file or the name of a shipped household; or use --experiment",
+    )
+    cal.add_argument(
+        "--experiment", "-e", type=_experiment, metavar="{1,2,3}", help="a paper experiment"
+    )
+    cal.add_argument(
+        "--reasoner",
+        type=_name,
+        default="probabilistic",
+        metavar="NAME",
+        help="a reasoner that keeps P(gone) (default probabilistic)",
+    )
+    cal.add_argument(
+        "--patrol",
+        type=_name,
+        metavar="NAME",
+        help="patrol policy (default: the scenario's, 'random')",
+    )
+    cal.add_argument(
+        "--noise",
+        type=choice(tuple(NOISE_PRESETS)),
+        metavar="{" + ",".join(NOISE_PRESETS) + "}",
+        help="perception noise preset (default: the scenario's rates)",
+    )
+    cal.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        default=range(100),
+        metavar="A:B",
+        help=f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})",
+    )
+    cal.add_argument(
+        "--bins",
+        type=int_option(1, MAX_BINS),
+        default=10,
+        metavar="N",
+        help=f"equal-width bins of [0, 1], 1 to {MAX_BINS} (default 10)",
+    )
+    cal.add_argument(
+        "--which",
+        type=choice(CALIBRATION_SOURCES),
+        default="weekly",
+        metavar="{" + ",".join(CALIBRATION_SOURCES) + "}",
+        help="score each week's handed-over report (default) or every report",
+    )
+    cal.add_argument(
+        "--plot",
+        type=_path,
+        metavar="PATH.png",
+        help="also write the reliability diagram there",
+    )
+    _workers_and_ceiling(cal)
+    cal.add_argument("--json", action="store_true", help="print one JSON document")
+    cal.set_defaults(func=calibration_command)
 
 
 def _scenario_arg(args: argparse.Namespace) -> int | str | Path:
@@ -608,4 +683,67 @@ def compare_command(args: argparse.Namespace) -> int:
         print(json.dumps(result.to_dict(), indent=1))
     else:
         print(format_comparison(result, color=_color(args)))
+    return 0
+
+
+def _check_plot_path(path: Path) -> None:
+    """Refuse a ``--plot`` path the diagram could not be written to, before anything runs."""
+    if path.is_dir():
+        why = "an existing folder"
+    elif not path.parent.is_dir():
+        why = f"the folder {str(path.parent)!r} does not exist"
+    elif not _can_write_in(path.parent):
+        why = f"the folder {str(path.parent)!r} cannot be written to"
+    else:
+        return
+    raise ValidationError(
+        "The '--plot' option must be a file path in an existing folder that can be "
+        f"written to. Got {str(path)!r} instead ({why})."
+    )
+
+
+def calibration_command(args: argparse.Namespace) -> int:
+    """``ctxmem calibration``: the scenario, reasoner, --plot and work are checked first."""
+    from ctxmem._optional import require
+    from ctxmem.predict import make_reasoner
+    from ctxmem.sim.calibration import calibration, plot_reliability
+    from ctxmem.sim.report import ProgressBar
+    from ctxmem.sim.runner import run_seeds
+
+    scenario = _load(args, reasoner=args.reasoner, patrol=args.patrol, noise=args.noise)
+    if not callable(getattr(make_reasoner(scenario.reasoner), "missing_probabilities", None)):
+        raise ValidationError(
+            "The '--reasoner' option must name a reasoner that keeps P(gone) "
+            "(missing_probabilities), such as 'probabilistic'. "
+            f"Got {scenario.reasoner!r} instead."
+        )
+    check_work(
+        estimate_work(scenario, len(args.seeds)),
+        args.max_work,
+        f"This calibration ({len(args.seeds)} seeds)",
+    )
+    if args.plot is not None:
+        _check_plot_path(args.plot)
+        require("matplotlib", "sim")
+    bar = ProgressBar(f"calibration {scenario.name}")
+    results = run_seeds(scenario, args.seeds, workers=args.workers, progress=bar)
+    cal = calibration(results, bins=args.bins, which=args.which)
+    if args.plot is not None:
+        plot_reliability(cal, path=args.plot)
+    if args.json:
+        doc = {
+            "scenario": scenario.name,
+            "seeds": [args.seeds.start, args.seeds.stop],
+            "settings": results[0].settings(),
+            "calibration": cal.to_dict(),
+        }
+        if args.plot is not None:
+            doc["plot"] = str(args.plot)
+        print(json.dumps(doc, indent=1))
+        return 0
+    settings = f"{scenario.reasoner} reasoner, {scenario.patrol} patrol"
+    print(f"{scenario.name}: seeds {args.seeds.start}..{args.seeds.stop - 1}, {settings}")
+    print(cal.table())
+    if args.plot is not None:
+        print(f"wrote {args.plot}")
     return 0
