@@ -146,6 +146,15 @@ def test_bin_edges_are_half_open_and_one_is_in_the_last_bin() -> None:
     assert (cal.bins[1].low, cal.bins[1].high, cal.bins[1].count) == (0.25, 0.5, 1)
 
 
+def test_the_docstring_examples_run() -> None:
+    import doctest
+
+    import ctxmem.sim.calibration as module
+
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
+
+
 def test_wilson_interval() -> None:
     assert wilson_interval(0, 0) == (0.0, 1.0)
     lo, hi = wilson_interval(0, 10)
