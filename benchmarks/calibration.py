@@ -49,7 +49,8 @@ def _pooled(per: dict[str, list[RunResult]], which: str) -> Calibration:
 
 def _row(name: str, weekly: Calibration, every: Calibration) -> str:
     return (
-        f"| {name} | {weekly.n:,} | {weekly.base_rate:.3f} | {weekly.ece:.3f} | "
+        f"| {name} | {weekly.n:,} | {weekly.base_rate:.3f} | {weekly.mean_predicted:.3f} | "
+        f"{weekly.ece:.3f} | "
         f"{weekly.max_calibration_error:.3f} | {weekly.brier:.3f} | {every.n:,} | "
         f"{every.ece:.3f} | {every.max_calibration_error:.3f} | {every.brier:.3f} |"
     )
@@ -87,8 +88,9 @@ def measure(seeds: range, workers: int | None) -> tuple[dict[str, list[RunResult
 def table(per: dict[str, list[RunResult]]) -> str:
     """The Markdown table of the figures, one row per scenario and the households pooled."""
     lines = [
-        "| scenario | weekly pairs | gone | ECE | MCE | Brier | report pairs | ECE | MCE | Brier |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| scenario | weekly pairs | gone | mean P(gone) | ECE | MCE | Brier "
+        "| report pairs | ECE | MCE | Brier |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, runs in per.items():
         weekly = calibration(runs, bins=BINS, which="weekly")
@@ -117,7 +119,13 @@ def main() -> None:
     seeds: range = args.seeds
     per, seconds = measure(seeds, args.workers)
     exp1 = calibration(per["paper-exp1"], bins=BINS, which="weekly")
-    plot_reliability(exp1, path=args.plot)
+    ax = plot_reliability(exp1)
+    ax.figure.suptitle(
+        f"paper-exp1, seeds {seeds.start}..{seeds.stop - 1}, {REASONER} reasoner, "
+        f"{PATROL} patrol\n(each week's handed-over report)",
+        fontsize=9,
+    )
+    ax.figure.savefig(args.plot, dpi=110)
     command = "python benchmarks/calibration.py"
     if seeds != range(100):
         command += f" --seeds {seeds.start}:{seeds.stop}"

@@ -137,6 +137,7 @@ def test_a_small_example_by_hand() -> None:
     brier = (0.05**2 + 0.95**2 + 0.15**2 + 0.05**2 + 0.0) / 5
     assert cal.brier == pytest.approx(brier)
     assert cal.base_rate == pytest.approx(0.6) and cal.n == 5
+    assert cal.mean_predicted == pytest.approx((0.05 + 0.05 + 0.15 + 0.95 + 1.0) / 5)
 
 
 def test_bin_edges_are_half_open_and_one_is_in_the_last_bin() -> None:
@@ -194,6 +195,7 @@ def test_the_figures_are_in_range(data: tuple[list[float], list[bool]], bins: in
     assert 0.0 <= cal.ece <= cal.max_calibration_error + 1e-12 <= 1.0 + 1e-12
     assert 0.0 <= cal.brier <= 1.0
     assert 0.0 <= cal.base_rate <= 1.0
+    assert cal.mean_predicted == pytest.approx(float(np.mean(data[0])))
 
 
 @given(pairs(), bin_counts, st.randoms(use_true_random=False))

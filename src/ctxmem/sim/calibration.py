@@ -184,6 +184,14 @@ class Calibration:
     runs: int = 0
     scenarios: tuple[str, ...] = ()
 
+    @property
+    def mean_predicted(self) -> float:
+        """The mean P(gone) over the pairs (above ``base_rate``: too quick to call items gone)."""
+        return (
+            sum(b.count * b.mean_predicted for b in self.bins if b.mean_predicted is not None)
+            / self.n
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form: the figures and every bin."""
         return {
@@ -195,6 +203,7 @@ class Calibration:
             "max_calibration_error": self.max_calibration_error,
             "brier": self.brier,
             "base_rate": self.base_rate,
+            "mean_predicted": self.mean_predicted,
             "bins": [b.to_dict() for b in self.bins],
         }
 
@@ -208,7 +217,8 @@ class Calibration:
         lines = [
             head,
             f"ECE {self.ece:.4f}   MCE {self.max_calibration_error:.4f}   "
-            f"Brier {self.brier:.4f}   base rate {self.base_rate:.4f}",
+            f"Brier {self.brier:.4f}   base rate {self.base_rate:.4f}   "
+            f"mean P(gone) {self.mean_predicted:.4f}",
             "",
             f"{'P(gone) bin':<14}{'count':>9}{'predicted':>11}{'observed':>10}  95% interval",
         ]
