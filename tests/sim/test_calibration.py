@@ -71,6 +71,24 @@ def test_a_report_names_what_its_p_gone_puts_high(runs: list[RunResult]) -> None
                 assert p[item["name"]] == pytest.approx(item["probability"])
 
 
+def test_recording_p_gone_leaves_the_run_as_it_was(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ctxmem.sim.runner
+
+    def strip(r: RunResult) -> dict[str, Any]:
+        doc = r.to_dict()
+        for report in doc["reports"]:
+            report.pop("p_gone")
+        return doc
+
+    for exp in (1, 3):
+        recorded = run_experiment(exp, seed=4, reasoner="probabilistic", patrol="active")
+        monkeypatch.setattr(ctxmem.sim.runner, "_p_gone", lambda reasoner: ())
+        unread = run_experiment(exp, seed=4, reasoner="probabilistic", patrol="active")
+        monkeypatch.undo()
+        assert all(r.p_gone for r in recorded.reports)
+        assert strip(recorded) == strip(unread)
+
+
 def test_the_product_reasoner_records_no_p_gone() -> None:
     r = run_experiment(1, seed=0)
     assert r.reports and all(rep.p_gone == () for rep in r.reports)
