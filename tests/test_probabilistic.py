@@ -383,3 +383,77 @@ def test_decision_parameters_are_checked() -> None:
         BeliefParams(decision="vote")
     with pytest.raises(ValidationError, match="'miss_cost' parameter of BeliefParams"):
         BeliefParams(miss_cost=0.0)
+
+
+def spare_belief(spare_run_out: float, looks: list[tuple[int, bool]]) -> float:
+    """P(a cereal spare is in storage) after looks (day, seen) in a reminder's storage."""
+    r = GroceryReminder(reasoner=ProbabilisticReasoner(BeliefParams(spare_run_out=spare_run_out)))
+    for v in range(5):
+        r.teach("kitchen", [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3])
+        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [])
+    r.learn_contexts()
+    p = r.reasoner
+    assert isinstance(p, ProbabilisticReasoner)
+    cereal = r.vocabulary.labels.index("cereal")
+    for day, seen in looks:
+        p.observe(Observation(np.zeros(len(r.vocabulary)), "kitchen", day))
+        p.report(r.stcm, day)
+        lv = np.array([float(seen and x == "cereal") for x in r.vocabulary])
+        p.spares({"storage_space": lv}, ["cereal"])
+    return float(1.0 / (1.0 + np.exp(-p.spare_log_odds_[cereal, 0])))
+
+
+def test_a_spare_believed_in_storage_fades_between_looks() -> None:
+    # Seen on day 1; missed on day 3 and day 5: with spares used up at 0.2 a day the
+    # cupboard is believed empty, with spares that last (1e-9) it is not.
+    looks = [(1, True), (3, False), (5, False)]
+    assert spare_belief(0.2, looks) < 0.5 < spare_belief(1e-9, looks)
+    # Days matter, not looks: the same looks further apart leave less belief.
+    assert spare_belief(0.1, [(1, True), (6, False)]) < spare_belief(0.1, [(1, True), (2, False)])
+    # Without looks in between the prior stands on the first day it is used.
+    assert spare_belief(0.1, [(4, True)]) == pytest.approx(spare_belief(1e-9, [(4, True)]))
+
+
+@given(rate=st.floats(0.01, 0.9), days=st.lists(st.integers(1, 30), min_size=1, max_size=6))
+def test_the_spare_belief_never_grows_without_a_detection(rate: float, days: list[int]) -> None:
+    looks = [(d, False) for d in sorted(set(days))]
+    beliefs = [spare_belief(rate, looks[: k + 1]) for k in range(len(looks))]
+    assert all(b2 <= b1 + 1e-12 for b1, b2 in zip(beliefs, beliefs[1:], strict=False))
+
+
+def test_spare_run_out_is_checked() -> None:
+    for bad in (-0.1, 1.0, float("nan"), "0.1"):
+        with pytest.raises(ValidationError, match="spare_run_out.*BeliefParams"):
+            BeliefParams(spare_run_out=bad)  # type: ignore[arg-type]
+
+
+def false_rate_after_phantoms(learn_false_rates: bool) -> float:
+    """The false-detection rate of the book after a week of phantom kitchen books."""
+    p = ProbabilisticReasoner(BeliefParams(learn_false_rates=learn_false_rates))
+    p.bind(REMINDER.ltcm)
+    book, kitchen, office = (
+        LABELS.index("book"),
+        CONTEXTS.index("kitchen"),
+        CONTEXTS.index("home_office"),
+    )
+    rng = np.random.default_rng(0)
+    for day in range(1, 8):
+        for _ in range(4):
+            seen = np.zeros(len(LABELS), dtype=bool)
+            seen[[LABELS.index("milk"), LABELS.index("apple")]] = True
+            seen[book] = rng.random() < 0.3  # a phantom book in a third of the kitchen views
+            p.observe(Observation(seen.astype(float), CONTEXTS[kitchen], day))
+            office_view = np.zeros(len(LABELS), dtype=bool)
+            office_view[book] = True
+            p.observe(Observation(office_view.astype(float), CONTEXTS[office], day))
+        p.end_day(day)
+    p.report(REMINDER.stcm, 8)
+    return float(p.p_false_[book])
+
+
+def test_false_detection_rates_are_learned_on_patrol_when_asked() -> None:
+    taught = fresh().p_false_[LABELS.index("book")]
+    assert false_rate_after_phantoms(False) == pytest.approx(taught)
+    learned_rate = false_rate_after_phantoms(True)
+    assert learned_rate > 2 * taught  # toward the phantom rate of the views
+    assert learned_rate < 0.3

@@ -112,6 +112,9 @@ class ReferenceReasoner(ProbabilisticReasoner):
         for c, detected in self._day_views:
             self._online[0, :, c] += here[:, c] * detected
             self._online[1, :, c] += here[:, c]
+            if self.params.learn_false_rates:
+                self._online_false[0] += (1.0 - here[:, c]) * detected
+                self._online_false[1] += 1.0 - here[:, c]
             self._moved_to[c] += float(np.sum((here[:, c] * detected * away[:, c])[self.tracked_]))
         self._day_views = []
         self.p_detect_, self.p_false_, self.p_item_ = self._rates()
@@ -132,13 +135,10 @@ class ReferenceReasoner(ProbabilisticReasoner):
             p_item[:, None],
         )
         other = 1.0 - there
-        f_all = _shrunk(np.sum(other * k_det), np.sum(other * n_views), *pr.false_detection_prior)
-        p_false = _shrunk_to(
-            np.sum(other * k_det, axis=1),
-            np.sum(other * n_views, axis=1),
-            f_all,
-            strength=pr.false_pooling,
-        )
+        k_off = np.sum(other * k_det, axis=1) + self._online_false[0]
+        n_off = np.sum(other * n_views, axis=1) + self._online_false[1]
+        f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
+        p_false = _shrunk_to(k_off, n_off, f_all, strength=pr.false_pooling)
         if pr.detection_rate is not None:
             p_ctx = np.full_like(p_ctx, pr.detection_rate)
             p_item = np.full_like(p_item, pr.detection_rate)
@@ -282,13 +282,20 @@ def household(
     for c, items in enumerate(holds):
         for _ in range(2):
             r.teach(f"place{c}", [Detection(i) for i in items if rng.random() < 0.9])
+    if not any(len(r.ltcm.examples(f"place{c}")[0]) for c in range(len(holds))):
+        r.teach("place0", [Detection(holds[0][0])])  # learning needs an object somewhere
     r.learn_contexts()
     return r, holds
 
 
-def compare_patrol(seed: int, n_contexts: int, per_context: int, vocabulary: int) -> None:
-    new, holds = household(seed, n_contexts, per_context, vocabulary, "probabilistic")
-    old, _ = household(seed, n_contexts, per_context, vocabulary, ReferenceReasoner())
+def compare_patrol(
+    seed: int, n_contexts: int, per_context: int, vocabulary: int, learn_false_rates: bool = False
+) -> None:
+    params = BeliefParams(learn_false_rates=learn_false_rates)
+    new, holds = household(
+        seed, n_contexts, per_context, vocabulary, ProbabilisticReasoner(params)
+    )
+    old, _ = household(seed, n_contexts, per_context, vocabulary, ReferenceReasoner(params))
     assert isinstance(new.reasoner, ProbabilisticReasoner)
     assert isinstance(old.reasoner, ReferenceReasoner)
     rng = np.random.default_rng(seed + 1)
@@ -327,15 +334,17 @@ def compare_patrol(seed: int, n_contexts: int, per_context: int, vocabulary: int
     n_contexts=st.integers(1, 6),
     per_context=st.integers(1, 8),
     vocabulary=st.integers(1, 20),
+    learn_false_rates=st.booleans(),
 )
 def test_beliefs_reports_and_visit_values_agree_with_the_direct_computation(
-    seed: int, n_contexts: int, per_context: int, vocabulary: int
+    seed: int, n_contexts: int, per_context: int, vocabulary: int, learn_false_rates: bool
 ) -> None:
-    compare_patrol(seed, n_contexts, per_context, vocabulary)
+    compare_patrol(seed, n_contexts, per_context, vocabulary, learn_false_rates)
 
 
-def test_a_larger_household_agrees_with_the_direct_computation() -> None:
-    compare_patrol(7, 25, 12, 120)
+@pytest.mark.parametrize("learn_false_rates", [False, True])
+def test_a_larger_household_agrees_with_the_direct_computation(learn_false_rates: bool) -> None:
+    compare_patrol(7, 25, 12, 120, learn_false_rates)
 
 
 @settings(max_examples=50, deadline=None)

@@ -492,6 +492,14 @@ class BeliefParams:
         views: at the end of each day, each view counts with the weight
         P(the item was there | all seen that day). Shopping (reset)
         keeps what was learned about perception; a new bind starts again.
+    learn_false_rates : bool, default False
+        Refine the false-detection rates with the patrol views too (with
+        ``learn_rates``): each view counts toward an item's false-detection rate with
+        the weight P(the item was not in the viewed context | all seen that day). The
+        taught views alone underestimate the rate of a detector that sees phantoms
+        (about half of it on the noisy household), and this brings the estimate close
+        to the detector's; on the shipped households it did not make the reminders
+        better (``docs/households.md``), so it is off by default.
     learn_moves : bool, default True
         Learn where moved items go (with ``learn_rates``): detections of items away from
         their home contexts, weighed by the belief, turn the uniform move destination
@@ -503,7 +511,12 @@ class BeliefParams:
         shared, and five taught views per context say little about one item.
     spare_prior : float, default 0.9
         P(a spare is in a storage context) for an item taught there (0.02 for any
-        other item), before the storage views of the reports since the last reset.
+        other item) after each shopping (reset), before the storage views since.
+    spare_run_out : float, default 0.1
+        Per-day probability that a spare in storage is used up. Between two looks
+        into storage the belief that a spare is there decays by ``1 − spare_run_out``
+        a day, so a spare seen on Monday is not taken for granted on Saturday after
+        looks that missed it.
     detection_rate, false_detection_rate : float, optional
         Override the rates estimated from the taught views for every item.
     decision : {"threshold", "expected-f1", "cost"}, default "threshold"
@@ -526,11 +539,13 @@ class BeliefParams:
     false_detection_prior: tuple[float, float] = (0.5, 10.0)
     threshold: float = 0.45
     learn_rates: bool = True
+    learn_false_rates: bool = False
     learn_moves: bool = True
     item_pooling: float = 30.0
     context_pooling: float = 30.0
     false_pooling: float = 20.0
     spare_prior: float = 0.9
+    spare_run_out: float = 0.1
     detection_rate: float | None = None
     false_detection_rate: float | None = None
     decision: str = "threshold"
@@ -552,7 +567,7 @@ class BeliefParams:
                 low_inclusive=False,
                 high_inclusive=False,
             )
-        for name in ("run_out", "restock", "move"):
+        for name in ("run_out", "restock", "move", "spare_run_out"):
             check_number(getattr(self, name), name, owner, low=0.0, high=1.0, high_inclusive=False)
         check_number(
             self.location_floor, "location_floor", owner, low=0.0, high=1.0, low_inclusive=False
@@ -571,7 +586,7 @@ class BeliefParams:
                 check_number(
                     value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
                 )
-        for name in ("learn_rates", "learn_moves"):
+        for name in ("learn_rates", "learn_false_rates", "learn_moves"):
             if not isinstance(getattr(self, name), bool):
                 raise ValidationError(must(name, owner, "a bool", getattr(self, name)))
         if (
@@ -952,6 +967,7 @@ class ProbabilisticReasoner:
         self._lives_in = np.nonzero(there >= 0.5)
         self._taught_own = ((there * k_det).sum(axis=1), (there * self._taught[1]).sum(axis=1))
         self._online = np.zeros((2, *k_det.shape))  # soft counts of detections, views
+        self._online_false = np.zeros((2, d))  # soft counts of detections, views, away
         self._moved_to = np.ones(len(contexts))  # pseudo-counts of move destinations
         p_ctx, p_false, p_item = self._rates()
 
@@ -1005,22 +1021,17 @@ class ProbabilisticReasoner:
             p_item[lives_in[0]],
             strength=pr.context_pooling,
         )
-        # The false-detection rates come from the taught views alone: computed once a binding.
+        # The false-detection rates: detections where the item is not, from the taught views
+        # (summed once a binding) and the patrol views' soft counts.
         cached = getattr(self, "_taught_false", None)
-        if cached is None or cached[0] is not self._taught or cached[1] != pr:
+        if cached is None or cached[0] is not self._taught:
             other = 1.0 - there
-            k_off = other * k_det
-            n_off = other * n_views
-            f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
-            cached = (
-                self._taught,
-                pr,
-                _shrunk_to(
-                    np.sum(k_off, axis=1), np.sum(n_off, axis=1), f_all, strength=pr.false_pooling
-                ),
-            )
+            cached = (self._taught, (other * k_det).sum(axis=1), (other * n_views).sum(axis=1))
             self._taught_false = cached
-        p_false = cached[2].copy()
+        k_off = cached[1] + self._online_false[0]
+        n_off = cached[2] + self._online_false[1]
+        f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
+        p_false = _shrunk_to(k_off, n_off, f_all, strength=pr.false_pooling)
         if pr.detection_rate is not None:
             p_home = np.full_like(p_home, pr.detection_rate)
             p_item = np.full_like(p_item, pr.detection_rate)
@@ -1059,6 +1070,7 @@ class ProbabilisticReasoner:
         self.day_: int | None = None
         self._day_views = []
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
+        self._spare_day: int | None = None  # the day the spare beliefs stand at
         self._last_seen: dict[int, tuple[int, str]] = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
 
@@ -1088,6 +1100,8 @@ class ProbabilisticReasoner:
                 self._beliefs, day - self.day_, self.params, self._home, self._destination()
             )
         if self.day_ is None or day > self.day_:
+            if self.day_ is None:  # the first day after a reset: the spare prior's day
+                self._spare_day = day
             self.day_ = day
 
     def _destination(self) -> FloatArray:
@@ -1121,6 +1135,10 @@ class ProbabilisticReasoner:
             here = here_in[c]
             self._online[0, :, c] += here * detected
             self._online[1, :, c] += here
+            if self.params.learn_false_rates:
+                # where it is not: what a detection there says about false detections
+                self._online_false[0] += (1.0 - here) * detected
+                self._online_false[1] += 1.0 - here
             # where moved items turn up: detections away from home, weighed by belief
             away = self.home_[:, c] < self._home_half_top  # not a home context
             self._moved_to[c] += float(np.sum((here * detected * away)[self.tracked_]))
@@ -1354,12 +1372,24 @@ class ProbabilisticReasoner:
 
         Each view updates, by Bayes' rule, the belief that a spare is there (prior
         ``params.spare_prior`` for items taught there); the beliefs accumulate over the
-        reports until :meth:`reset`. One missed detection of a taught spare therefore
-        does not send the user shopping for what is in the cupboard; a few do.
+        reports until :meth:`reset`, and between looks a spare is used up with
+        ``params.spare_run_out`` a day. One missed detection of a taught spare therefore
+        does not send the user shopping for what is in the cupboard; a few do, and
+        fewer the longer ago the spare was last seen.
         """
         self._require_bound("ProbabilisticReasoner.spares")
         n = len(self.labels_)
         p, f = self.p_item_, self.p_false_
+        if self.day_ is not None and self._spare_day is not None and self.day_ > self._spare_day:
+            # P(spare) p decays to p (1 − spare_run_out)^days, in log-odds.
+            lo = self.spare_log_odds_
+            with np.errstate(divide="ignore"):
+                log_p = -np.logaddexp(0.0, -lo) + (self.day_ - self._spare_day) * np.log1p(
+                    -self.params.spare_run_out
+                )
+                self.spare_log_odds_ = log_p - np.log(-np.expm1(log_p))
+        if self.day_ is not None:
+            self._spare_day = self.day_
         for k, ctx in enumerate(self.storage_contexts_):
             if ctx not in views:
                 continue
