@@ -418,7 +418,7 @@ def test_a_spare_believed_in_storage_fades_between_looks() -> None:
 def test_the_spare_belief_never_grows_without_a_detection(rate: float, days: list[int]) -> None:
     looks = [(d, False) for d in sorted(set(days))]
     beliefs = [spare_belief(rate, looks[: k + 1]) for k in range(len(looks))]
-    assert all(b2 <= b1 + 1e-12 for b1, b2 in zip(beliefs, beliefs[1:], strict=False))
+    assert all(b2 <= b1 + 1e-12 for b1, b2 in itertools.pairwise(beliefs))
 
 
 def test_spare_run_out_is_checked() -> None:
