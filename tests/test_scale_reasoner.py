@@ -93,16 +93,27 @@ class ReferenceReasoner(ProbabilisticReasoner):
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
+            self._count_exposure(day - self.day_)
             self.log_belief_ = reference_day_transition(
-                self.log_belief_, day - self.day_, self.params, np.log(self.home_), self._log_dest()
+                self.log_belief_,
+                day - self.day_,
+                self._dynamics,
+                np.log(self.home_),
+                self._log_dest(),
             )
+            if self.params.learn_run_out:
+                self._learn_run_out()
         if self.day_ is None or day > self.day_:
             self.day_ = day
 
     def beliefs_on(self, day: int) -> np.ndarray:
         if self.day_ is not None and day > self.day_:
             return reference_day_transition(
-                self.log_belief_, day - self.day_, self.params, np.log(self.home_), self._log_dest()
+                self.log_belief_,
+                day - self.day_,
+                self._dynamics,
+                np.log(self.home_),
+                self._log_dest(),
             )
         return self.log_belief_.copy()
 
@@ -292,9 +303,7 @@ def compare_patrol(
     seed: int, n_contexts: int, per_context: int, vocabulary: int, learn_false_rates: bool = False
 ) -> None:
     params = BeliefParams(learn_false_rates=learn_false_rates)
-    new, holds = household(
-        seed, n_contexts, per_context, vocabulary, ProbabilisticReasoner(params)
-    )
+    new, holds = household(seed, n_contexts, per_context, vocabulary, ProbabilisticReasoner(params))
     old, _ = household(seed, n_contexts, per_context, vocabulary, ReferenceReasoner(params))
     assert isinstance(new.reasoner, ProbabilisticReasoner)
     assert isinstance(old.reasoner, ReferenceReasoner)

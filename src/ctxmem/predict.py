@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Final, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -456,7 +456,7 @@ class ProductReasoner:
 
 
 #: The rules a report may choose its items by (:attr:`BeliefParams.decision`).
-DECISIONS: Final = ("threshold", "expected-f1", "cost")
+DECISIONS: Final = ("threshold", "expected-f1", "pooled-f1", "cost")
 
 
 @dataclass(frozen=True, slots=True)
@@ -500,6 +500,17 @@ class BeliefParams:
         (about half of it on the noisy household), and this brings the estimate close
         to the detector's; on the shipped households it did not make the reminders
         better (``docs/households.md``), so it is off by default.
+    learn_run_out : bool, default True
+        Learn the household's own ``run_out`` from the beliefs (an online EM): the
+        expected number of items that ran out since the last shopping, Σ (P(gone) −
+        prior_missing) / (1 − prior_missing), over the expected item-days present,
+        with ``run_out_pooling`` item-days of ``run_out`` as the prior. An item never
+        seen adds its prior's expectation to both and so does not move the estimate.
+        A household that loses one item a week then stops expecting ten, and reminds
+        less of items merely unseen: on the shipped households it cut the false alarms
+        by about a third at the same F1 (``docs/households.md``).
+    run_out_pooling : float, default 60
+        Pseudo item-days of ``run_out`` in that estimate.
     learn_moves : bool, default True
         Learn where moved items go (with ``learn_rates``): detections of items away from
         their home contexts, weighed by the belief, turn the uniform move destination
@@ -519,12 +530,17 @@ class BeliefParams:
         looks that missed it.
     detection_rate, false_detection_rate : float, optional
         Override the rates estimated from the taught views for every item.
-    decision : {"threshold", "expected-f1", "cost"}, default "threshold"
+    decision : {"threshold", "expected-f1", "pooled-f1", "cost"}, default "threshold"
         How a report chooses its items from their P(gone): those reaching
-        ``threshold``; the set of highest expected F1 under the beliefs
-        (:func:`ctxmem.decision.best_f1_set`); or the set of least expected cost,
-        P(gone) · ``miss_cost`` > (1 − P(gone)) · ``false_alarm_cost``
-        (:func:`ctxmem.decision.cost_set`).
+        ``threshold``; the set of highest expected F1 of this report under the beliefs
+        (:func:`ctxmem.decision.best_f1_set`); the set of highest expected F1 pooled
+        with the reports before it since :meth:`~ProbabilisticReasoner.bind` (their
+        expected true positives and misses, as a household's record is scored); or
+        the set of least expected cost, P(gone) · ``miss_cost`` > (1 − P(gone)) ·
+        ``false_alarm_cost`` (:func:`ctxmem.decision.cost_set`). The active patrol
+        aims its visits at the same cut: ``threshold``, the cost ratio's
+        ``false_alarm_cost / (false_alarm_cost + miss_cost)``, or half the expected F1
+        of the reports so far for the F1 rules (the F1-optimal cut, Lipton et al. 2014).
     false_alarm_cost, miss_cost : float, default 1.0
         The costs of ``decision="cost"``: reminding of an item that is there, and
         not reminding of one that is gone (positive; only their ratio matters).
@@ -540,6 +556,8 @@ class BeliefParams:
     threshold: float = 0.45
     learn_rates: bool = True
     learn_false_rates: bool = False
+    learn_run_out: bool = True
+    run_out_pooling: float = 60.0
     learn_moves: bool = True
     item_pooling: float = 30.0
     context_pooling: float = 30.0
@@ -572,7 +590,7 @@ class BeliefParams:
         check_number(
             self.location_floor, "location_floor", owner, low=0.0, high=1.0, low_inclusive=False
         )
-        for name in ("item_pooling", "context_pooling", "false_pooling"):
+        for name in ("item_pooling", "context_pooling", "false_pooling", "run_out_pooling"):
             check_number(getattr(self, name), name, owner, low=0.0)
         for name in ("detection_prior", "false_detection_prior"):
             pair = getattr(self, name)
@@ -586,7 +604,7 @@ class BeliefParams:
                 check_number(
                     value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
                 )
-        for name in ("learn_rates", "learn_false_rates", "learn_moves"):
+        for name in ("learn_rates", "learn_false_rates", "learn_run_out", "learn_moves"):
             if not isinstance(getattr(self, name), bool):
                 raise ValidationError(must(name, owner, "a bool", getattr(self, name)))
         if (
@@ -993,6 +1011,12 @@ class ProbabilisticReasoner:
         self.p_false_: FloatArray = p_false
         self.p_item_: FloatArray = p_item
         self._day_views: list[tuple[int, BoolArray]] = []  # nothing from an earlier binding
+        # Expected run-outs and item-days present of the shopping periods before this one.
+        self._run_out_counts = np.zeros(2)
+        self._exposure = np.zeros(2)  # item-days present and gone in this period
+        self._dynamics = pr  # the params the day's transition uses (run_out learned)
+        self._period_open = False  # no shopping period of this binding to count yet
+        self._f1_record = (0.0, 0.0)  # the reports' expected tp and 2 tp + fp + fn so far
         self.reset()
 
     def _rates(self) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -1032,12 +1056,12 @@ class ProbabilisticReasoner:
         n_off = cached[2] + self._online_false[1]
         f_all = _shrunk(np.sum(k_off), np.sum(n_off), *pr.false_detection_prior)
         p_false = _shrunk_to(k_off, n_off, f_all, strength=pr.false_pooling)
-        if pr.detection_rate is not None:
-            p_home = np.full_like(p_home, pr.detection_rate)
-            p_item = np.full_like(p_item, pr.detection_rate)
         if pr.false_detection_rate is not None:
             p_false = np.full_like(p_false, pr.false_detection_rate)
         p_false = np.clip(p_false, 1e-4, 0.5)
+        if pr.detection_rate is not None:
+            p_home = np.full_like(p_home, pr.detection_rate)
+            p_item = np.full_like(p_item, pr.detection_rate)
         low = np.minimum(p_false + 1e-3, 0.999)
         p_ctx = np.empty_like(there)
         p_ctx[:] = np.clip(p_item, low, 0.999)[:, None]
@@ -1055,6 +1079,10 @@ class ProbabilisticReasoner:
         if self.params.learn_rates and getattr(self, "_day_views", None):
             self._learn_from_day()  # the last day before shopping teaches too
         pr = self.params
+        if self._period_open and pr.learn_run_out:
+            self._run_out_counts += (self._period_run_outs(), self._exposure[0])
+        self._exposure = np.zeros(2)
+        self._period_open = True
         self._home = _factor_home(np.log(self.home_))
         # Looked up by every view: an item's home contexts hold it at least half as much
         # as its most likely one.
@@ -1092,13 +1120,49 @@ class ProbabilisticReasoner:
         if self._ltcm is None:
             raise NotFittedError(f"{caller} needs bind(ltcm) after learning first.")
 
+    def _period_run_outs(self) -> float:
+        """Expected number of run-outs among the tracked items since the last reset.
+
+        P(gone) grew from ``prior_missing`` by the run-outs less the items restocked,
+        and ``restock`` × the item-days gone is the expected number restocked.
+        """
+        p0 = self.params.prior_missing
+        gone = np.exp(self._beliefs.log_gone[self.tracked_])
+        restocked = self._dynamics.restock * self._exposure[1]
+        return max(float(np.sum(gone - p0)) + restocked, 0.0)
+
+    def _count_exposure(self, days: int) -> None:
+        """Count ``days`` more item-days present and gone, at the beliefs before them."""
+        tracked = self.tracked_
+        self._exposure += (
+            days * float(np.sum(np.exp(self._beliefs.log_present[tracked]))),
+            days * float(np.sum(np.exp(self._beliefs.log_gone[tracked]))),
+        )
+
+    def _learn_run_out(self) -> None:
+        """Re-estimate ``run_out`` from the expected run-outs (``BeliefParams.learn_run_out``).
+
+        Called after each day's transition, whose item-days :meth:`_count_exposure`
+        counted. An item without evidence follows the prior's dynamics, which add
+        ``run_out`` × its item-days present to the run-outs: it leaves the estimate
+        where it is.
+        """
+        pr = self.params
+        events = self._run_out_counts[0] + self._period_run_outs()
+        exposure = self._run_out_counts[1] + self._exposure[0]
+        rate = (events + pr.run_out_pooling * pr.run_out) / (exposure + pr.run_out_pooling)
+        self._dynamics = replace(pr, run_out=float(np.clip(rate, 0.0, 0.999)))
+
     def _advance(self, day: int) -> None:
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
+            self._count_exposure(day - self.day_)
             self._beliefs = _transition(
-                self._beliefs, day - self.day_, self.params, self._home, self._destination()
+                self._beliefs, day - self.day_, self._dynamics, self._home, self._destination()
             )
+            if self.params.learn_run_out:
+                self._learn_run_out()
         if self.day_ is None or day > self.day_:
             if self.day_ is None:  # the first day after a reset: the spare prior's day
                 self._spare_day = day
@@ -1219,7 +1283,7 @@ class ProbabilisticReasoner:
         check_int(day, "day", "ProbabilisticReasoner.beliefs_on", low=0)
         if self.day_ is not None and day > self.day_:
             beliefs = _transition(
-                self._beliefs, day - self.day_, self.params, self._home, self._destination()
+                self._beliefs, day - self.day_, self._dynamics, self._home, self._destination()
             )
             return _joint(beliefs)
         return self.log_belief_
@@ -1233,7 +1297,7 @@ class ProbabilisticReasoner:
             beliefs = _transition(
                 beliefs,
                 day - self.day_,
-                self.params,
+                self._dynamics,
                 self._home,
                 self._destination(),
                 with_logs=False,
@@ -1255,7 +1319,7 @@ class ProbabilisticReasoner:
         decision : bool, default False
             ``False``: expected information about "gone or not", summed over items
             (bits). ``True``: expected reduction of the risk of the report's decision
-            at ``params.threshold``, ``min((1 − t) P, t (1 − P))`` per item — it counts
+            at :meth:`decision_threshold`, ``min((1 − t) P, t (1 − P))`` per item — it counts
             only views that can flip a decision, so it favours the items closest to the
             threshold, as the last visits before a report should.
         visits : int, default 1
@@ -1296,7 +1360,7 @@ class ProbabilisticReasoner:
     ) -> tuple[FloatArray, Callable[[FloatArray], FloatArray]]:
         """The tracked items' beliefs at the start of ``day`` (n, 1 + C) and the loss."""
         b = self._probabilities_on(day)[self.tracked_]  # (n, S)
-        t = self.params.threshold
+        t = self.decision_threshold()
 
         def loss(p: FloatArray) -> FloatArray:
             if decision:
@@ -1325,7 +1389,7 @@ class ProbabilisticReasoner:
         chances of k detections computed per item rather than per item and context, and
         the pairs of a rate of their own are then valued again, the difference added.
         """
-        t = self.params.threshold
+        t = self.decision_threshold()
         pf = self.p_false_[self.tracked_]
         pd = self.p_detect_[self.tracked_]
         n, n_ctx = pd.shape
@@ -1417,11 +1481,30 @@ class ProbabilisticReasoner:
         p = p_gone[tracked]
         if pr.decision == "expected-f1":
             keep = best_f1_set(p)
+        elif pr.decision == "pooled-f1":
+            keep = best_f1_set(p, past_tp=self._f1_record[0], past_total=self._f1_record[1])
         elif pr.decision == "cost":
             keep = cost_set(p, pr.false_alarm_cost, pr.miss_cost)
         else:
             keep = p >= pr.threshold
+        tp, total = self._f1_record
+        self._f1_record = (tp + float(p[keep].sum()), total + int(keep.sum()) + float(p.sum()))
         return tracked[keep]
+
+    def decision_threshold(self) -> float:
+        """The P(gone) at which ``params.decision`` reports an item, as the patrol aims at it.
+
+        ``threshold`` for the threshold rule, ``false_alarm_cost / (false_alarm_cost +
+        miss_cost)`` for the cost rule, and for the F1 rules half the expected F1 of
+        the reports since :meth:`bind` (``threshold`` before the first report).
+        """
+        pr = self.params
+        if pr.decision == "cost":
+            return pr.false_alarm_cost / (pr.false_alarm_cost + pr.miss_cost)
+        if pr.decision in ("expected-f1", "pooled-f1") and self._f1_record[1] > 0:
+            tp, total = self._f1_record
+            return float(np.clip(tp / total, 0.01, 0.99))  # (2 tp / total) / 2
+        return pr.threshold
 
     def report(self, stcm: ShortTermMemory, day: int) -> MissingReport:
         """Items chosen by ``params.decision`` from their P(gone), with their explanations.
