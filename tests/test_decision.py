@@ -95,3 +95,62 @@ def test_bad_input_is_refused() -> None:
         cost_set([0.5], false_alarm=0)
     with pytest.raises(ValidationError, match="'p' parameter of cost_set"):
         cost_set([np.nan])
+
+
+def _brute_pooled(p: np.ndarray, report: np.ndarray, past_tp: float, past_total: float) -> float:
+    total = 0.0
+    for outcome in itertools.product([False, True], repeat=p.shape[0]):
+        gone = np.array(outcome, dtype=bool)
+        weight = float(np.prod(np.where(gone, p, 1.0 - p)))
+        k, g, tp = int(report.sum()), int(gone.sum()), int((report & gone).sum())
+        den = past_total + k + g
+        total += weight * (1.0 if den == 0 else 2.0 * (past_tp + tp) / den)
+    return total
+
+
+PAST = st.tuples(st.floats(0.0, 20.0), st.floats(0.0, 20.0)).map(lambda t: (t[0], 2 * t[0] + t[1]))
+
+
+@settings(max_examples=60)
+@given(p=PROBS, past=PAST, bits=st.integers(0, 2**7 - 1))
+def test_pooled_expected_f1_is_the_average_over_outcomes(
+    p: list[float], past: tuple[float, float], bits: int
+) -> None:
+    arr = np.array(p)
+    report = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
+    got = expected_f1(arr, report, past_tp=past[0], past_total=past[1])
+    assert got == pytest.approx(_brute_pooled(arr, report, *past), abs=1e-12)
+
+
+@settings(max_examples=40)
+@given(p=PROBS, past=PAST)
+def test_the_best_pooled_set_beats_every_other_set(
+    p: list[float], past: tuple[float, float]
+) -> None:
+    arr = np.array(p)
+    best = best_f1_set(arr, past_tp=past[0], past_total=past[1])
+    value = _brute_pooled(arr, best, *past)
+    for bits in range(2 ** arr.shape[0]):
+        other = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
+        assert _brute_pooled(arr, other, *past) <= value + 1e-12
+
+
+def test_a_poorer_record_lowers_the_cut() -> None:
+    p = np.array([0.9, 0.45, 0.3, 0.05])
+    good = best_f1_set(p, past_tp=95.0, past_total=200.0)  # pooled F1 0.95 so far
+    poor = best_f1_set(p, past_tp=40.0, past_total=200.0)  # pooled F1 0.40 so far
+    assert good.tolist() == [True, False, False, False]
+    assert poor.tolist() == [True, True, True, False]  # p > about 0.4 / 2
+
+
+@pytest.mark.parametrize(
+    ("past_tp", "past_total", "match"),
+    [
+        (-1.0, 0.0, "past_tp"),
+        (1.0, 1.0, "past_total.*at least 2 \\* past_tp"),
+        ("x", 1.0, "past_tp"),
+    ],
+)
+def test_a_bad_record_is_refused(past_tp: object, past_total: object, match: str) -> None:
+    with pytest.raises(ValidationError, match=match):
+        best_f1_set([0.5], past_tp=past_tp, past_total=past_total)  # type: ignore[arg-type]

@@ -457,3 +457,75 @@ def test_false_detection_rates_are_learned_on_patrol_when_asked() -> None:
     learned_rate = false_rate_after_phantoms(True)
     assert learned_rate > 2 * taught  # toward the phantom rate of the views
     assert learned_rate < 0.3
+
+
+def unseen_days(params: BeliefParams, days: int) -> ProbabilisticReasoner:
+    p = ProbabilisticReasoner(params)
+    p.bind(REMINDER.ltcm)
+    p.end_day(1)
+    p.end_day(days)
+    p.end_day(days + 1)
+    return p
+
+
+def test_items_never_seen_leave_the_learned_run_out_where_it_was() -> None:
+    for days in (2, 10, 40):
+        p = unseen_days(BeliefParams(), days)
+        assert p._dynamics.run_out == pytest.approx(p.params.run_out, rel=1e-9)
+
+
+def run_out_after_a_week(vanish: bool) -> float:
+    """The learned run_out after a week in which every kitchen item is seen every visit,
+    or the kitchen empties on day 2."""
+    p = ProbabilisticReasoner(BeliefParams(run_out_pooling=6.0))
+    p.bind(REMINDER.ltcm)
+    for day in range(1, 8):
+        for ctx, items in HOUSE.items():
+            if not items:
+                continue
+            there = not (vanish and ctx == "kitchen" and day >= 2)
+            det = tuple(there and name in items for name in LABELS)
+            for _ in range(3):
+                p.observe(view(CONTEXTS.index(ctx), det, day))
+        p.end_day(day)
+    p.reset()  # shopping: the week's run-outs are counted
+    p.end_day(8)
+    p.end_day(9)
+    return p._dynamics.run_out
+
+
+def test_the_run_out_rate_follows_the_household() -> None:
+    steady, emptied = run_out_after_a_week(False), run_out_after_a_week(True)
+    assert steady < 0.03 < 0.1 < emptied  # the prior's 0.1 moves both ways
+    off = ProbabilisticReasoner(BeliefParams(learn_run_out=False))
+    off.bind(REMINDER.ltcm)
+    off.end_day(1)
+    off.end_day(5)
+    assert off._dynamics.run_out == off.params.run_out
+
+
+def test_the_patrol_aims_at_the_decision_rule_s_cut() -> None:
+    cost = ProbabilisticReasoner(BeliefParams(decision="cost", false_alarm_cost=1.0, miss_cost=3.0))
+    cost.bind(REMINDER.ltcm)
+    assert cost.decision_threshold() == pytest.approx(0.25)
+    assert fresh().decision_threshold() == 0.45
+    pooled = ProbabilisticReasoner(BeliefParams(decision="pooled-f1"))
+    pooled.bind(REMINDER.ltcm)
+    assert pooled.decision_threshold() == 0.45  # no report yet
+    feed(pooled, [[(1, (False,) * len(LABELS))] * 3] * 3)
+    pooled.report(REMINDER.stcm, 4)
+    tp, total = pooled._f1_record
+    assert total > 0 and pooled.decision_threshold() == pytest.approx(tp / total)
+
+
+def test_pooled_f1_reports_what_the_record_asks() -> None:
+    # The same beliefs, a good and a poor record: the poor one reports more.
+    def report(record: tuple[float, float]) -> set[str]:
+        p = ProbabilisticReasoner(BeliefParams(decision="pooled-f1"))
+        p.bind(REMINDER.ltcm)
+        feed(p, [[(1, (False,) * len(LABELS))] * 2] * 2)
+        p._f1_record = record
+        return set(p.report(REMINDER.stcm, 3).missing)
+
+    good, poor = report((95.0, 200.0)), report((30.0, 200.0))
+    assert good < poor

@@ -93,16 +93,15 @@ class ReferenceReasoner(ProbabilisticReasoner):
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
-            self._count_exposure(day - self.day_)
-            self.log_belief_ = reference_day_transition(
-                self.log_belief_,
-                day - self.day_,
-                self._dynamics,
-                np.log(self.home_),
-                self._log_dest(),
-            )
-            if self.params.learn_run_out:
-                self._learn_run_out()
+            steps = [1] * (day - self.day_) if self.params.learn_run_out else [day - self.day_]
+            for days in steps:
+                if self.params.learn_run_out:
+                    self._count_exposure()
+                self.log_belief_ = reference_day_transition(
+                    self.log_belief_, days, self._dynamics, np.log(self.home_), self._log_dest()
+                )
+                if self.params.learn_run_out:
+                    self._learn_run_out()
         if self.day_ is None or day > self.day_:
             self.day_ = day
 

@@ -1131,12 +1131,12 @@ class ProbabilisticReasoner:
         restocked = self._dynamics.restock * self._exposure[1]
         return max(float(np.sum(gone - p0)) + restocked, 0.0)
 
-    def _count_exposure(self, days: int) -> None:
-        """Count ``days`` more item-days present and gone, at the beliefs before them."""
+    def _count_exposure(self) -> None:
+        """Count the next day's item-days present and gone, at the beliefs before it."""
         tracked = self.tracked_
         self._exposure += (
-            days * float(np.sum(np.exp(self._beliefs.log_present[tracked]))),
-            days * float(np.sum(np.exp(self._beliefs.log_gone[tracked]))),
+            float(np.sum(np.exp(self._beliefs.log_present[tracked]))),
+            float(np.sum(np.exp(self._beliefs.log_gone[tracked]))),
         )
 
     def _learn_run_out(self) -> None:
@@ -1157,12 +1157,17 @@ class ProbabilisticReasoner:
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
-            self._count_exposure(day - self.day_)
-            self._beliefs = _transition(
-                self._beliefs, day - self.day_, self._dynamics, self._home, self._destination()
-            )
-            if self.params.learn_run_out:
-                self._learn_run_out()
+            if self.params.learn_run_out:  # a day at a time: each day's item-days counted
+                for _ in range(day - self.day_):
+                    self._count_exposure()
+                    self._beliefs = _transition(
+                        self._beliefs, 1, self._dynamics, self._home, self._destination()
+                    )
+                    self._learn_run_out()
+            else:
+                self._beliefs = _transition(
+                    self._beliefs, day - self.day_, self._dynamics, self._home, self._destination()
+                )
         if self.day_ is None or day > self.day_:
             if self.day_ is None:  # the first day after a reset: the spare prior's day
                 self._spare_day = day
