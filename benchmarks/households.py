@@ -1,0 +1,78 @@
+"""The paper's system against ctxmem's on every shipped household and the paper's experiments.
+
+For each scenario, three arms on the same seeds: the paper's system (product rule, random
+patrol), ctxmem's reasoner with the random patrol, and ctxmem's defaults (probabilistic
+reasoner, active patrol). It prints, in markdown, F1 and false alarms per week (mean ± sd
+over seeds) and the paired difference of ctxmem's defaults from the paper's system with its
+95 % confidence interval and the seeds better / same / worse. Run from the repository root::
+
+    python benchmarks/households.py [--seeds 0:100] [--workers 2]
+
+Seeds 0-99 are the ones the docs report; every setting the defaults hold was chosen on
+seeds from 1000 up, disjoint from them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+from _machine import machine
+
+from ctxmem.sim.compare import compare
+from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS
+
+ARMS = [("product", "random"), ("probabilistic", "random"), ("probabilistic", "active")]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0:100")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--scenarios", default=",".join([*HOUSEHOLD_SCENARIOS, *BUILTIN_SCENARIOS.values()])
+    )
+    args = ap.parse_args()
+    lo, hi = (int(v) for v in args.seeds.split(":"))
+    seeds = range(lo, hi)
+    print(f"seeds {lo}..{hi - 1}; {machine()}\n")
+    print(
+        "| scenario | paper: product + random | probabilistic + random | probabilistic + active "
+        "| paired F1 difference, 95 % CI (better/same/worse) | paired false alarms/week |"
+    )
+    print("|---|---|---|---|---|---|")
+    start = time.perf_counter()
+    for name in args.scenarios.split(","):
+        c = compare(name, seeds, ARMS, workers=args.workers)
+        cells = []
+        for arm in c.arms:
+            f1 = arm.per_seed("f1")
+            fa = arm.per_seed("false_alarms_per_week")
+            cells.append(f"F1 {_mean(f1):.3f} ± {_sd(f1):.2f}, {_mean(fa):.2f} FA/wk")
+        d_f1, d_fa = c.difference(2, "f1"), c.difference(2, "false_alarms_per_week")
+        w_f1, w_fa = c.wins(2, "f1"), c.wins(2, "false_alarms_per_week")
+        print(
+            f"| {name} | {' | '.join(cells)} | {d_f1.mean:+.3f} ± {_ci(d_f1.sd, d_f1.n):.3f} "
+            f"({'/'.join(map(str, w_f1))}) | {d_fa.mean:+.2f} ± {_ci(d_fa.sd, d_fa.n):.2f} "
+            f"({'/'.join(map(str, w_fa))}) |",
+            flush=True,
+        )
+    print(f"\n{time.perf_counter() - start:.0f} s")
+
+
+def _mean(v: list[float]) -> float:
+    return math.fsum(v) / len(v)
+
+
+def _sd(v: list[float]) -> float:
+    m = _mean(v)
+    return math.sqrt(math.fsum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
+
+
+def _ci(sd: float, n: int) -> float:
+    return 1.96 * sd / math.sqrt(n) if n > 1 else math.nan
+
+
+if __name__ == "__main__":
+    main()
