@@ -19,6 +19,7 @@ MODULES = [
     "ctxmem._catlearn",
     "ctxmem.decision",
     "ctxmem.patrol",
+    "ctxmem.sim.calibration",
     "ctxmem.sim.compare",
 ]
 

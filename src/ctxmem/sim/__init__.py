@@ -10,6 +10,15 @@ True
 
 from __future__ import annotations
 
+from ctxmem.sim.calibration import (
+    Calibration,
+    CalibrationBin,
+    calibration,
+    calibration_of,
+    calibration_pairs,
+    plot_reliability,
+    wilson_interval,
+)
 from ctxmem.sim.metrics import Score, Spread, Totals, score
 from ctxmem.sim.noise import NoiseCounts, NoiseModel, Perceiver
 from ctxmem.sim.report import ProgressBar, format_run, format_summary
@@ -49,6 +58,8 @@ __all__ = [
     "HOUSEHOLD_SCENARIOS",
     "LIMITS",
     "NOISE_PRESETS",
+    "Calibration",
+    "CalibrationBin",
     "Event",
     "NoiseCounts",
     "NoiseModel",
@@ -71,10 +82,14 @@ __all__ = [
     "World",
     "apply_overrides",
     "builtin_scenario",
+    "calibration",
+    "calibration_of",
+    "calibration_pairs",
     "estimate_work",
     "format_run",
     "format_summary",
     "load_scenario",
+    "plot_reliability",
     "plot_sweep",
     "resolve_scenario",
     "run_experiment",
@@ -85,4 +100,5 @@ __all__ = [
     "score",
     "summarise",
     "sweep",
+    "wilson_interval",
 ]
