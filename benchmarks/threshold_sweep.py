@@ -25,18 +25,24 @@ def make(threshold: float) -> ProbabilisticReasoner:
     return ProbabilisticReasoner(BeliefParams(threshold=threshold))
 
 
-def mean_figures(exp: int, seeds: range, reasoner: str, patrol: str) -> dict[str, float]:
-    """Recall, precision, F1 and false alarms per week of ``reasoner``, means over ``seeds``."""
-    res = run_seeds(exp, seeds, reasoner=reasoner, patrol=patrol, workers=None)
-    return {
-        k: statistics.fmean(getattr(r.totals, k) for r in res)
-        for k in ("recall", "precision", "f1", "false_alarms_per_week")
-    }
+#: The figures :func:`mean_figures` averages, in the order :func:`row` prints them.
+FIGURES: tuple[str, ...] = ("recall", "precision", "f1", "false_alarms_per_week")
 
 
-def row(exp: int, setting: str, fig: dict[str, float]) -> str:
+def mean_figures(
+    experiment: int | str, seeds: range, reasoner: str, patrol: str, *, workers: int | None = None
+) -> dict[str, float]:
+    """Recall, precision, F1 and false alarms per week of ``reasoner``, means over ``seeds``.
+
+    ``experiment`` is a paper experiment (1, 2, 3) or the name of a shipped household.
+    """
+    res = run_seeds(experiment, seeds, reasoner=reasoner, patrol=patrol, workers=workers)
+    return {k: statistics.fmean(getattr(r.totals, k) for r in res) for k in FIGURES}
+
+
+def row(experiment: int | str, setting: str, fig: dict[str, float]) -> str:
     return (
-        f"{exp}   | {setting} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
+        f"{experiment!s:<15} | {setting} | {fig['recall']:.3f}  | {fig['precision']:.3f}     | "
         f"{fig['f1']:.3f} | {fig['false_alarms_per_week']:.2f}"
     )
 
@@ -45,15 +51,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1000:1100")
     ap.add_argument("--patrol", default="random")
+    ap.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
     args = ap.parse_args()
     lo, hi = (int(v) for v in args.seeds.split(":"))
     print(f"seeds {lo}..{hi - 1}, patrol {args.patrol}; means over seeds")
-    print("exp | threshold | recall | precision | F1    | false alarms/week")
+    print("exp             | threshold | recall | precision | F1    | false alarms/week")
     for exp in (1, 2, 3):
         for t in THRESHOLDS:
             name = f"probabilistic@{t}"
             REASONERS[name] = lambda t=t: make(t)  # type: ignore[misc]
-            print(row(exp, f"{t:<9}", mean_figures(exp, range(lo, hi), name, args.patrol)))
+            fig = mean_figures(exp, range(lo, hi), name, args.patrol, workers=args.workers)
+            print(row(exp, f"{t:<9}", fig))
 
 
 if __name__ == "__main__":
