@@ -529,3 +529,36 @@ def test_pooled_f1_reports_what_the_record_asks() -> None:
 
     good, poor = report((95.0, 200.0)), report((30.0, 200.0))
     assert good < poor
+
+
+def test_items_never_seen_leave_the_learned_move_rate_where_it_was() -> None:
+    for days in (2, 10):
+        p = unseen_days(BeliefParams(learn_move_rate=True), days)
+        assert p._dynamics.move == pytest.approx(p.params.move, rel=1e-9)
+
+
+def move_rate_after_a_week(moved: bool) -> float:
+    """The learned move rate after a week in which the book stays in the office, or
+    turns up in the kitchen (and not in the office) from day 2 on."""
+    p = ProbabilisticReasoner(BeliefParams(learn_move_rate=True, move_pooling=6.0))
+    p.bind(REMINDER.ltcm)
+    book = LABELS.index("book")
+    for day in range(1, 8):
+        away = moved and day >= 2
+        for ctx, items in HOUSE.items():
+            if not items:
+                continue
+            det = [name in items for name in LABELS]
+            det[book] = (ctx == "kitchen") if away else (ctx == "home_office")
+            for _ in range(3):
+                p.observe(view(CONTEXTS.index(ctx), tuple(det), day))
+        p.end_day(day)
+    p.end_day(8)
+    return p._dynamics.move
+
+
+def test_the_move_rate_follows_the_household() -> None:
+    steady, moved = move_rate_after_a_week(False), move_rate_after_a_week(True)
+    assert steady < moved
+    assert steady < 0.05  # the prior's 0.05: nothing moved
+    assert ProbabilisticReasoner().params.learn_move_rate is False

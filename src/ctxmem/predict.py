@@ -511,6 +511,14 @@ class BeliefParams:
         by about a third at the same F1 (``docs/households.md``).
     run_out_pooling : float, default 60
         Pseudo item-days of ``run_out`` in that estimate.
+    learn_move_rate : bool, default False
+        Learn the household's own ``move`` rate, as ``learn_run_out`` does the run-out
+        rate: each day's expected moves given what the day's views showed (a one-day
+        lag smoother: P(a move in the night before | the beliefs before it and the
+        day's views)) over the expected item-days present, with ``move_pooling``
+        item-days of ``move`` as the prior.
+    move_pooling : float, default 60
+        Pseudo item-days of ``move`` in that estimate.
     learn_moves : bool, default True
         Learn where moved items go (with ``learn_rates``): detections of items away from
         their home contexts, weighed by the belief, turn the uniform move destination
@@ -558,6 +566,8 @@ class BeliefParams:
     learn_false_rates: bool = False
     learn_run_out: bool = True
     run_out_pooling: float = 60.0
+    learn_move_rate: bool = False
+    move_pooling: float = 60.0
     learn_moves: bool = True
     item_pooling: float = 30.0
     context_pooling: float = 30.0
@@ -590,7 +600,13 @@ class BeliefParams:
         check_number(
             self.location_floor, "location_floor", owner, low=0.0, high=1.0, low_inclusive=False
         )
-        for name in ("item_pooling", "context_pooling", "false_pooling", "run_out_pooling"):
+        for name in (
+            "item_pooling",
+            "context_pooling",
+            "false_pooling",
+            "run_out_pooling",
+            "move_pooling",
+        ):
             check_number(getattr(self, name), name, owner, low=0.0)
         for name in ("detection_prior", "false_detection_prior"):
             pair = getattr(self, name)
@@ -604,7 +620,13 @@ class BeliefParams:
                 check_number(
                     value, name, owner, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False
                 )
-        for name in ("learn_rates", "learn_false_rates", "learn_run_out", "learn_moves"):
+        for name in (
+            "learn_rates",
+            "learn_false_rates",
+            "learn_run_out",
+            "learn_move_rate",
+            "learn_moves",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise ValidationError(must(name, owner, "a bool", getattr(self, name)))
         if (
@@ -1014,7 +1036,9 @@ class ProbabilisticReasoner:
         # Expected run-outs and item-days present of the shopping periods before this one.
         self._run_out_counts = np.zeros(2)
         self._exposure = np.zeros(2)  # item-days present and gone in this period
-        self._dynamics = pr  # the params the day's transition uses (run_out learned)
+        self._dynamics = pr  # the params the day's transition uses (run_out, move learned)
+        self._move_counts = np.zeros(2)  # expected moves, item-days present
+        self._day_start: tuple[FloatArray, FloatArray] | None = None
         self._period_open = False  # no shopping period of this binding to count yet
         self._f1_record = (0.0, 0.0)  # the reports' expected tp and 2 tp + fp + fn so far
         self.reset()
@@ -1083,6 +1107,7 @@ class ProbabilisticReasoner:
             self._run_out_counts += (self._period_run_outs(), self._exposure[0])
         self._exposure = np.zeros(2)
         self._period_open = True
+        self._day_start = None
         self._home = _factor_home(np.log(self.home_))
         # Looked up by every view: an item's home contexts hold it at least half as much
         # as its most likely one.
@@ -1151,19 +1176,51 @@ class ProbabilisticReasoner:
         events = self._run_out_counts[0] + self._period_run_outs()
         exposure = self._run_out_counts[1] + self._exposure[0]
         rate = (events + pr.run_out_pooling * pr.run_out) / (exposure + pr.run_out_pooling)
-        self._dynamics = replace(pr, run_out=float(np.clip(rate, 0.0, 0.999)))
+        self._dynamics = replace(self._dynamics, run_out=float(np.clip(rate, 0.0, 0.999)))
+
+    def _count_moves(self) -> None:
+        """The expected moves of the night before the day that just ended, given its views.
+
+        With P the item's P(present) before the night, b the predicted P(in c) at the
+        day's start and b' the posterior at its end, the day's views weigh each state by
+        L ∝ b' / b, and P(moved | all so far) = (1 − run_out) move P Σ_c dest_c b'_c / b_c.
+        An item not viewed keeps b' = b: it adds exactly ``move`` × its item-days present.
+        """
+        if self._day_start is None:
+            return
+        before, predicted = self._day_start
+        tracked = self.tracked_
+        posterior = np.exp(self._beliefs.log_present[:, None] + self._beliefs.log_where)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weight = np.where(predicted > 0, posterior / predicted, 0.0)
+        kept = (1.0 - self._dynamics.run_out) * before
+        moves = self._dynamics.move * kept * (weight @ self._destination())
+        self._move_counts += (float(np.sum(moves[tracked])), float(np.sum(kept[tracked])))
+        pr = self.params
+        rate = (self._move_counts[0] + pr.move_pooling * pr.move) / (
+            self._move_counts[1] + pr.move_pooling
+        )
+        self._dynamics = replace(self._dynamics, move=float(np.clip(rate, 0.0, 0.999)))
 
     def _advance(self, day: int) -> None:
         if self.day_ is not None and day > self.day_:
             if self.params.learn_rates and self._day_views:
                 self._learn_from_day()
-            if self.params.learn_run_out:  # a day at a time: each day's item-days counted
-                for _ in range(day - self.day_):
+            pr = self.params
+            if pr.learn_run_out or pr.learn_move_rate:  # a day at a time: each day counted
+                for step in range(day - self.day_):
+                    if pr.learn_move_rate and step == 0:
+                        self._count_moves()  # the day that ended held the views
                     self._count_exposure()
+                    before = np.exp(self._beliefs.log_present)
                     self._beliefs = _transition(
                         self._beliefs, 1, self._dynamics, self._home, self._destination()
                     )
-                    self._learn_run_out()
+                    if pr.learn_run_out:
+                        self._learn_run_out()
+                if pr.learn_move_rate:
+                    start = np.exp(self._beliefs.log_present[:, None] + self._beliefs.log_where)
+                    self._day_start = (before, start)
             else:
                 self._beliefs = _transition(
                     self._beliefs, day - self.day_, self._dynamics, self._home, self._destination()
