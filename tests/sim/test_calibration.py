@@ -167,9 +167,10 @@ def test_bin_edges_are_half_open_and_one_is_in_the_last_bin() -> None:
 
 def test_the_docstring_examples_run() -> None:
     import doctest
+    import importlib
 
-    import ctxmem.sim.calibration as module
-
+    # the module, not the function ctxmem.sim exports under the same name
+    module = importlib.import_module("ctxmem.sim.calibration")
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
 
