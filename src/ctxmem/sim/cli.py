@@ -204,21 +204,29 @@ def check_work(work: int, ceiling: int, what: str) -> None:
         )
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _scenario_arguments(
+    p: argparse.ArgumentParser, scenario_help: str, experiment_help: str
+) -> None:
+    """The positional SCENARIO.json (or a household's name) and ``--experiment``."""
+    p.add_argument("scenario", nargs="?", type=_path, metavar="SCENARIO.json", help=scenario_help)
+    p.add_argument("--experiment", "-e", type=_experiment, metavar="{1,2,3}", help=experiment_help)
+
+
+def _noise_argument(p: argparse.ArgumentParser, help_text: str) -> None:
     p.add_argument(
-        "scenario",
-        nargs="?",
-        type=_path,
-        metavar="SCENARIO.json",
-        help="a scenario file (see docs/simulator.md) or the name of a shipped household "
-        "(docs/households.md); or use --experiment",
+        "--noise",
+        type=choice(tuple(NOISE_PRESETS)),
+        metavar="{" + ",".join(NOISE_PRESETS) + "}",
+        help=help_text,
     )
-    p.add_argument(
-        "--experiment",
-        "-e",
-        type=_experiment,
-        metavar="{1,2,3}",
-        help="one of the paper's experiments, shipped with ctxmem",
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    _scenario_arguments(
+        p,
+        "a scenario file (see docs/simulator.md) or the name of a shipped household "
+        "(docs/households.md); or use --experiment",
+        "one of the paper's experiments, shipped with ctxmem",
     )
     p.add_argument(
         "--reasoner",
@@ -232,12 +240,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="patrol policy (default: the scenario's, 'random')",
     )
-    p.add_argument(
-        "--noise",
-        type=choice(tuple(NOISE_PRESETS)),
-        metavar="{" + ",".join(NOISE_PRESETS) + "}",
-        help="perception noise preset (default: the scenario's rates)",
-    )
+    _noise_argument(p, "perception noise preset (default: the scenario's rates)")
     _workers_and_ceiling(p)
 
 
@@ -350,15 +353,8 @@ def register(subparsers: Any) -> None:
         "same visits where the policy ignores beliefs) and print them side by side with "
         "paired differences from the first.",
     )
-    cmp.add_argument(
-        "scenario",
-        nargs="?",
-        type=_path,
-        metavar="SCENARIO.json",
-        help="a scenario file or the name of a shipped household",
-    )
-    cmp.add_argument(
-        "--experiment", "-e", type=_experiment, metavar="{1,2,3}", help="a paper experiment"
+    _scenario_arguments(
+        cmp, "a scenario file or the name of a shipped household", "a paper experiment"
     )
     cmp.add_argument(
         "--reasoners",
@@ -381,12 +377,7 @@ def register(subparsers: Any) -> None:
         metavar="A:B",
         help=f"default 0:100, at most {MAX_SEEDS:,}",
     )
-    cmp.add_argument(
-        "--noise",
-        type=choice(tuple(NOISE_PRESETS)),
-        metavar="{" + ",".join(NOISE_PRESETS) + "}",
-        help="perception noise preset",
-    )
+    _noise_argument(cmp, "perception noise preset")
     cmp.add_argument(
         "--stcm-days", type=int_option(1, MAX_DAYS_PER_WEEK), metavar="N", help="STCM size in days"
     )
@@ -414,15 +405,10 @@ def _register_calibration(subparsers: Any) -> None:
         "gone (95% Wilson intervals); print the expected calibration error (ECE), the "
         "largest bin's gap (MCE) and the Brier score.",
     )
-    cal.add_argument(
-        "scenario",
-        nargs="?",
-        type=_path,
-        metavar="SCENARIO.json",
-        help="a scenario file or the name of a shipped household; or use --experiment",
-    )
-    cal.add_argument(
-        "--experiment", "-e", type=_experiment, metavar="{1,2,3}", help="a paper experiment"
+    _scenario_arguments(
+        cal,
+        "a scenario file or the name of a shipped household; or use --experiment",
+        "a paper experiment",
     )
     cal.add_argument(
         "--reasoner",
@@ -437,12 +423,7 @@ def _register_calibration(subparsers: Any) -> None:
         metavar="NAME",
         help="patrol policy (default: the scenario's, 'random')",
     )
-    cal.add_argument(
-        "--noise",
-        type=choice(tuple(NOISE_PRESETS)),
-        metavar="{" + ",".join(NOISE_PRESETS) + "}",
-        help="perception noise preset (default: the scenario's rates)",
-    )
+    _noise_argument(cal, "perception noise preset (default: the scenario's rates)")
     cal.add_argument(
         "--seeds",
         type=parse_seeds,
