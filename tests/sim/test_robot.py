@@ -11,6 +11,7 @@ import pytest
 from ctxmem.encoding import Detection
 from ctxmem.household import GroceryReminder
 from ctxmem.patrol import CyclicPatrol
+from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
 from ctxmem.robot import Frame, PatrolLoop
 from ctxmem.sim.robot import SimulatedCamera, SimulatedClock, SimulatedNavigator, SimulatedRobot
 from ctxmem.sim.runner import RunResult, run_experiment
@@ -79,12 +80,22 @@ def _fingerprint(r: RunResult) -> str:
     ("experiment", "seed", "overrides", "expected"),
     [
         (1, 0, {}, "5598e9a62434ce37"),
-        (2, 1, {"reasoner": "probabilistic", "patrol": "active"}, "a9fed4e328aabddf"),
+        # the reasoner's model as it was then: its run-out rate fixed, not learned
+        (2, 1, {"reasoner": "probabilistic-fixed-run-out", "patrol": "active"}, "a9fed4e328aabddf"),
         (3, 2, {}, "c3ea2efeee781066"),
     ],
 )
 def test_reports_are_those_of_the_robot_before_it_became_the_patrol_loop(
-    experiment: int, seed: int, overrides: dict[str, str], expected: str
+    experiment: int,
+    seed: int,
+    overrides: dict[str, str],
+    expected: str,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    monkeypatch.setitem(
+        REASONERS,
+        "probabilistic-fixed-run-out",
+        lambda: ProbabilisticReasoner(BeliefParams(learn_run_out=False)),
+    )
     # recorded with the simulator's own robot before it became the shared patrol loop
     assert _fingerprint(run_experiment(experiment, seed=seed, **overrides)) == expected
