@@ -483,10 +483,12 @@ class BeliefParams:
         Beta prior (a, b) of an item's false-detection rate where it is not (mean ≈ 0.05).
     threshold : float, default 0.45
         An item is reported missing when P(gone) reaches it. Lower values favour
-        recall, higher ones fewer false alarms. The default maximised F1 (mean over
-        the paper's three experiments, random and active patrol) on tuning seeds
-        1000-1199, disjoint from the seeds 0-99 the docs report on;
-        ``benchmarks/threshold_sweep.py`` prints the whole trade-off.
+        recall, higher ones fewer false alarms. Chosen for F1 on tuning seeds
+        1000-1199, disjoint from the seeds 0-99 the docs report on: over the nine
+        shipped scenarios (the paper's three and six households, active patrol) it
+        has the highest mean F1 of the rules compared, while on the paper's three
+        alone 0.5 is marginally higher. ``benchmarks/threshold_sweep.py`` and
+        ``benchmarks/decision_rules.py --households`` print the trade-offs.
     learn_rates : bool, default True
         Refine the detection rates with the patrol views, not only the few taught
         views: at the end of each day, each view counts with the weight
