@@ -504,13 +504,14 @@ class BeliefParams:
         better (``docs/households.md``), so it is off by default.
     learn_run_out : bool, default True
         Learn the household's own ``run_out`` from the beliefs (an online EM): the
-        expected number of items that ran out since the last shopping, Σ (P(gone) −
-        prior_missing) / (1 − prior_missing), over the expected item-days present,
-        with ``run_out_pooling`` item-days of ``run_out`` as the prior. An item never
-        seen adds its prior's expectation to both and so does not move the estimate.
-        A household that loses one item a week then stops expecting ten, and reminds
-        less of items merely unseen: on the shipped households it cut the false alarms
-        by about a third at the same F1 (``docs/households.md``).
+        expected run-outs since bind (each shopping period's growth of Σ P(gone) from
+        ``prior_missing``, plus ``restock`` × the item-days gone) over the expected
+        item-days present, counted a day at a time, with ``run_out_pooling`` item-days
+        of ``run_out`` as the prior. An item never seen adds its prior's expectation to
+        both and so does not move the estimate. A household that loses one item a week
+        then stops expecting ten, and reminds less of items merely unseen: over the
+        nine shipped scenarios it cut the false alarms by about a sixth at the same F1
+        (``docs/households.md``).
     run_out_pooling : float, default 60
         Pseudo item-days of ``run_out`` in that estimate.
     learn_move_rate : bool, default False
@@ -1158,13 +1159,18 @@ class ProbabilisticReasoner:
         restocked = self._dynamics.restock * self._exposure[1]
         return max(float(np.sum(gone - p0)) + restocked, 0.0)
 
-    def _count_exposure(self) -> None:
-        """Count the next day's item-days present and gone, at the beliefs before it."""
+    def _count_exposure(self) -> FloatArray:
+        """Count the next day's item-days present and gone, at the beliefs before it.
+
+        Returns P(present) of every item, as it was counted.
+        """
         tracked = self.tracked_
+        present: FloatArray = np.exp(self._beliefs.log_present)
         self._exposure += (
-            float(np.sum(np.exp(self._beliefs.log_present[tracked]))),
+            float(np.sum(present[tracked])),
             float(np.sum(np.exp(self._beliefs.log_gone[tracked]))),
         )
+        return present
 
     def _learn_run_out(self) -> None:
         """Re-estimate ``run_out`` from the expected run-outs (``BeliefParams.learn_run_out``).
@@ -1177,7 +1183,7 @@ class ProbabilisticReasoner:
         pr = self.params
         events = self._run_out_counts[0] + self._period_run_outs()
         exposure = self._run_out_counts[1] + self._exposure[0]
-        rate = (events + pr.run_out_pooling * pr.run_out) / (exposure + pr.run_out_pooling)
+        rate = _shrunk_to(events, exposure, pr.run_out, strength=pr.run_out_pooling)
         self._dynamics = replace(self._dynamics, run_out=float(np.clip(rate, 0.0, 0.999)))
 
     def _count_moves(self) -> None:
@@ -1199,8 +1205,8 @@ class ProbabilisticReasoner:
         moves = self._dynamics.move * kept * (weight @ self._destination())
         self._move_counts += (float(np.sum(moves[tracked])), float(np.sum(kept[tracked])))
         pr = self.params
-        rate = (self._move_counts[0] + pr.move_pooling * pr.move) / (
-            self._move_counts[1] + pr.move_pooling
+        rate = _shrunk_to(
+            self._move_counts[0], self._move_counts[1], pr.move, strength=pr.move_pooling
         )
         self._dynamics = replace(self._dynamics, move=float(np.clip(rate, 0.0, 0.999)))
 
@@ -1213,8 +1219,7 @@ class ProbabilisticReasoner:
                 for step in range(day - self.day_):
                     if pr.learn_move_rate and step == 0:
                         self._count_moves()  # the day that ended held the views
-                    self._count_exposure()
-                    before = np.exp(self._beliefs.log_present)
+                    before = self._count_exposure()
                     self._beliefs = _transition(
                         self._beliefs, 1, self._dynamics, self._home, self._destination()
                     )
@@ -1551,8 +1556,6 @@ class ProbabilisticReasoner:
             keep = cost_set(p, pr.false_alarm_cost, pr.miss_cost)
         else:
             keep = p >= pr.threshold
-        tp, total = self._f1_record
-        self._f1_record = (tp + float(p[keep].sum()), total + int(keep.sum()) + float(p.sum()))
         return tracked[keep]
 
     def decision_threshold(self) -> float:
@@ -1581,6 +1584,10 @@ class ProbabilisticReasoner:
         log_gone, _, log_where, _ = self._beliefs
         p_gone = np.exp(log_gone)
         rows = self._chosen(p_gone)
+        # The record of the F1 rules: expected true positives and 2 tp + fp + fn so far.
+        tp, total = self._f1_record
+        expected_gone = float(p_gone[self.tracked_].sum())
+        self._f1_record = (tp + float(p_gone[rows].sum()), total + len(rows) + expected_gone)
         # Strongest first; probabilities equal to 12 decimals, as rounding leaves items
         # that are alike, in name order.
         rows = rows[np.lexsort((self._label_array[rows], -np.round(p_gone[rows], 12)))]
