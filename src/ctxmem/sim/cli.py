@@ -221,6 +221,11 @@ def _noise_argument(p: argparse.ArgumentParser, help_text: str) -> None:
     )
 
 
+def _hundred_seeds(p: argparse.ArgumentParser, help_text: str) -> None:
+    """``--seeds A:B``, seeds 0 to 99 by default."""
+    p.add_argument("--seeds", type=parse_seeds, default=range(100), metavar="A:B", help=help_text)
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     _scenario_arguments(
         p,
@@ -307,13 +312,7 @@ def register(subparsers: Any) -> None:
         "heat maps of F1 and false alarms per week (PNG) and the numbers (CSV).",
     )
     _common(sw)
-    sw.add_argument(
-        "--seeds",
-        type=parse_seeds,
-        default=range(100),
-        metavar="A:B",
-        help=f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})",
-    )
+    _hundred_seeds(sw, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
     sw.add_argument(
         "--stcm-days",
         type=_int_list(MAX_DAYS_PER_WEEK),
@@ -370,13 +369,7 @@ def register(subparsers: Any) -> None:
         metavar="LIST",
         help="comma-separated patrol policies (default random)",
     )
-    cmp.add_argument(
-        "--seeds",
-        type=parse_seeds,
-        default=range(100),
-        metavar="A:B",
-        help=f"default 0:100, at most {MAX_SEEDS:,}",
-    )
+    _hundred_seeds(cmp, f"default 0:100, at most {MAX_SEEDS:,}")
     _noise_argument(cmp, "perception noise preset")
     cmp.add_argument(
         "--stcm-days", type=int_option(1, MAX_DAYS_PER_WEEK), metavar="N", help="STCM size in days"
@@ -424,13 +417,7 @@ def _register_calibration(subparsers: Any) -> None:
         help="patrol policy (default: the scenario's, 'random')",
     )
     _noise_argument(cal, "perception noise preset (default: the scenario's rates)")
-    cal.add_argument(
-        "--seeds",
-        type=parse_seeds,
-        default=range(100),
-        metavar="A:B",
-        help=f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})",
-    )
+    _hundred_seeds(cal, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
     cal.add_argument(
         "--bins",
         type=int_option(1, MAX_BINS),
