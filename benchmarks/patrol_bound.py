@@ -1,0 +1,122 @@
+"""How far a better patrol could take the reminders: the active patrol against a clairvoyant one.
+
+The clairvoyant patrol reads the simulator's true household, which no robot can: before each
+view it takes the patrolled context whose view is expected, over the detections the *true*
+state gives, to bring the reasoner's P(gone) of the tracked items closest to the truth
+(squared error). Its reasoner is ctxmem's default one, fed the same noisy views as any other
+arm. So it bounds what choosing the views alone can add for that reasoner with the same
+number of visits: where the clairvoyant arm is far above the active one, the views, not the
+inference from them, are what limits the reminders.
+
+Three arms on the same seeds: the paper's system (product rule, random patrol), ctxmem's
+defaults (probabilistic reasoner, active patrol) and the reasoner with the clairvoyant
+patrol. It prints F1 and false alarms per week (mean over seeds) and the paired F1 difference
+of each of the last two from the first, with its 95 % confidence interval. Run from the
+repository root::
+
+    python benchmarks/patrol_bound.py [--seeds 0:100] [--workers 2] [--scenarios 1,2,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+from _machine import machine
+
+import ctxmem.sim.runner as runner
+from ctxmem.household import GroceryReminder
+from ctxmem.patrol import register_patrol
+from ctxmem.predict import ProbabilisticReasoner
+from ctxmem.sim.compare import compare
+from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS, Scenario
+from ctxmem.sim.world import World
+
+ARMS = [("product", "random"), ("probabilistic", "active"), ("probabilistic", "clairvoyant")]
+
+
+class _SeenWorld(World):
+    """The simulator's world, remembered where the clairvoyant patrol can read it."""
+
+    current: World | None = None
+
+    def __init__(self, scenario: Scenario) -> None:
+        super().__init__(scenario)
+        _SeenWorld.current = self
+
+
+# At import, so that worker processes (forked or spawned) run their seeds with it too.
+runner.World = _SeenWorld  # type: ignore[attr-defined]
+
+
+class ClairvoyantPatrol:
+    """The view that most reduces the squared error of P(gone) against the true state."""
+
+    name = "clairvoyant"
+
+    def next_context(
+        self, reminder: GroceryReminder, day: int, visits_left: int, rng: np.random.Generator
+    ) -> str:
+        r = reminder.reasoner
+        world = _SeenWorld.current
+        if not isinstance(r, ProbabilisticReasoner) or world is None:
+            raise TypeError("the clairvoyant patrol needs the probabilistic reasoner in the sim")
+        contexts = r.contexts_
+        b = np.exp(r.beliefs_on(day))  # (n, 1 + C)
+        there = np.array([[world.state[c][label] > 0 for c in contexts] for label in r.labels_])
+        truth = (~there.any(axis=1)).astype(float)  # gone from the patrolled contexts
+        before = (b[:, 0] - truth) ** 2
+        f = r.p_false_
+        values = []
+        for c in range(len(contexts)):
+            q = 1.0 - (1.0 - r.p_detect_[:, c]) * (1.0 - f)
+            seen = np.repeat(f[:, None], b.shape[1], axis=1)
+            seen[:, 1 + c] = q
+            p_seen = (b * seen)[:, 0] / (b * seen).sum(axis=1)  # P(gone | detected)
+            p_missed = (b * (1 - seen))[:, 0] / (b * (1 - seen)).sum(axis=1)
+            chance = np.where(there[:, c], q, f)  # P(detected) in the true state
+            after = chance * (p_seen - truth) ** 2 + (1 - chance) * (p_missed - truth) ** 2
+            values.append(float(np.sum((before - after)[r.tracked_])))
+        return contexts[int(np.argmax(values))]
+
+
+register_patrol("clairvoyant", ClairvoyantPatrol)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0:100")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument(
+        "--scenarios", default=",".join([*HOUSEHOLD_SCENARIOS, *BUILTIN_SCENARIOS.values()])
+    )
+    args = ap.parse_args()
+    lo, hi = (int(v) for v in args.seeds.split(":"))
+    seeds = range(lo, hi)
+    print(f"seeds {lo}..{hi - 1}; {machine()}\n")
+    print(
+        "| scenario | paper: product + random | ctxmem: probabilistic + active "
+        "| probabilistic + clairvoyant | ΔF1 active, 95 % CI | ΔF1 clairvoyant, 95 % CI |"
+    )
+    print("|---|---|---|---|---|---|")
+    start = time.perf_counter()
+    for name in args.scenarios.split(","):
+        c = compare(name, seeds, ARMS, workers=args.workers)
+        cells = [
+            f"{_mean(a.per_seed('f1')):.3f}, {_mean(a.per_seed('false_alarms_per_week')):.2f} FA/wk"
+            for a in c.arms
+        ]
+        diffs = [c.difference(i, "f1") for i in (1, 2)]
+        shown = [f"{d.mean:+.3f} ± {1.96 * d.sd / math.sqrt(d.n):.3f}" for d in diffs]
+        print(f"| {name} | {' | '.join(cells)} | {' | '.join(shown)} |", flush=True)
+    print(f"\n{time.perf_counter() - start:.0f} s")
+
+
+def _mean(v: list[float]) -> float:
+    return math.fsum(v) / len(v)
+
+
+if __name__ == "__main__":
+    main()
