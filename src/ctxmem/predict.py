@@ -472,8 +472,10 @@ class BeliefParams:
     restock : float, default 0.02
         Per-day probability that a gone item comes back (put where it is expected).
     move : float, default 0.05
-        Per-day probability that a present item is moved to another patrolled context
-        (uniformly among them).
+        Per-day probability that a present item is picked up and put down in a
+        patrolled context drawn from the move destinations: uniform over the C patrolled
+        contexts at first (its own included, so (C − 1)/C of these moves change where it
+        is), then, with ``learn_moves``, where moved items have turned up.
     location_floor : float, default 0.05
         Share of the initial location belief spread uniformly over the patrolled
         contexts, so no context is ever ruled out for an item.
