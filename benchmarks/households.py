@@ -26,8 +26,10 @@ from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS
 ARMS = [("product", "random"), ("probabilistic", "random"), ("probabilistic", "active")]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def scenario_args(description: str) -> tuple[range, int, list[str]]:
+    """``--seeds A:B``, ``--workers`` and ``--scenarios`` (default: every shipped one), parsed;
+    prints the seeds and the machine."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--seeds", default="0:100")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
@@ -35,42 +37,46 @@ def main() -> None:
     )
     args = ap.parse_args()
     lo, hi = (int(v) for v in args.seeds.split(":"))
-    seeds = range(lo, hi)
     print(f"seeds {lo}..{hi - 1}; {machine()}\n")
+    return range(lo, hi), args.workers, args.scenarios.split(",")
+
+
+def main() -> None:
+    seeds, workers, scenarios = scenario_args(__doc__.splitlines()[0])
     print(
         "| scenario | paper: product + random | probabilistic + random | probabilistic + active "
         "| paired F1 difference, 95 % CI (better/same/worse) | paired false alarms/week |"
     )
     print("|---|---|---|---|---|---|")
     start = time.perf_counter()
-    for name in args.scenarios.split(","):
-        c = compare(name, seeds, ARMS, workers=args.workers)
+    for name in scenarios:
+        c = compare(name, seeds, ARMS, workers=workers)
         cells = []
         for arm in c.arms:
             f1 = arm.per_seed("f1")
             fa = arm.per_seed("false_alarms_per_week")
-            cells.append(f"F1 {_mean(f1):.3f} ± {_sd(f1):.2f}, {_mean(fa):.2f} FA/wk")
+            cells.append(f"F1 {mean_of(f1):.3f} ± {_sd(f1):.2f}, {mean_of(fa):.2f} FA/wk")
         d_f1, d_fa = c.difference(2, "f1"), c.difference(2, "false_alarms_per_week")
         w_f1, w_fa = c.wins(2, "f1"), c.wins(2, "false_alarms_per_week")
         print(
-            f"| {name} | {' | '.join(cells)} | {d_f1.mean:+.3f} ± {_ci(d_f1.sd, d_f1.n):.3f} "
-            f"({'/'.join(map(str, w_f1))}) | {d_fa.mean:+.2f} ± {_ci(d_fa.sd, d_fa.n):.2f} "
+            f"| {name} | {' | '.join(cells)} | {d_f1.mean:+.3f} ± {ci95(d_f1.sd, d_f1.n):.3f} "
+            f"({'/'.join(map(str, w_f1))}) | {d_fa.mean:+.2f} ± {ci95(d_fa.sd, d_fa.n):.2f} "
             f"({'/'.join(map(str, w_fa))}) |",
             flush=True,
         )
     print(f"\n{time.perf_counter() - start:.0f} s")
 
 
-def _mean(v: list[float]) -> float:
+def mean_of(v: list[float]) -> float:
     return math.fsum(v) / len(v)
 
 
 def _sd(v: list[float]) -> float:
-    m = _mean(v)
+    m = mean_of(v)
     return math.sqrt(math.fsum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else 0.0
 
 
-def _ci(sd: float, n: int) -> float:
+def ci95(sd: float, n: int) -> float:
     return 1.96 * sd / math.sqrt(n) if n > 1 else math.nan
 
 

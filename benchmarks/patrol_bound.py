@@ -19,19 +19,17 @@ repository root::
 
 from __future__ import annotations
 
-import argparse
-import math
 import time
 
 import numpy as np
-from _machine import machine
+from households import ci95, mean_of, scenario_args
 
 import ctxmem.sim.runner as runner
 from ctxmem.household import GroceryReminder
 from ctxmem.patrol import register_patrol
 from ctxmem.predict import ProbabilisticReasoner
 from ctxmem.sim.compare import compare
-from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS, Scenario
+from ctxmem.sim.scenario import Scenario
 from ctxmem.sim.world import World
 
 ARMS = [("product", "random"), ("probabilistic", "active"), ("probabilistic", "clairvoyant")]
@@ -86,36 +84,24 @@ register_patrol("clairvoyant", ClairvoyantPatrol)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="0:100")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument(
-        "--scenarios", default=",".join([*HOUSEHOLD_SCENARIOS, *BUILTIN_SCENARIOS.values()])
-    )
-    args = ap.parse_args()
-    lo, hi = (int(v) for v in args.seeds.split(":"))
-    seeds = range(lo, hi)
-    print(f"seeds {lo}..{hi - 1}; {machine()}\n")
+    seeds, workers, scenarios = scenario_args(__doc__.splitlines()[0])
     print(
         "| scenario | paper: product + random | ctxmem: probabilistic + active "
         "| probabilistic + clairvoyant | ΔF1 active, 95 % CI | ΔF1 clairvoyant, 95 % CI |"
     )
     print("|---|---|---|---|---|---|")
     start = time.perf_counter()
-    for name in args.scenarios.split(","):
-        c = compare(name, seeds, ARMS, workers=args.workers)
-        cells = [
-            f"{_mean(a.per_seed('f1')):.3f}, {_mean(a.per_seed('false_alarms_per_week')):.2f} FA/wk"
+    for name in scenarios:
+        c = compare(name, seeds, ARMS, workers=workers)
+        figures = [
+            (mean_of(a.per_seed("f1")), mean_of(a.per_seed("false_alarms_per_week")))
             for a in c.arms
         ]
+        cells = [f"{f1:.3f}, {fa:.2f} FA/wk" for f1, fa in figures]
         diffs = [c.difference(i, "f1") for i in (1, 2)]
-        shown = [f"{d.mean:+.3f} ± {1.96 * d.sd / math.sqrt(d.n):.3f}" for d in diffs]
+        shown = [f"{d.mean:+.3f} ± {ci95(d.sd, d.n):.3f}" for d in diffs]
         print(f"| {name} | {' | '.join(cells)} | {' | '.join(shown)} |", flush=True)
     print(f"\n{time.perf_counter() - start:.0f} s")
-
-
-def _mean(v: list[float]) -> float:
-    return math.fsum(v) / len(v)
 
 
 if __name__ == "__main__":
