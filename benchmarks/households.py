@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Sequence
 
 from _machine import machine
 
@@ -26,23 +27,32 @@ from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS
 ARMS = [("product", "random"), ("probabilistic", "random"), ("probabilistic", "active")]
 
 
-def scenario_args(description: str) -> tuple[range, int, list[str]]:
-    """``--seeds A:B``, ``--workers`` and ``--scenarios`` (default: every shipped one), parsed;
-    prints the seeds and the machine."""
+def scenario_args(
+    description: str, variants: Sequence[str] = (), seeds: str = "0:100"
+) -> tuple[range, int, list[str], list[str]]:
+    """``--seeds A:B``, ``--workers``, ``--scenarios`` (default: every shipped one) and, where
+    ``variants`` are offered, ``--variants`` (default: all of them), parsed; prints the seeds
+    and the machine."""
     ap = argparse.ArgumentParser(description=description)
-    ap.add_argument("--seeds", default="0:100")
+    ap.add_argument("--seeds", default=seeds)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument(
         "--scenarios", default=",".join([*HOUSEHOLD_SCENARIOS, *BUILTIN_SCENARIOS.values()])
     )
+    if variants:
+        ap.add_argument("--variants", default=",".join(variants), help=", ".join(variants))
     args = ap.parse_args()
     lo, hi = (int(v) for v in args.seeds.split(":"))
+    chosen = args.variants.split(",") if variants else []
+    unknown = [v for v in chosen if v not in variants]
+    if unknown:
+        ap.error(f"unknown variant {unknown[0]!r}; choose among {', '.join(variants)}")
     print(f"seeds {lo}..{hi - 1}; {machine()}\n")
-    return range(lo, hi), args.workers, args.scenarios.split(",")
+    return range(lo, hi), args.workers, args.scenarios.split(","), chosen
 
 
 def main() -> None:
-    seeds, workers, scenarios = scenario_args(__doc__.splitlines()[0])
+    seeds, workers, scenarios, _ = scenario_args(__doc__.splitlines()[0])
     print(
         "| scenario | paper: product + random | probabilistic + random | probabilistic + active "
         "| paired F1 difference, 95 % CI (better/same/worse) | paired false alarms/week |"

@@ -84,7 +84,7 @@ register_patrol("clairvoyant", ClairvoyantPatrol)
 
 
 def main() -> None:
-    seeds, workers, scenarios = scenario_args(__doc__.splitlines()[0])
+    seeds, workers, scenarios, _ = scenario_args(__doc__.splitlines()[0])
     print(
         "| scenario | paper: product + random | ctxmem: probabilistic + active "
         "| probabilistic + clairvoyant | ΔF1 active, 95 % CI | ΔF1 clairvoyant, 95 % CI |"
