@@ -28,7 +28,7 @@ from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
 from ctxmem.sim.scenario import HOUSEHOLD_SCENARIOS
 
 RULES: dict[str, dict[str, Any]] = {
-    "threshold 0.45": {},
+    "threshold 0.45": {"threshold": 0.45},
     "threshold 0.5": {"threshold": 0.5},
     "expected F1": {"decision": "expected-f1"},
     "pooled F1": {"decision": "pooled-f1"},

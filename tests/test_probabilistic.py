@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ctxmem.decision import best_f1_set
+from ctxmem.decision import best_f1_set, cost_set
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import NotFittedError, ValidationError
 from ctxmem.household import GroceryReminder
@@ -504,14 +504,24 @@ def test_the_run_out_rate_follows_the_household() -> None:
     assert off._dynamics.run_out == off.params.run_out
 
 
+def test_the_default_threshold_is_the_equal_cost_cut() -> None:
+    # Nothing tuned: the default reports what is more likely gone than not, as the cost
+    # rule does when a false alarm and a miss cost the same.
+    equal = ProbabilisticReasoner(BeliefParams(decision="cost"))
+    equal.bind(REMINDER.ltcm)
+    assert fresh().decision_threshold() == equal.decision_threshold() == 0.5
+    p = np.array([0.2, 0.4999, 0.5001, 0.9])
+    assert list(p >= BeliefParams().threshold) == list(cost_set(p, 1.0, 1.0))
+
+
 def test_the_patrol_aims_at_the_decision_rule_s_cut() -> None:
     cost = ProbabilisticReasoner(BeliefParams(decision="cost", false_alarm_cost=1.0, miss_cost=3.0))
     cost.bind(REMINDER.ltcm)
     assert cost.decision_threshold() == pytest.approx(0.25)
-    assert fresh().decision_threshold() == 0.45
+    assert fresh().decision_threshold() == 0.5
     pooled = ProbabilisticReasoner(BeliefParams(decision="pooled-f1"))
     pooled.bind(REMINDER.ltcm)
-    assert pooled.decision_threshold() == 0.45  # no report yet
+    assert pooled.decision_threshold() == 0.5  # no report yet
     feed(pooled, [[(1, (False,) * len(LABELS))] * 3] * 3)
     pooled.report(REMINDER.stcm, 4)
     tp, total = pooled._f1_record

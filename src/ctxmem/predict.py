@@ -483,14 +483,18 @@ class BeliefParams:
         Beta prior (a, b) of an item's detection rate where it is (mean 2/3).
     false_detection_prior : tuple of 2 floats, default (0.5, 10.0)
         Beta prior (a, b) of an item's false-detection rate where it is not (mean ≈ 0.05).
-    threshold : float, default 0.45
-        An item is reported missing when P(gone) reaches it. Lower values favour
-        recall, higher ones fewer false alarms. Chosen for F1 on tuning seeds
-        1000-1199, disjoint from the seeds 0-99 the docs report on: over the nine
-        shipped scenarios (the paper's three and six households, active patrol) it
-        has the highest mean F1 of the rules compared, while on the paper's three
-        alone 0.5 is marginally higher. ``benchmarks/threshold_sweep.py`` and
-        ``benchmarks/decision_rules.py --households`` print the trade-offs.
+    threshold : float, default 0.5
+        An item is reported missing when P(gone) reaches it. The default reports an
+        item when it is more likely gone than not: the cut of least expected cost when
+        a false alarm and a miss cost the same (``decision="cost"`` with equal costs),
+        so no figure is tuned into it. Lower values favour recall, higher ones fewer
+        false alarms. On tuning seeds (1000 up, disjoint from the seeds 0-99 the docs
+        report on) with the active patrol it has a higher F1 and fewer false alarms
+        than 0.45 on each of the paper's three experiments; over the nine shipped
+        scenarios about an eighth fewer false alarms at a mean F1 0.006 lower (lower
+        on the noisy detector, where 0.45 does better).
+        ``benchmarks/threshold_sweep.py`` and ``benchmarks/decision_rules.py
+        --households`` print the trade-offs.
     learn_rates : bool, default True
         Refine the detection rates with the patrol views, not only the few taught
         views: at the end of each day, each view counts with the weight
@@ -566,7 +570,7 @@ class BeliefParams:
     location_floor: float = 0.05
     detection_prior: tuple[float, float] = (2.0, 1.0)
     false_detection_prior: tuple[float, float] = (0.5, 10.0)
-    threshold: float = 0.45
+    threshold: float = 0.5
     learn_rates: bool = True
     learn_false_rates: bool = False
     learn_run_out: bool = True

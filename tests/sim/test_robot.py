@@ -80,7 +80,8 @@ def _fingerprint(r: RunResult) -> str:
     ("experiment", "seed", "overrides", "expected"),
     [
         (1, 0, {}, "5598e9a62434ce37"),
-        # the reasoner's model as it was then: its run-out rate fixed, not learned
+        # the reasoner's model as it was then: its run-out rate fixed, not learned, and its
+        # threshold 0.45
         (2, 1, {"reasoner": "probabilistic-fixed-run-out", "patrol": "active"}, "a9fed4e328aabddf"),
         (3, 2, {}, "c3ea2efeee781066"),
     ],
@@ -95,7 +96,7 @@ def test_reports_are_those_of_the_robot_before_it_became_the_patrol_loop(
     monkeypatch.setitem(
         REASONERS,
         "probabilistic-fixed-run-out",
-        lambda: ProbabilisticReasoner(BeliefParams(learn_run_out=False)),
+        lambda: ProbabilisticReasoner(BeliefParams(learn_run_out=False, threshold=0.45)),
     )
     # recorded with the simulator's own robot before it became the shared patrol loop
     assert _fingerprint(run_experiment(experiment, seed=seed, **overrides)) == expected
