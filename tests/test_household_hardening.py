@@ -157,6 +157,7 @@ def test_a_patrol_view_of_storage_is_refused(reasoner: str) -> None:
     # milk gone from the kitchen is reported (in storage when the look sees it), not hidden
     r.observe(dets(["apple"]), "kitchen", 1)
     r.observe(dets(["book"]), "office", 2)
+    r.observe(dets(["apple"]), "kitchen", 2)  # missed twice: gone rather than not
     report = r.end_day(2, look=lambda ctx: dets(["milk"]))
     assert report is not None and report.in_storage == ("milk",)
 
@@ -266,10 +267,11 @@ def test_a_bad_look_is_named_and_the_day_stays_open(
     r = taught({**HOUSE, "storage_space": ["milk"]}, reasoner=reasoner)
     r.observe(dets(["apple", "book"]), "kitchen", 1)
     r.observe(dets(["apple", "book"]), "office", 2)
+    r.observe(dets(["apple"]), "kitchen", 2)  # milk missed twice: gone, so storage is looked at
     with pytest.raises(ValidationError, match="'look' parameter of GroceryReminder.end_day") as e:
         r.end_day(2, look=lambda ctx: returned)  # type: ignore[arg-type, return-value]
     assert shown in str(e.value) and "look('storage_space')" in str(e.value)
-    assert r.report is None and len(r.stcm) == 2 and r._last_day is None
+    assert r.report is None and len(r.stcm) == 3 and r._last_day is None
     report = r.end_day(2, look=lambda ctx: dets(["milk"]))  # the day can be closed again
     assert report is not None and report.in_storage == ("milk",)
 
