@@ -562,6 +562,29 @@ def test_install_stop_handlers_sets_the_event_and_restores() -> None:
         install_stop_handlers(None)  # type: ignore[arg-type]
 
 
+def test_a_signal_inside_the_loop_s_sleep_does_not_hang() -> None:
+    # The loop sleeps in stop.wait(), which holds the event's lock at moments; a signal
+    # landing then runs the handler in the thread holding it. Here a thread holds the lock
+    # and runs the handler as the signal would: it must return, and the event be set.
+    stop = threading.Event()
+    restore = install_stop_handlers(stop, [signal.SIGUSR1])
+    try:
+        handler = signal.getsignal(signal.SIGUSR1)
+        assert callable(handler)
+
+        def signalled_while_waiting() -> None:
+            with stop._cond:  # type: ignore[attr-defined]  # as inside Event.wait
+                handler(signal.SIGUSR1, None)
+
+        t = threading.Thread(target=signalled_while_waiting, daemon=True)
+        t.start()
+        t.join(5)
+        assert not t.is_alive(), "the signal handler blocked on the event's lock"
+        assert stop.wait(5)
+    finally:
+        restore()
+
+
 def test_install_stop_handlers_off_the_main_thread_is_refused() -> None:
     errors: list[BaseException] = []
 

@@ -809,7 +809,9 @@ def install_stop_handlers(
 
     The loop then finishes its current step and returns, so a service ends
     with exit status 0 and every committed call in its database. Call from the
-    main thread.
+    main thread. The handler sets ``stop`` from a thread of its own, a moment
+    later: a signal that lands while the main thread sleeps in ``stop.wait``
+    finds the event's lock held, and setting it there would hang the process.
 
     Raises
     ------
@@ -824,9 +826,15 @@ def install_stop_handlers(
             must("thread", owner, "the main thread", threading.current_thread().name)
         )
 
-    def handler(signum: int, _frame: types.FrameType | None) -> None:
+    def set_stop(signum: int) -> None:
         logger.info("signal %d: stopping after the current step", signum)
         stop.set()
+
+    def handler(signum: int, _frame: types.FrameType | None) -> None:
+        # Not stop.set() here: the handler runs in the main thread between two bytecodes,
+        # and if those are inside stop.wait() (the loop's sleep) the main thread holds the
+        # event's lock, which is not reentrant, and set() would wait on it forever.
+        threading.Thread(target=set_stop, args=(signum,), name="ctxmem-stop", daemon=True).start()
 
     previous = {s: signal.signal(s, handler) for s in signals}
 
