@@ -283,7 +283,9 @@ class _Server:
                 def handler(signum: int, _frame: FrameType | None) -> None:
                     if self.should_exit and signum == signal.SIGINT:
                         self.force_exit = True
-                    on_stop()
+                    # From a thread of its own: on_stop takes locks the main thread may
+                    # hold at the moment the signal lands, and none of them is reentrant.
+                    threading.Thread(target=on_stop, name="ctxmem-gui-stop", daemon=True).start()
                     self.should_exit = True
 
                 sigs = (signal.SIGINT, signal.SIGTERM)
