@@ -40,10 +40,14 @@ from typing import Any
 import numpy as np
 from households import mean_of, scenario_args
 
-from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem._typing import FloatArray
+from ctxmem.predict import (
+    REASONERS,
+    BeliefParams,
+    ProbabilisticReasoner,
+    observation_log_likelihood,
+)
 from ctxmem.sim.compare import compare
-
-FloatArray = np.ndarray[Any, np.dtype[np.float64]]
 
 
 class PerViewDestinations(ProbabilisticReasoner):
@@ -147,14 +151,14 @@ class BatchEM(ProbabilisticReasoner):
         return t, init
 
     def _emission(self, views: list[tuple[int, np.ndarray]], f: float) -> FloatArray:
-        n, n_ctx = self.home_.shape
-        e = np.ones((n, 1 + n_ctx))
-        for c, det in views:
-            q = 1 - (1 - self.p_detect_[:, c]) * (1 - f)
-            col = np.repeat(np.where(det, f, 1 - f)[:, None], 1 + n_ctx, axis=1)
-            col[:, 1 + c] = np.where(det, q, 1 - q)
-            e *= col
-        return e
+        """P(the day's views | state), shape (n, 1 + C): the default's detection model."""
+        p_false = np.full(len(self.labels_), f)
+        log_e = sum(
+            (observation_log_likelihood(det, c, self.p_detect_, p_false) for c, det in views),
+            start=np.zeros((len(self.labels_), 1 + len(self.contexts_))),
+        )
+        out: FloatArray = np.exp(log_e)
+        return out
 
     def _forward(
         self, period: dict[int, list[tuple[int, np.ndarray]]], t: Any, init: Any, f: float

@@ -2,9 +2,9 @@
 
 The default threshold (0.5) is not tuned: an item is reported when it is more likely gone
 than not. Run it on *tuning* seeds (1000 up), disjoint from the seeds 0..99 the docs report
-results on. This script prints, for each of the paper's
-experiments and each threshold, the mean over seeds of recall, precision, F1 and false
-alarms per week (random patrol, default noise), so a user can pick their own trade-off:
+results on. This script prints, for each of the paper's experiments and each threshold, the
+mean over seeds of recall, precision, F1 and false alarms per week (random patrol, default
+noise), so a user can pick their own trade-off:
 
     python benchmarks/threshold_sweep.py [--seeds A:B] [--patrol random|active]
 
