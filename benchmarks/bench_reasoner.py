@@ -19,8 +19,8 @@ from collections.abc import Callable
 import numpy as np
 from _machine import machine
 
-from ctxmem.household import GroceryReminder
-from ctxmem.predict import ProbabilisticReasoner, ProductReasoner
+from ctxmem.reasoning import ProbabilisticReasoner, ProductReasoner
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.runner import run_experiment, run_scenario
 from ctxmem.sim.scenario import resolve_scenario
 from ctxmem.stcm import Observation, ShortTermMemory

@@ -32,7 +32,7 @@ import numpy as np
 from _machine import machine
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sustain import (
     Sustain,
     cluster_activations,

@@ -34,9 +34,9 @@ import numpy as np
 from _machine import machine
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
 from ctxmem.ltcm import LongTermMemory
-from ctxmem.patrol import ActivePatrol
+from ctxmem.reasoning.patrol import ActivePatrol
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim import scenario as scenario_module
 from ctxmem.sim.runner import run_scenario
 from ctxmem.sim.scenario import Scenario, scenario_from_dict

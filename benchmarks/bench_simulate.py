@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 from _machine import machine
 
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim import builtin_scenario, run_scenario, run_seeds
 from ctxmem.sim.noise import NoiseModel
 from ctxmem.sim.scenario import Scenario

@@ -6,7 +6,7 @@ Builds, for each reasoner, a database of a taught household followed by a year o
 (3 visits a day, the end of every day, a report every 2 days with its storage check), then
 prints medians over ``--repeats`` of:
 
-* ``reopen``: ``DurableReminder(path)``: checking the file, reading the log and replaying
+* ``reopen``: ``GroceryReminder.open(path)``: checking the file, reading the log and replaying
   every event through the reminder's code (every report compared with the stored one);
 * ``full replay``: ``check_database(path)`` (``ctxmem check``): the integrity check and a replay
   of the whole log, as after an upgrade of ctxmem, whose snapshots no longer apply;
@@ -35,8 +35,7 @@ import numpy as np
 from _machine import machine
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder, check_database
+from ctxmem.runtime import GroceryReminder, check_database
 
 HOUSEHOLD = {
     "kitchen": ["milk", "apple", "cereal", "bread", "butter", "eggs", "coffee"],
@@ -105,17 +104,17 @@ def measure(days: int, repeats: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as folder:
         for reasoner in ("product", "probabilistic"):
             path = Path(folder) / f"{reasoner}.db"
-            with DurableReminder(path, reasoner=reasoner) as r:
+            with GroceryReminder.open(path, reasoner=reasoner) as r:
                 calls = patrol_year(r, days)
                 events = len(r.history())
 
             def reopen(path: Path = path) -> None:
-                DurableReminder(path).close()
+                GroceryReminder.open(path).close()
 
             def in_memory(reasoner: str = reasoner) -> None:
                 patrol_year(GroceryReminder(reasoner=reasoner), days)
 
-            with DurableReminder(path) as r:
+            with GroceryReminder.open(path) as r:
 
                 def observe(r: GroceryReminder = r) -> None:
                     r.observe([Detection("milk")], "kitchen", days + 1)

@@ -24,7 +24,7 @@ from typing import Any
 from _machine import machine
 from threshold_sweep import FIGURES, mean_figures, row
 
-from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.reasoning import REASONERS, BeliefParams, ProbabilisticReasoner
 from ctxmem.sim.scenario import HOUSEHOLD_SCENARIOS
 
 RULES: dict[str, dict[str, Any]] = {

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.reasoning import REASONERS, BeliefParams, ProbabilisticReasoner
 from ctxmem.sim.noise import NoiseModel
 from ctxmem.sim.runner import apply_overrides, run_scenario
 from ctxmem.sim.scenario import Perception, resolve_scenario

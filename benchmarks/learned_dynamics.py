@@ -41,7 +41,7 @@ import numpy as np
 from households import mean_of, scenario_args
 
 from ctxmem._typing import FloatArray
-from ctxmem.predict import (
+from ctxmem.reasoning import (
     REASONERS,
     BeliefParams,
     ProbabilisticReasoner,

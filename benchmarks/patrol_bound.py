@@ -25,9 +25,9 @@ import numpy as np
 from households import ci95, mean_of, scenario_args
 
 import ctxmem.sim.runner as runner
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import register_patrol
-from ctxmem.predict import ProbabilisticReasoner
+from ctxmem.reasoning import ProbabilisticReasoner
+from ctxmem.reasoning.patrol import register_patrol
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.compare import compare
 from ctxmem.sim.scenario import Scenario
 from ctxmem.sim.world import World

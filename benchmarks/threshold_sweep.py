@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import statistics
 
-from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.reasoning import REASONERS, BeliefParams, ProbabilisticReasoner
 from ctxmem.sim.runner import run_seeds
 
 THRESHOLDS = (0.2, 0.3, 0.4, 0.45, 0.5, 0.6, 0.7, 0.8)

@@ -22,6 +22,6 @@ settings.load_profile("ci" if os.environ.get("CI") else os.environ.get("HYPOTHES
 def _snapshot_key(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Durable reminders sign their snapshots with a key of the test session, not the
     user's own (``$CTXMEM_SNAPSHOT_KEY``; child processes inherit it)."""
-    from ctxmem.store import SNAPSHOT_KEY_ENV
+    from ctxmem.runtime import SNAPSHOT_KEY_ENV
 
     os.environ[SNAPSHOT_KEY_ENV] = str(tmp_path_factory.mktemp("keys") / "snapshot.key")

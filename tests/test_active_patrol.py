@@ -8,8 +8,8 @@ import pytest
 
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import ActivePatrol, make_patrol
+from ctxmem.reasoning.patrol import ActivePatrol, make_patrol
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.runner import run_experiment
 
 HOUSE = {

@@ -26,7 +26,8 @@ from ctxmem.cli import (
     main,
 )
 from ctxmem.exceptions import ScenarioError
-from ctxmem.sim.cli import MAX_SEEDS, MAX_WORK, parse_int_list, parse_seeds
+from ctxmem.cli.options import MAX_SEEDS, parse_seeds
+from ctxmem.cli.sim import MAX_WORK, parse_int_list
 from ctxmem.sim.scenario import builtin_scenario
 
 #: The module (``ctxmem.sim.sweep`` as an attribute is the function of that name).
@@ -96,7 +97,7 @@ def _patch_simulate(monkeypatch: pytest.MonkeyPatch, exc: BaseException) -> None
     def boom(_args: Any) -> int:
         raise exc
 
-    monkeypatch.setattr("ctxmem.sim.cli.simulate_command", boom)
+    monkeypatch.setattr("ctxmem.cli.sim.simulate_command", boom)
 
 
 @pytest.mark.parametrize(
@@ -399,14 +400,14 @@ def test_ctrl_c_during_a_pool_run_exits_130_quietly_and_ends_the_workers() -> No
 
 def test_the_guide_states_the_limits_the_code_applies() -> None:
     from ctxmem.bench import MAX_SUBJECTS
-    from ctxmem.sim.cli import MAX_GRID_VALUES, MAX_WORK_CEILING, MAX_WORKERS
+    from ctxmem.cli.sim import MAX_GRID_VALUES, MAX_WORK_CEILING, MAX_WORKERS
     from ctxmem.sim.scenario import MAX_DAYS_PER_WEEK, MAX_VISITS_PER_DAY
 
     text = (Path(__file__).parents[1] / "docs" / "simulator.md").read_text(encoding="utf-8")
     guide = " ".join(text.split())
     assert MAX_WORK_CEILING == 10**12 and "1 to 10¹²" in guide
     for text in (
-        f"at most {MAX_SEEDS:,} seeds (`ctxmem.sim.cli.MAX_SEEDS`)",
+        f"at most {MAX_SEEDS:,} seeds (`ctxmem.cli.options.MAX_SEEDS`)",
         f"1 to {MAX_DAYS_PER_WEEK} (`MAX_DAYS_PER_WEEK`)",
         f"1 to {MAX_VISITS_PER_DAY} (`MAX_VISITS_PER_DAY`)",
         f"at most {MAX_GRID_VALUES} values (`MAX_GRID_VALUES`)",
@@ -423,7 +424,7 @@ def test_the_guide_states_the_limits_the_code_applies() -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["ctxmem.cli", "ctxmem.sim.cli", "ctxmem.sim.report", "ctxmem.sim.sweep"]
+    "name", ["ctxmem.cli.options", "ctxmem.cli.sim", "ctxmem.sim.report", "ctxmem.sim.sweep"]
 )
 def test_docstring_examples(name: str) -> None:
     module = importlib.import_module(name)

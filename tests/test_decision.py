@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ctxmem.decision import best_f1_set, cost_set, expected_f1, expected_f1_by_size
 from ctxmem.exceptions import ShapeError, ValidationError
+from ctxmem.reasoning.decision import best_f1_set, cost_set, expected_f1, expected_f1_by_size
 
 PROBS = st.lists(st.floats(0.0, 1.0), min_size=0, max_size=7)
 

@@ -319,8 +319,8 @@ class PageSession:
 
 def _registries() -> list[dict[str, Any]]:
     """The registries a guide may add to by name (each a plain dict)."""
-    from ctxmem.patrol import PATROL_POLICIES
-    from ctxmem.predict import REASONERS
+    from ctxmem.reasoning import REASONERS
+    from ctxmem.reasoning.patrol import PATROL_POLICIES
 
     found: list[dict[str, Any]] = [PATROL_POLICIES, REASONERS]  # type: ignore[list-item]
     try:
@@ -476,7 +476,7 @@ def test_parser_refuses_an_unclosed_block() -> None:
 
 
 def test_what_a_page_registers_stays_on_that_page(tmp_path: Path) -> None:
-    from ctxmem.patrol import PATROL_POLICIES
+    from ctxmem.reasoning.patrol import PATROL_POLICIES
 
     before = dict(PATROL_POLICIES)
     register, use = (

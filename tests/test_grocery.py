@@ -3,8 +3,8 @@ from __future__ import annotations
 import pytest
 
 from ctxmem.exceptions import ValidationError
-from ctxmem.grocery import GroceryList
 from ctxmem.predict import MissingItem, MissingReport
+from ctxmem.runtime import GroceryList
 
 
 def report(day: int, *names: str, storage: tuple[str, ...] = ()) -> MissingReport:

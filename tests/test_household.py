@@ -6,7 +6,7 @@ import pytest
 
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import NotFittedError, UnknownContextError, ValidationError
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 
 HOUSE = {
     "home_office": ["book", "mouse", "keyboard", "stapler"],

@@ -15,9 +15,10 @@ from ctxmem.exceptions import (
     UnknownContextError,
     ValidationError,
 )
-from ctxmem.household import GroceryReminder
 from ctxmem.ltcm import LongTermMemory
-from ctxmem.predict import MissingReport, ProductReasoner
+from ctxmem.predict import MissingReport
+from ctxmem.reasoning import ProductReasoner
+from ctxmem.runtime import GroceryReminder
 from ctxmem.stcm import Observation, ShortTermMemory
 
 HOUSE = {"kitchen": ["milk", "apple"], "office": ["book"]}

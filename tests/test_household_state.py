@@ -14,7 +14,7 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, ru
 
 from ctxmem.encoding import Detection, normalize_name
 from ctxmem.exceptions import CtxmemError
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 
 CONTEXTS = {"kitchen": ["milk", "apple"], "office": ["book"], "storage_space": ["milk"]}
 ITEMS = ["milk", "apple", "book", "unicorn", " Milk", "APPLE"]

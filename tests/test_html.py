@@ -6,13 +6,13 @@ import dataclasses
 from html.parser import HTMLParser
 
 import pytest
+from ctxmem._render import WIDTH, explain, html_table, text_table
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ctxmem._html import WIDTH, explain, html_table, text_table
 from ctxmem.encoding import Detection as D
-from ctxmem.household import GroceryReminder
 from ctxmem.predict import MissingItem, MissingReport
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim import RunResult, run_experiment
 from ctxmem.sim.compare import Comparison, compare
 
@@ -272,7 +272,7 @@ def test_html_cells_round_trip_through_a_parser(cells: list[str]) -> None:
 def test_the_helpers_docstring_examples_run() -> None:
     import doctest
 
-    import ctxmem._html
+    import ctxmem._render
 
-    result = doctest.testmod(ctxmem._html)
+    result = doctest.testmod(ctxmem._render)
     assert result.attempted > 0 and result.failed == 0

@@ -13,11 +13,11 @@ from ctxmem.predict import (
     MissingItem,
     MissingReport,
     log_missing_activation,
-    make_reasoner,
     missing_activation,
     saturate_seen,
     window_missing,
 )
+from ctxmem.reasoning import make_reasoner
 from strategies import missing_problems
 
 finite = st.floats(0.0, 5.0, allow_nan=False, allow_infinity=False)

@@ -10,16 +10,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ctxmem.decision import best_f1_set, cost_set
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import NotFittedError, ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.predict import (
+from ctxmem.reasoning import (
     BeliefParams,
     ProbabilisticReasoner,
     day_transition,
     observation_log_likelihood,
 )
+from ctxmem.reasoning.decision import best_f1_set, cost_set
+from ctxmem.runtime import GroceryReminder
 from ctxmem.stcm import Observation
 from strategies import patrol_views
 

@@ -22,21 +22,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import ActivePatrol
-from ctxmem.predict import (
+from ctxmem.predict import MissingItem, MissingReport, _entropy, _logsumexp, _shrunk, _shrunk_to
+from ctxmem.reasoning import (
     REASONERS,
     BeliefParams,
-    MissingItem,
-    MissingReport,
     ProbabilisticReasoner,
-    _entropy,
-    _logsumexp,
-    _shrunk,
-    _shrunk_to,
     day_transition,
     observation_log_likelihood,
 )
+from ctxmem.reasoning.patrol import ActivePatrol
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.runner import run_experiment
 from ctxmem.stcm import Observation, ShortTermMemory
 

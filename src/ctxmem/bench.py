@@ -32,8 +32,6 @@ References
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 from dataclasses import dataclass, field
 from importlib import resources
@@ -67,7 +65,6 @@ __all__ = [
     "ShjRun",
     "load_nosofsky1994",
     "make_shj_plan",
-    "register",
     "run_shj",
     "simulate_shj_batch",
     "simulate_shj_loop",
@@ -530,57 +527,5 @@ def run_shj(
     )
 
 
-# --------------------------------------------------------------------------- CLI
-
-
-def _cmd_shj(args: argparse.Namespace) -> int:
-    report = run_shj(args.subjects, args.seed, engine=args.engine)
-    if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
-    else:
-        print(report.format_text())
-    return 0
-
-
 #: The most subjects per type ``ctxmem bench shj`` simulates (about 3 s per 1000 on a laptop).
 MAX_SUBJECTS = 100_000
-
-
-def register(subparsers: Any) -> None:
-    """Add ``ctxmem bench`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    from ctxmem.cli import choice, int_option
-
-    bench: argparse.ArgumentParser = subparsers.add_parser(
-        "bench", help="model benchmarks", description="Benchmarks of ctxmem's models."
-    )
-    sub = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK")
-
-    def no_benchmark(_args: argparse.Namespace) -> int:
-        bench.error("give a benchmark (ctxmem bench --help lists them)")
-
-    bench.set_defaults(func=no_benchmark)
-    shj = sub.add_parser(
-        "shj",
-        help="SUSTAIN on the six Shepard, Hovland & Jenkins (1961) problems",
-        description="Simulate SUSTAIN subjects on the six SHJ problems (Nosofsky et al. 1994 "
-        "procedure) and compare their error curves with the human data.",
-    )
-    shj.add_argument(
-        "--subjects",
-        type=int_option(1, MAX_SUBJECTS),
-        default=1000,
-        metavar="N",
-        help=f"subjects per type, 1 to {MAX_SUBJECTS:,} (default 1000)",
-    )
-    shj.add_argument(
-        "--seed", type=int_option(0, 2**63 - 1), default=0, metavar="N", help="random seed (0)"
-    )
-    shj.add_argument(
-        "--engine",
-        type=choice(("batch", "loop")),
-        default="batch",
-        metavar="{batch,loop}",
-        help="vectorised batch (default) or the per-trial Sustain loop",
-    )
-    shj.add_argument("--json", action="store_true", help="print the report as JSON")
-    shj.set_defaults(func=_cmd_shj)

@@ -53,10 +53,8 @@ References
 
 from __future__ import annotations
 
-import argparse
 import functools
 import inspect
-import json
 import math
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -65,6 +63,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from ctxmem._parallel import connect_dask, map_tasks
 from ctxmem._typing import FloatArray
 from ctxmem._validation import as_float_array, check_in, check_int, must
 from ctxmem.bench import (
@@ -92,7 +91,6 @@ __all__ = [
     "ShjFit",
     "ShjObjective",
     "fit_shj",
-    "register",
 ]
 
 #: The parameters a fit searches, in the order of ``--start`` and of the search vector.
@@ -271,8 +269,6 @@ class _TaskMap:
     client: Any
 
     def __call__(self, fn: Callable[[Any], float], points: Iterable[Any]) -> list[float]:
-        from ctxmem.sim.sweep import map_tasks
-
         tasks = [(fn, np.array(x, dtype=np.float64)) for x in points]
         return map_tasks(_call, tasks, workers=self.workers, dask=self.client)
 
@@ -491,8 +487,6 @@ def _check_dask(dask: Any) -> Any:
 
 
 def _connect(address: str) -> Any:
-    from ctxmem.sim.sweep import connect_dask
-
     return connect_dask(address, owner=_OWNER)
 
 
@@ -717,169 +711,3 @@ def _run_nelder_mead(
         callback=_counter(progress, maxiter),
         options={"maxiter": maxiter, "initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-6},
     )
-
-
-# --------------------------------------------------------------------------- CLI
-
-
-def _start_option(text: str) -> SustainParams:
-    from ctxmem.cli import BadValue
-
-    rule = "four positive numbers r,beta,d,eta (eta at most 1), like 9,1.25,17,0.09"
-    parts = text.split(",")
-    try:
-        values = [float(v) for v in parts]
-    except ValueError:
-        raise BadValue(rule, text) from None
-    if len(values) != 4 or not all(math.isfinite(v) and v > 0 for v in values):
-        raise BadValue(rule, text)
-    if values[3] > 1:
-        raise BadValue(rule, text)
-    return SustainParams(*values)
-
-
-def _bounds_option(text: str) -> dict[str, tuple[float, float]]:
-    from ctxmem.cli import BadValue
-
-    rule = (
-        "NAME=LOW:HIGH items separated by commas, NAME one of r, beta, d, eta and "
-        "0 < LOW < HIGH (eta's HIGH at most 1), like r=1:20,eta=0.01:0.3"
-    )
-    out: dict[str, tuple[float, float]] = {}
-    for item in text.split(","):
-        name, eq, span = item.strip().partition("=")
-        low, colon, high = span.partition(":")
-        if not eq or not colon or name not in FITTED_PARAMETERS or name in out:
-            raise BadValue(rule, text)
-        try:
-            pair = (float(low), float(high))
-        except ValueError:
-            raise BadValue(rule, text) from None
-        top = 1.0 if name == "eta" else math.inf
-        if not all(math.isfinite(v) for v in pair) or not 0 < pair[0] < pair[1] <= top:
-            raise BadValue(rule, text)
-        out[name] = pair
-    return out
-
-
-def _address(text: str) -> str:
-    from ctxmem.cli import BadValue
-
-    if not text.strip():
-        raise BadValue("a scheduler address like tcp://host:8786", text)
-    return text.strip()
-
-
-def _cmd_fit_shj(args: argparse.Namespace) -> int:
-    from ctxmem.sim.report import ProgressBar
-
-    method = args.method
-    fit = fit_shj(
-        method=method,
-        subjects=args.subjects,
-        seed=args.seed,
-        maxiter=args.maxiter,
-        popsize=args.popsize,
-        bounds=args.bounds,
-        start=args.start,
-        workers=args.workers,
-        dask=args.dask,
-        progress=ProgressBar(f"fit shj ({method})"),
-    )
-    if args.json:
-        print(json.dumps(fit.as_dict(), indent=2))
-    else:
-        print(fit.format_text())
-    return 0
-
-
-def register(subparsers: Any) -> None:
-    """Add ``ctxmem fit`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    from ctxmem.cli import choice, int_option
-
-    fit: argparse.ArgumentParser = subparsers.add_parser(
-        "fit",
-        help="fit model parameters to human data",
-        description="Fit a model's parameters to human data.",
-    )
-    # dest bench_command: the benchmark whose data is fitted; ctxmem.cli names the command
-    # in its error lines from it ("ctxmem fit shj: error: ...")
-    sub = fit.add_subparsers(dest="bench_command", metavar="BENCHMARK")
-
-    def no_benchmark(_args: argparse.Namespace) -> int:
-        fit.error("give a benchmark to fit (ctxmem fit --help lists them)")
-
-    fit.set_defaults(func=no_benchmark)
-    shj = sub.add_parser(
-        "shj",
-        help="SUSTAIN's r, beta, d, eta to the Nosofsky et al. (1994) SHJ learning curves",
-        description="Search SUSTAIN's r, beta, d and eta for the SHJ error curves closest "
-        "(RMSE over 6 types x 16 blocks) to Nosofsky et al.'s (1994) human data, every "
-        "candidate on the same simulated subjects; then score the winner and Love et al.'s "
-        "(2004) parameters on fresh subjects (seed + 1).",
-    )
-    shj.add_argument(
-        "--subjects",
-        type=int_option(1, MAX_SUBJECTS),
-        default=DEFAULT_SUBJECTS,
-        metavar="N",
-        help=f"simulated subjects per type, 1 to {MAX_SUBJECTS:,} (default {DEFAULT_SUBJECTS})",
-    )
-    shj.add_argument(
-        "--seed", type=int_option(0, 2**63 - 2), default=0, metavar="N", help="random seed (0)"
-    )
-    shj.add_argument(
-        "--method",
-        type=choice(FIT_METHODS),
-        default="differential-evolution",
-        metavar="{" + ",".join(FIT_METHODS) + "}",
-        help="global differential evolution (default) or a Nelder-Mead simplex from --start",
-    )
-    de, nm = (DEFAULT_MAXITER[k] for k in FIT_METHODS)
-    shj.add_argument(
-        "--maxiter",
-        type=int_option(1, MAX_MAXITER),
-        default=None,
-        metavar="N",
-        help=f"generations (differential evolution, default {de}) or iterations "
-        f"(Nelder-Mead, default {nm}), 1 to {MAX_MAXITER:,}",
-    )
-    shj.add_argument(
-        "--popsize",
-        type=int_option(2, MAX_POPSIZE),
-        default=DEFAULT_POPSIZE,
-        metavar="N",
-        help=f"differential evolution's population per parameter, 2 to {MAX_POPSIZE} "
-        f"(default {DEFAULT_POPSIZE}: {4 * DEFAULT_POPSIZE} candidates a generation)",
-    )
-    shj.add_argument(
-        "--workers",
-        type=int_option(1, MAX_WORKERS),
-        default=1,
-        metavar="N",
-        help=f"local processes for differential evolution, 1 to {MAX_WORKERS} (default 1)",
-    )
-    shj.add_argument(
-        "--dask",
-        type=_address,
-        metavar="ADDRESS",
-        help="evaluate differential evolution's generations on a Dask cluster",
-    )
-    shj.add_argument(
-        "--start",
-        type=_start_option,
-        default=None,
-        metavar="R,BETA,D,ETA",
-        help="start point (default Love et al.'s 9.01245,1.252233,16.924073,0.092327)",
-    )
-    shj.add_argument(
-        "--bounds",
-        type=_bounds_option,
-        default=None,
-        metavar="NAME=LOW:HIGH,...",
-        help="search bounds of some parameters, e.g. r=1:20,eta=0.01:0.3 (default "
-        + ", ".join(f"{k}={lo:g}:{hi:g}" for k, (lo, hi) in DEFAULT_BOUNDS.items())
-        + ")",
-    )
-    shj.add_argument("--json", action="store_true", help="print the fit as JSON")
-    shj.set_defaults(func=_cmd_fit_shj)

@@ -1,107 +1,16 @@
-"""The missing-grocery list (paper §II-G): what to buy, what to fetch from storage.
+"""Deprecated: the grocery list moved to :mod:`ctxmem.runtime`.
 
-After every processing of the short-term memory the list becomes the
-reasoner's latest report: items to buy, and apart from them the items that
-are gone from the patrolled contexts but have a spare in storage. The user can
-hand over their own list; :meth:`GroceryList.compare` answers what the robot
-believes missing that the user's list lacks. After shopping, :meth:`reset`.
-
-Examples
---------
->>> from ctxmem.predict import MissingItem, MissingReport
->>> g = GroceryList()
->>> g.update(MissingReport(2, "product", (MissingItem("milk", 0.4),
-...                                       MissingItem("cereal", 0.3, in_storage=True))))
->>> g.items, g.in_storage
-(('milk',), ('cereal',))
->>> g.compare(["bread"])
-('milk',)
+Each name is still found here, with a :class:`DeprecationWarning`; import it from
+:mod:`ctxmem.runtime` instead. This module goes in ctxmem 0.3.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from ctxmem._deprecation import moved_names
 
-from ctxmem._validation import must
-from ctxmem.encoding import normalize_name
-from ctxmem.exceptions import ValidationError
-from ctxmem.predict import MissingItem, MissingReport
-
-__all__ = ["GroceryList"]
-
-
-class GroceryList:
-    """The robot's current list, with the history of the reports that made it."""
-
-    def __init__(self) -> None:
-        self._report: MissingReport | None = None
-        self._history: list[MissingReport] = []
-
-    def update(self, report: MissingReport) -> None:
-        """Make ``report`` the current list and append it to the history."""
-        if not isinstance(report, MissingReport):
-            raise ValidationError(must("report", "GroceryList.update", "a MissingReport", report))
-        self._report = report
-        self._history.append(report)
-
-    @property
-    def items(self) -> tuple[str, ...]:
-        """Items to buy, strongest belief first."""
-        return self._report.missing if self._report else ()
-
-    @property
-    def in_storage(self) -> tuple[str, ...]:
-        """Items gone from the patrolled contexts with a spare in storage."""
-        return self._report.in_storage if self._report else ()
-
-    @property
-    def entries(self) -> tuple[MissingItem, ...]:
-        """The full records of the current list (to buy and in storage)."""
-        return self._report.items if self._report else ()
-
-    @property
-    def report(self) -> MissingReport | None:
-        """The report the list was made from, or ``None`` since the last reset."""
-        return self._report
-
-    @property
-    def history(self) -> tuple[MissingReport, ...]:
-        """Every report since the list was created (a reset does not clear it)."""
-        return tuple(self._history)
-
-    def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
-        """Items the robot believes are to buy that ``user_list`` lacks, in list order.
-
-        Names on both lists are compared through
-        :func:`~ctxmem.encoding.normalize_name` (Unicode NFC, case-folded,
-        whitespace stripped), so the user's "milk" crosses off the robot's
-        " Milk". The answer keeps the robot's spelling.
-
-        Raises
-        ------
-        ValidationError
-            ``user_list`` is a single string or not iterable, or holds a name
-            that is not a string or is blank.
-        """
-        if isinstance(user_list, str) or not isinstance(user_list, Iterable):
-            raise ValidationError(
-                must("user_list", "GroceryList.compare", "an iterable of item names", user_list)
-            )
-        names = list(user_list)
-        for n in names:
-            if not isinstance(n, str) or not normalize_name(n):
-                raise ValidationError(
-                    must("user_list", "GroceryList.compare", "made of non-blank strings", n)
-                )
-        wanted = {normalize_name(n) for n in names}
-        return tuple(i for i in self.items if normalize_name(i) not in wanted)
-
-    def reset(self) -> None:
-        """Empty the list (after shopping). The history is kept."""
-        self._report = None
-
-    def __len__(self) -> int:
-        return len(self.items)
-
-    def __repr__(self) -> str:
-        return f"GroceryList(items={self.items!r}, in_storage={self.in_storage!r})"
+__getattr__, __dir__ = moved_names(
+    __name__,
+    {
+        "GroceryList": "ctxmem.runtime",
+    },
+)

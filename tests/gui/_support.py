@@ -18,9 +18,9 @@ USER_CODE = "user-code-456"
 
 def taught_database(path: Path, *, learned: bool = True) -> Path:
     """A database taught a kitchen and an office (three views each), learned."""
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(path, storage=()) as r:
+    with GroceryReminder.open(path, storage=()) as r:
         for _ in range(3):
             r.teach("kitchen", [D("milk"), D("apple")])
             r.teach("office", [D("book")])
@@ -46,9 +46,9 @@ def perceive(frame: Frame) -> list[D]:
 
 def history(db: Path) -> list[tuple[int, str, Any]]:
     """Every event of ``db``: (seq, kind, payload)."""
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         return [(e.seq, e.kind, e.payload) for e in r.history()]
 
 
@@ -57,7 +57,7 @@ def live_server(app: Any) -> Iterator[str]:
     """``app`` served by uvicorn on a free port in a thread; yields its base URL."""
     import uvicorn
 
-    from ctxmem.gui.cli import _bind
+    from ctxmem.cli.gui import _bind
 
     sock = _bind("127.0.0.1", 0)
     port = sock.getsockname()[1]

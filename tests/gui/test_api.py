@@ -24,7 +24,7 @@ from tests.gui._support import (
 
 from ctxmem.gui.app import MAX_IMAGE_BYTES, MAX_LIST_BYTES, create_app
 from ctxmem.gui.backend import DatabaseBackend, DemoBackend
-from ctxmem.store_cli import status_document
+from ctxmem.runtime import status_document
 
 ROBOT = {"Authorization": f"Bearer {ROBOT_CODE}"}
 USER = {"Authorization": f"Bearer {USER_CODE}"}
@@ -121,9 +121,9 @@ def test_a_demo_day_gives_a_report_and_the_report_endpoint_explains_it(demo: Tes
 
 
 def test_the_report_is_the_status_document(client: TestClient, db: Path) -> None:
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         expected = status_document(r)
     assert client.get("/api/report").json() == json.loads(json.dumps(expected))
 
@@ -350,9 +350,9 @@ def test_a_blank_place_name_is_422(client: TestClient) -> None:
 
 
 def test_learning_with_nothing_taught_is_409(tmp_path: Path) -> None:
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    DurableReminder(tmp_path / "empty.db").close()
+    GroceryReminder.open(tmp_path / "empty.db").close()
     backend = DatabaseBackend(tmp_path / "empty.db")
     try:
         c = TestClient(create_app(backend))

@@ -20,7 +20,7 @@ from ctxmem.gui.backend import BusyError, DatabaseBackend, DemoBackend, EventBus
 from ctxmem.gui.render import VIEW_SIZE, draw_detections, encode_jpeg, render_view
 from ctxmem.robot.fetch_adapter import Frame
 from ctxmem.robot.runtime import RobotConnection
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 
 
 # -- the event bus ---------------------------------------------------------------------------
@@ -159,7 +159,7 @@ def test_what_another_process_records_is_published(tmp_path: Path) -> None:
     backend.start()
     try:
         sub = backend.events.subscribe()
-        with DurableReminder(db) as patrol:
+        with GroceryReminder.open(db) as patrol:
             patrol.observe([D("apple")], "kitchen", day=1)
             patrol.end_day(1)
             patrol.observe([D("book")], "office", day=2)
@@ -182,7 +182,7 @@ def test_today_follows_the_clock_the_database_keeps(tmp_path: Path) -> None:
     from ctxmem.robot.runtime import keep_clock
 
     db = taught_database(tmp_path / "home.db")
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         start = (datetime.now(UTC) - timedelta(days=3)).date()
         keep_clock(r, Clock(start, timezone="UTC", day_change=datetime.min.time()))
     with DatabaseBackend(db) as backend:

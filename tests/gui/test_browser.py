@@ -228,7 +228,7 @@ def test_database_teach_photos_learn_patrol_list_reset(browser: Any, database: S
     """Teach two places from photos, learn, let a patrol (another writer of the database)
     record days: the missing item comes on the page by itself; compare a list; reset."""
     from ctxmem.encoding import Detection
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
     page = open_page(browser, database)
     expect(page.locator("#demo-controls")).to_be_hidden()
@@ -267,7 +267,7 @@ def test_database_teach_photos_learn_patrol_list_reset(browser: Any, database: S
 
     # A patrol: the milk is seen on day 1, then no longer.
     db = database.status()["database"]
-    with DurableReminder(db) as patrol:
+    with GroceryReminder.open(db) as patrol:
         for day in range(1, 5):
             patrol.observe([Detection("milk")] if day == 1 else [], "kitchen", day)
             patrol.observe([Detection("apple")], "office", day)

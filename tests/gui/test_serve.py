@@ -33,7 +33,7 @@ from ctxmem.cli import main
 from ctxmem.encoding import Detection as D
 from ctxmem.gui.app import create_app
 from ctxmem.gui.backend import DatabaseBackend, DemoBackend
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -73,7 +73,7 @@ def test_the_stream_delivers_what_another_process_observes(tmp_path: Path) -> No
     try:
         with live_server(app) as url:
             thread, found = _listen(f"{url}/api/events", "view")
-            with DurableReminder(db) as patrol:  # what ctxmem run does beside the GUI
+            with GroceryReminder.open(db) as patrol:  # what ctxmem run does beside the GUI
                 patrol.observe([D("milk"), D("apple")], "kitchen", day=1)
             thread.join(20)
             assert ("view", {"day": 1, "context": "kitchen", "labels": ["apple", "milk"]}) in found
@@ -225,7 +225,7 @@ def test_serve_refuses_another_address_without_a_code(tmp_path: Path) -> None:
 
 
 def test_a_port_in_use_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from ctxmem.gui.cli import _bind
+    from ctxmem.cli.gui import _bind
 
     taken = _bind("127.0.0.1", 0)
     try:
@@ -238,7 +238,7 @@ def test_a_port_in_use_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
 
 
 def test_loopback_addresses() -> None:
-    from ctxmem.gui.cli import is_loopback
+    from ctxmem.cli.gui import is_loopback
 
     assert all(map(is_loopback, ["127.0.0.1", "127.1.2.3", "::1", "[::1]", "localhost"]))
     assert not any(map(is_loopback, ["0.0.0.0", "192.168.1.5", "::", "example.org"]))
@@ -248,7 +248,7 @@ def test_serve_connects_the_robot_it_is_given(tmp_path: Path) -> None:
     from tests.robot import fake_robot
 
     from ctxmem.cli import build_parser
-    from ctxmem.gui.cli import _backend
+    from ctxmem.cli.gui import _backend
 
     fake_robot.reset()
     db = taught_database(tmp_path / "home.db")
@@ -295,7 +295,7 @@ def test_serve_connects_the_robot_it_is_given(tmp_path: Path) -> None:
 
 def test_serve_without_a_robot_has_none(tmp_path: Path) -> None:
     from ctxmem.cli import build_parser
-    from ctxmem.gui.cli import _backend
+    from ctxmem.cli.gui import _backend
 
     args = build_parser().parse_args(["serve", "--db", str(tmp_path / "new.db")])
     backend = _backend(args)
@@ -308,7 +308,7 @@ def test_serve_without_a_robot_has_none(tmp_path: Path) -> None:
 
 def test_the_gui_modules_load_no_web_framework_until_served() -> None:
     code = (
-        "import sys, ctxmem.gui, ctxmem.gui.backend, ctxmem.gui.render, ctxmem.gui.cli\n"
+        "import sys, ctxmem.gui, ctxmem.gui.backend, ctxmem.gui.render, ctxmem.cli.gui\n"
         "from ctxmem.cli import build_parser; build_parser()\n"
         "heavy = [m for m in ('fastapi', 'uvicorn', 'PIL', 'starlette') if m in sys.modules]\n"
         "assert not heavy, heavy\n"

@@ -7,7 +7,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 
 torch = pytest.importorskip(
     "torch", reason="perception needs torch: pip install 'ctxmem[perception]'"

@@ -21,8 +21,7 @@ from hypothesis import strategies as st
 
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import ShapeError, UnknownContextError, ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import ScheduledPatrol
+from ctxmem.reasoning.patrol import ScheduledPatrol
 from ctxmem.robot import (
     FAILURE_KINDS,
     Camera,
@@ -38,6 +37,7 @@ from ctxmem.robot import (
     merge_views,
     teach_context,
 )
+from ctxmem.runtime import GroceryReminder
 
 PATROLLED = {
     "home_office": ["book", "mouse", "keyboard", "stapler"],
@@ -606,7 +606,7 @@ CHILD = textwrap.dedent(
     from datetime import UTC, datetime
     import numpy as np
     from ctxmem.encoding import Detection
-    from ctxmem.household import GroceryReminder
+    from ctxmem.runtime import GroceryReminder
     from ctxmem.robot import Frame, PatrolLoop, install_stop_handlers
     import threading
 

@@ -20,7 +20,6 @@ from ctxmem.exceptions import (
     UnknownContextError,
     ValidationError,
 )
-from ctxmem.household import GroceryReminder
 from ctxmem.robot.clock import Clock, catch_up
 from ctxmem.robot.fetch_adapter import Frame
 from ctxmem.robot.replay import (
@@ -29,6 +28,7 @@ from ctxmem.robot.replay import (
     load_context_ranges,
     replay_bag,
 )
+from ctxmem.runtime import GroceryReminder
 
 rosbags = pytest.importorskip(
     "rosbags", reason="bag replay needs rosbags (pip install ctxmem[replay])"
@@ -625,7 +625,7 @@ def test_the_replay_command_needs_an_existing_database(
 def test_the_progress_bar_redraws_per_percent() -> None:
     import io
 
-    from ctxmem.robot.cli import _ProgressBar
+    from ctxmem.cli.robot import _ProgressBar
 
     stream = io.StringIO()
     bar = _ProgressBar(stream)

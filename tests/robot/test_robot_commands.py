@@ -19,7 +19,7 @@ from tests.robot import fake_robot
 from tests.robot.fake_robot import HOUSE, WORLD
 
 from ctxmem.cli import main
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 
 PERCEIVER = "tests.robot.fake_robot:perceive"
 ROBOT = ["--robot", fake_robot.NAME, "--perceiver", PERCEIVER]
@@ -37,7 +37,7 @@ def world() -> Iterator[None]:
 
 
 def events(db: Path) -> int:
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         return len(r.history())
 
 
@@ -99,10 +99,10 @@ def test_teaching_records_views_under_the_context(
     doc = json.loads(capsys.readouterr().out)
     assert doc["views"] == 4 and doc["labels"] == sorted(HOUSE["kitchen"])
     assert doc["contexts"] == ["kitchen"] and doc["learned"] is False
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         taught = r.history(kind="teach")
         assert [e.payload["context"] for e in taught] == ["kitchen"] * 4
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         assert r.params["reasoner"] == "probabilistic"  # the default of a new database
     assert WORLD["connections"] == [
         (
@@ -186,7 +186,7 @@ def test_the_first_patrol_keeps_the_clock_for_good(
     db, poses = house
     assert main(patrol(db, poses, DAY1)) == 0
     capsys.readouterr()
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         assert r.setting("clock") == {
             "start": "2026-03-01",
             "timezone": "UTC",
@@ -289,14 +289,14 @@ def test_the_service_closes_skipped_days_patrols_and_stops_on_sigint(
     # the second round was cut short: its visit is not observed half-way
     assert [x["visited"] for x in lines[2:]] == [["kitchen"], []]
     assert [x["stopped"] for x in lines[2:]] == [False, True]
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         assert [e.payload["context"] for e in r.history(kind="observe", day=3)] == ["kitchen"]
         assert r.last_closed_day == 2
 
 
 def test_the_commands_default_camera_topic_is_the_adapters() -> None:
     from ctxmem.robot import DEFAULT_CAMERA_TOPIC
-    from ctxmem.robot.cli import _CAMERA_TOPIC
+    from ctxmem.cli.options import CAMERA_TOPIC as _CAMERA_TOPIC
 
     assert _CAMERA_TOPIC == DEFAULT_CAMERA_TOPIC
 

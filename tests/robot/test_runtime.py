@@ -23,8 +23,7 @@ from tests.robot.test_fetch_adapter import (
 from tests.strategies import CLOCK_ZONES, clocks, day_change_times
 
 from ctxmem.exceptions import StoreError, UnknownLabelError, ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import ScheduledPatrol
+from ctxmem.reasoning.patrol import ScheduledPatrol
 from ctxmem.robot import Clock, PatrolLoop, catch_up
 from ctxmem.robot.clock import parse_time_of_day
 from ctxmem.robot.runtime import (
@@ -39,7 +38,7 @@ from ctxmem.robot.runtime import (
     patrol_now,
     register_robot,
 )
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 
 START = date(2026, 3, 1)
 
@@ -93,7 +92,7 @@ def test_a_malformed_time_of_day_is_refused(text: str) -> None:
 
 def test_a_database_keeps_a_setting_once(tmp_path: Path) -> None:
     db = tmp_path / "home.db"
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert r.setting("clock") is None
         assert r.record_setting("clock", {"a": 1}) == {"a": 1}
         assert r.record_setting("clock", {"a": 1}) == {"a": 1}  # the same value: nothing
@@ -104,23 +103,23 @@ def test_a_database_keeps_a_setting_once(tmp_path: Path) -> None:
         with pytest.raises(ValidationError, match="JSON-serialisable"):
             r.record_setting("x", object())
         assert r.history() == ()  # settings are not events
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         assert r.setting("clock") == {"a": 1}
         with pytest.raises(StoreError, match="read-only"):
             r.record_setting("other", 1)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert r.setting("other") is None
 
 
 def test_the_database_clock_is_made_once_and_then_kept(tmp_path: Path) -> None:
     db = tmp_path / "home.db"
     moment = datetime(2026, 3, 4, 2, 30, tzinfo=UTC)  # before 04:00: still 3 March
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         clock = database_clock(r, timezone="UTC", now=moment)
         assert clock.as_dict() == {"start": "2026-03-03", "timezone": "UTC", "day_change": "04:00"}
         assert r.setting("clock") is None  # nothing written until kept
         keep_clock(r, clock)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert database_clock(r).as_dict() == clock.as_dict()
         kept = database_clock(r, start=date(2026, 3, 3), timezone="UTC")
         assert kept.as_dict() == clock.as_dict()
@@ -333,7 +332,7 @@ def test_a_restarted_service_does_not_patrol_a_round_twice(
     # time: a view recorded now, then a service "restarted" a minute later.
     t0 = datetime.now(UTC).replace(microsecond=0)
     day_change = (t0 + timedelta(hours=12)).time().replace(second=0)  # far from now
-    with DurableReminder(tmp_path / "home.db") as r:
+    with GroceryReminder.open(tmp_path / "home.db") as r:
         teach(r)
         loop, fake, _ = loop_and_clock(r)
         clock = Clock(t0, timezone="UTC", day_change=day_change, time_source=fake.now)

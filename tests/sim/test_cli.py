@@ -240,7 +240,7 @@ def test_importing_the_simulator_stays_light() -> None:
     import sys
 
     code = (
-        "import sys, ctxmem.sim, ctxmem.sim.cli, ctxmem.patrol; "
+        "import sys, ctxmem.sim, ctxmem.cli.sim, ctxmem.reasoning.patrol; "
         "print(sorted(m for m in ('matplotlib', 'dask', 'distributed', 'torch', 'cv2') "
         "if m in sys.modules))"
     )

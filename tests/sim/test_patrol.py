@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ctxmem.exceptions import ValidationError
-from ctxmem.patrol import (
+from ctxmem.reasoning.patrol import (
     PATROL_POLICIES,
     CyclicPatrol,
     PatrolPolicy,

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import CyclicPatrol
-from ctxmem.predict import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.reasoning import REASONERS, BeliefParams, ProbabilisticReasoner
+from ctxmem.reasoning.patrol import CyclicPatrol
 from ctxmem.robot import Frame, PatrolLoop
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.robot import SimulatedCamera, SimulatedClock, SimulatedNavigator, SimulatedRobot
 from ctxmem.sim.runner import RunResult, run_experiment
 

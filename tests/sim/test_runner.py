@@ -14,8 +14,8 @@ import pytest
 import ctxmem.sim.robot as robot_module
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import ScenarioError, ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import PATROL_POLICIES
+from ctxmem.reasoning.patrol import PATROL_POLICIES
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.noise import NoiseCounts
 from ctxmem.sim.runner import (
     logical_day,

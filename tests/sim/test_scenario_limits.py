@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from ctxmem.exceptions import ScenarioError, ValidationError
-from ctxmem.household import GroceryReminder
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.scenario import (
     LIMITS,
     MAX_CONTEXTS,

@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 
 #: The household of every store test: two patrolled contexts and a storage space.
 HOUSEHOLD = {
@@ -120,7 +119,7 @@ APPEND_PARAMS: dict[str, Any] = {"reasoner": "product", "stcm_days": 2}
 
 def crash_worker(db: str) -> None:
     """Go on with the script where the database ends, printing each call's seq once made."""
-    reminder = DurableReminder(db, **PARAMS)
+    reminder = GroceryReminder.open(db, **PARAMS)
     start = reminder.last_seq
     print(f"ready {start}", flush=True)
     for call in islice(life(), start, None):
@@ -136,7 +135,7 @@ def append_worker(db: str, worker: int, n: int, total: int) -> None:
     """
     rng = np.random.default_rng(100 + worker)
     setup = total - 2 * n  # the events before either worker's first view
-    reminder = DurableReminder(db)
+    reminder = GroceryReminder.open(db)
     print("ready", flush=True)
     contexts = ["kitchen", "home_office"]
     for own in range(1, n + 1):

@@ -24,15 +24,8 @@ from ctxmem.exceptions import (
     UnknownContextError,
     ValidationError,
 )
-from ctxmem.household import GroceryReminder
-from ctxmem.predict import ProductReasoner
-from ctxmem.store import (
-    APPLICATION_ID,
-    KINDS,
-    SCHEMA_VERSION,
-    DurableReminder,
-    check_database,
-)
+from ctxmem.reasoning import ProductReasoner
+from ctxmem.runtime import APPLICATION_ID, KINDS, SCHEMA_VERSION, GroceryReminder, check_database
 from store._workers import HOUSEHOLD, apply, fingerprint, script
 
 LOOK = {"storage_space": [D("cereal")]}
@@ -68,8 +61,8 @@ def db(tmp_path: Path) -> Path:
 
 
 @pytest.fixture
-def memory_reminder() -> Iterator[DurableReminder]:
-    r = DurableReminder(":memory:")
+def memory_reminder() -> Iterator[GroceryReminder]:
+    r = GroceryReminder.open(":memory:")
     yield r
     r.close()
 
@@ -78,7 +71,7 @@ def memory_reminder() -> Iterator[DurableReminder]:
 
 
 def test_every_call_is_an_event_and_reopening_gives_the_same_reminder(db: Path) -> None:
-    with DurableReminder(db, reasoner="probabilistic") as r:
+    with GroceryReminder.open(db, reasoner="probabilistic") as r:
         report = two_days(taught(r))
         assert report is not None and report.missing
         assert r.compare(["bread"]) == tuple(i for i in report.missing if i != "bread")
@@ -91,14 +84,14 @@ def test_every_call_is_an_event_and_reopening_gives_the_same_reminder(db: Path) 
         "user_list",
         "reset",
     ]
-    with DurableReminder(db) as again:
+    with GroceryReminder.open(db) as again:
         assert fingerprint(again) == before
         assert again.report is None  # reset
         assert again.grocery_list.history[-1].to_dict() == report.to_dict()
 
 
 def test_history_holds_kinds_days_utc_times_and_payloads(db: Path) -> None:
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         taught(r)
         r.observe([D("apple", 0.75, (1.0, 2.0, 30.0, 40.0))], "kitchen", 1)
         r.end_day(1)
@@ -141,21 +134,21 @@ def test_history_holds_kinds_days_utc_times_and_payloads(db: Path) -> None:
     assert events[-1].payload == {}
 
 
-def test_history_filters_by_kind_and_day(memory_reminder: DurableReminder) -> None:
+def test_history_filters_by_kind_and_day(memory_reminder: GroceryReminder) -> None:
     r = memory_reminder
     two_days(taught(r))
     assert [e.kind for e in r.history(kind="end_day")] == ["end_day", "end_day"]
     assert {e.kind for e in r.history(kind=["observe", "learn"])} == {"observe", "learn"}
     assert [e.kind for e in r.history(day=1)] == ["observe", "observe", "end_day"]
     assert [e.day for e in r.history(kind="observe", day=2)] == [2]
-    with pytest.raises(ValidationError, match="'kind' parameter of DurableReminder.history"):
+    with pytest.raises(ValidationError, match="'kind' parameter of GroceryReminder.history"):
         r.history(kind="nap")
     with pytest.raises(ValidationError, match="'day' parameter"):
         r.history(day="1")  # type: ignore[arg-type]
 
 
 def test_generators_numpy_days_and_float32_confidences_are_recorded_as_given(db: Path) -> None:
-    with DurableReminder(db, encoding="confidence") as r:
+    with GroceryReminder.open(db, encoding="confidence") as r:
         taught(r)
         r.observe((d for d in [D("apple", np.float32(0.6))]), "kitchen", np.int64(1))  # type: ignore[arg-type]
         r.end_day(np.int64(1))  # type: ignore[arg-type]
@@ -163,13 +156,13 @@ def test_generators_numpy_days_and_float32_confidences_are_recorded_as_given(db:
         report = r.end_day(2)
         event = r.history(kind="observe")[0]
         assert event.day == 1 and event.payload["detections"][0]["confidence"] == pytest.approx(0.6)
-    with DurableReminder(db) as again:
+    with GroceryReminder.open(db) as again:
         assert again.report == report
 
 
 def test_grocery_reminder_open_gives_a_durable_reminder(db: Path) -> None:
     with GroceryReminder.open(db, stcm_days=3) as r:
-        assert isinstance(r, DurableReminder) and isinstance(r, GroceryReminder)
+        assert isinstance(r, GroceryReminder) and r.durable
         assert r.params["stcm_days"] == 3 and r.path == str(db)
         taught(r)
     with GroceryReminder.open(db) as again:
@@ -180,7 +173,7 @@ def test_memory_database_works_and_keeps_nothing() -> None:
     with GroceryReminder.open(":memory:") as r:
         assert two_days(taught(r)) is not None
         assert len(r.history()) == 15
-    with DurableReminder(":memory:") as fresh:
+    with GroceryReminder.open(":memory:") as fresh:
         assert fresh.history() == ()
 
 
@@ -188,43 +181,45 @@ def test_memory_database_works_and_keeps_nothing() -> None:
 
 
 def test_reopening_without_parameters_uses_the_stored_ones(db: Path) -> None:
-    DurableReminder(db, stcm_days=3, reasoner="probabilistic", storage=["storage_space"]).close()
-    with DurableReminder(db) as r:
+    GroceryReminder.open(
+        db, stcm_days=3, reasoner="probabilistic", storage=["storage_space"]
+    ).close()
+    with GroceryReminder.open(db) as r:
         assert r.params["stcm_days"] == 3
         assert r.params["reasoner"] == "probabilistic"
         assert r.reasoner.name == "probabilistic"
         assert r.params["storage"] == ("storage_space",)
     # the same values, however spelled, are accepted
-    DurableReminder(db, stcm_days=3, storage=("storage_space",)).close()
+    GroceryReminder.open(db, stcm_days=3, storage=("storage_space",)).close()
 
 
 def test_reopening_with_another_parameter_names_it_and_both_values(db: Path) -> None:
-    DurableReminder(db, stcm_days=3).close()
+    GroceryReminder.open(db, stcm_days=3).close()
     before = digest(db)
     with pytest.raises(
         StoreError, match=r"created with stcm_days=3; it was opened with stcm_days=2"
     ):
-        DurableReminder(db, stcm_days=2)
+        GroceryReminder.open(db, stcm_days=2)
     with pytest.raises(StoreError, match="reasoner='product'.*reasoner='probabilistic'"):
-        DurableReminder(db, reasoner="probabilistic")
+        GroceryReminder.open(db, reasoner="probabilistic")
     assert digest(db) == before
 
 
 def test_a_reasoner_object_cannot_be_stored(db: Path) -> None:
     with pytest.raises(ValidationError, match="registered reasoner name.*cannot be stored"):
-        DurableReminder(db, reasoner=ProductReasoner())
+        GroceryReminder.open(db, reasoner=ProductReasoner())
     assert not db.exists()
 
 
 def test_bad_parameters_create_no_file(db: Path) -> None:
     with pytest.raises(ValidationError, match="'stcm_days'"):
-        DurableReminder(db, stcm_days=0)
+        GroceryReminder.open(db, stcm_days=0)
     with pytest.raises(ValidationError, match="parameters of GroceryReminder.*'colour'"):
-        DurableReminder(db, colour="red")
+        GroceryReminder.open(db, colour="red")
     with pytest.raises(ValidationError, match="'busy_timeout'"):
-        DurableReminder(db, busy_timeout=-1)
+        GroceryReminder.open(db, busy_timeout=-1)
     with pytest.raises(ValidationError, match="'path' parameter"):
-        DurableReminder(42)  # type: ignore[arg-type]
+        GroceryReminder.open(42)  # type: ignore[arg-type]
     assert list(db.parent.iterdir()) == []
 
 
@@ -232,7 +227,7 @@ def test_bad_parameters_create_no_file(db: Path) -> None:
 
 
 def test_a_call_that_raises_commits_nothing_and_changes_nothing(db: Path) -> None:
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         with pytest.raises(NotFittedError):
             r.observe([D("apple")], "kitchen", 1)
         taught(r)
@@ -253,7 +248,7 @@ def test_a_robot_failing_in_storage_commits_nothing_and_the_day_can_be_retried(d
     def broken(context: str) -> list[D]:
         raise RuntimeError("the arm is stuck")
 
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         taught(r)
         r.observe([D("apple")], "kitchen", 1)
         r.end_day(1)
@@ -262,21 +257,21 @@ def test_a_robot_failing_in_storage_commits_nothing_and_the_day_can_be_retried(d
             r.end_day(2, look=broken)
         assert len(r.history()) == n and fingerprint(r) == state
         report = r.end_day(2, look=look)
-    with DurableReminder(db) as again:
+    with GroceryReminder.open(db) as again:
         assert again.report == report
         assert again.report is not None and again.report.in_storage == ("cereal",)
 
 
 def test_observers_survive_a_failed_call_and_are_not_recorded(db: Path) -> None:
     seen: list[str] = []
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         taught(r)
         r.add_observer(lambda obs: seen.append(obs.context))
         r.observe([D("apple")], "kitchen", 1)
         with pytest.raises(UnknownContextError):
             r.observe([D("apple")], "garage", 1)
         r.observe([D("book")], "home_office", 1)
-        callback = r._store_observers[0]
+        callback = r._observers[0]
         r.remove_observer(callback)
         r.observe([D("book")], "home_office", 1)
     assert seen == ["kitchen", "home_office"]
@@ -285,7 +280,7 @@ def test_observers_survive_a_failed_call_and_are_not_recorded(db: Path) -> None:
 def test_a_failed_commit_is_a_store_error_and_changes_nothing(
     db: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         taught(r)
         n, state = len(r.history()), fingerprint(r)
 
@@ -302,23 +297,35 @@ def test_a_failed_commit_is_a_store_error_and_changes_nothing(
 def test_every_public_method_of_the_reminder_is_recorded_or_reads_only() -> None:
     """A method added to GroceryReminder must be recorded here or declared a read."""
     reads = {"add_observer", "remove_observer", "open"}
+    database = {"refresh", "history", "setting", "record_setting", "integrity_check", "close"}
     recorded = {"teach", "learn_contexts", "observe", "end_day", "reset", "compare"}
     public = {
         name
         for name, member in inspect.getmembers(GroceryReminder)
         if not name.startswith("_") and callable(member)
     }
-    assert public - reads == recorded
-    for name in recorded:
-        assert getattr(DurableReminder, name) is not getattr(GroceryReminder, name), name
+    assert public - reads - database == recorded
+    kinds = {"learn_contexts": "learn", "compare": "user_list"}
+    with GroceryReminder.open(":memory:", storage=()) as r:
+        calls = {
+            "teach": lambda: r.teach("kitchen", [D("milk")]),
+            "learn_contexts": r.learn_contexts,
+            "observe": lambda: r.observe([D("milk")], "kitchen", 1),
+            "end_day": lambda: r.end_day(1),
+            "compare": lambda: r.compare(["milk"]),
+            "reset": r.reset,
+        }
+        for name in ("teach", "learn_contexts", "observe", "end_day", "compare", "reset"):
+            calls[name]()
+            assert r.history()[-1].kind == kinds.get(name, name), name
 
 
 # -- closing -------------------------------------------------------------------------------
 
 
 def test_use_after_close_is_a_clear_error(db: Path) -> None:
-    r = taught(DurableReminder(db))
-    assert isinstance(r, DurableReminder)
+    r = taught(GroceryReminder.open(db))
+    assert r.durable
     r.close()
     r.close()  # twice is fine
     for call in (
@@ -335,7 +342,7 @@ def test_use_after_close_is_a_clear_error(db: Path) -> None:
 
 
 def test_the_context_manager_closes(db: Path) -> None:
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         pass
     with pytest.raises(StoreError, match="was closed"):
         r.history()
@@ -345,8 +352,8 @@ def test_the_context_manager_closes(db: Path) -> None:
 
 
 def test_two_reminders_on_one_file_see_each_others_calls(db: Path) -> None:
-    a = taught(DurableReminder(db))
-    b = DurableReminder(db)
+    a = taught(GroceryReminder.open(db))
+    b = GroceryReminder.open(db)
     try:
         a.observe([D("apple")], "kitchen", 1)
         b.observe([D("book")], "home_office", 1)  # b first applies a's view
@@ -374,7 +381,7 @@ def sqlite_file(path: Path, app_id: int = 0, user_version: int = 0) -> Path:
 
 
 def ctxmem_file(path: Path) -> Path:
-    with DurableReminder(path) as r:
+    with GroceryReminder.open(path) as r:
         two_days(taught(r))
     return path
 
@@ -430,7 +437,7 @@ def test_a_file_that_is_not_a_sound_ctxmem_database_is_refused_and_never_modifie
     siblings = {p.name for p in tmp_path.iterdir()}
     before = digest(path)
     with pytest.raises(StoreError, match=message) as info:
-        DurableReminder(path)
+        GroceryReminder.open(path)
     assert str(path) in str(info.value)
     assert digest(path) == before
     if case in ("text", "short", "other program", "other id"):  # not even a -wal beside it
@@ -442,23 +449,23 @@ def test_a_file_that_is_not_a_sound_ctxmem_database_is_refused_and_never_modifie
 
 def test_a_folder_and_a_missing_folder_are_refused(tmp_path: Path) -> None:
     with pytest.raises(StoreError, match="is a folder"):
-        DurableReminder(tmp_path)
+        GroceryReminder.open(tmp_path)
     with pytest.raises(StoreError, match="does not exist"):
-        DurableReminder(tmp_path / "nowhere" / "robot.db")
+        GroceryReminder.open(tmp_path / "nowhere" / "robot.db")
 
 
 def test_an_empty_file_becomes_a_database(db: Path) -> None:
     db.write_bytes(b"")
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         taught(r)
-    with DurableReminder(db) as again:
+    with GroceryReminder.open(db) as again:
         assert len(again.history()) == 10
     head = db.read_bytes()[:100]
     assert int.from_bytes(head[68:72], "big") == APPLICATION_ID
 
 
 def test_a_new_database_is_whole_from_the_start(db: Path) -> None:
-    DurableReminder(db).close()
+    GroceryReminder.open(db).close()
     assert [p.name for p in db.parent.iterdir()] == [db.name]  # no temporary file is left
     conn = sqlite3.connect(db)
     assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
@@ -485,7 +492,7 @@ def test_a_recorded_report_that_replay_does_not_reproduce_is_refused(db: Path) -
     with pytest.raises(
         StoreError, match=f"replaying event {seq} \\(end_day, day 2\\) gave another"
     ):
-        DurableReminder(db)
+        GroceryReminder.open(db)
     with pytest.raises(StoreError, match="gave another report"):
         check_database(db)
     assert main(["check", "--db", str(db)]) == 2
@@ -498,7 +505,7 @@ def test_a_gap_in_the_log_is_refused(db: Path) -> None:
     conn.commit()
     conn.close()
     with pytest.raises(StoreError, match="jumps from 4 to 6"):
-        DurableReminder(db)
+        GroceryReminder.open(db)
 
 
 def test_a_replay_that_raises_is_reported_as_a_divergence(db: Path) -> None:
@@ -511,7 +518,7 @@ def test_a_replay_that_raises_is_reported_as_a_divergence(db: Path) -> None:
     conn.commit()
     conn.close()
     with pytest.raises(StoreError, match="raised UnknownContextError"):
-        DurableReminder(db)
+        GroceryReminder.open(db)
 
 
 # -- schema versions and snapshots ---------------------------------------------------------
@@ -520,7 +527,7 @@ def test_a_replay_that_raises_is_reported_as_a_divergence(db: Path) -> None:
 def test_a_version_1_database_is_migrated(db: Path) -> None:
     """A hand-made file of schema version 1 (no snapshots table) opens and is upgraded."""
     calls = script(40)
-    with DurableReminder(":memory:") as model:
+    with GroceryReminder.open(":memory:") as model:
         for call in calls:
             apply(model, call)
         rows = [
@@ -540,7 +547,7 @@ def test_a_version_1_database_is_migrated(db: Path) -> None:
     conn.close()
     with pytest.raises(StoreError, match="schema version 1"):
         check_database(db)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
         assert r.last_seq == 40
     conn = sqlite3.connect(db)
@@ -557,8 +564,8 @@ def test_each_migration_step_runs_once_in_order(db: Path, monkeypatch: pytest.Mo
         for v, step in store._MIGRATIONS.items()
     }
     monkeypatch.setattr(store, "_MIGRATIONS", steps)
-    DurableReminder(db).close()
-    DurableReminder(db).close()
+    GroceryReminder.open(db).close()
+    GroceryReminder.open(db).close()
     assert ran == list(range(SCHEMA_VERSION))
 
 
@@ -580,7 +587,7 @@ EVERY = 16  # snapshots this often in these tests, to keep them short
 def long_life(db: Path, monkeypatch: pytest.MonkeyPatch) -> str:
     monkeypatch.setattr(store, "SNAPSHOT_EVERY", EVERY)
     n = 2 * EVERY + 10
-    with DurableReminder(db, reasoner="probabilistic") as r:
+    with GroceryReminder.open(db, reasoner="probabilistic") as r:
         for call in script(n):
             apply(r, call)
         return fingerprint(r)
@@ -591,7 +598,7 @@ def test_reopening_starts_from_the_latest_snapshot(
 ) -> None:
     want = long_life(db, monkeypatch)
     replayed = count_replays(monkeypatch)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
         assert replayed == list(range(2 * EVERY + 1, r.last_seq + 1))
     conn = sqlite3.connect(db)
@@ -608,13 +615,13 @@ def test_a_snapshot_of_other_code_or_a_damaged_one_is_ignored(
     conn.commit()
     conn.close()
     replayed = count_replays(monkeypatch)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
         assert replayed[0] == 1  # the whole log, every report checked
     # that open saved a new snapshot; code that differs does not use it
     monkeypatch.setattr(store, "_CODE_VERSION", "another version")
     replayed.clear()
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
         assert replayed[0] == 1
 
@@ -642,7 +649,7 @@ def test_a_planted_snapshot_is_never_unpickled(
         conn.commit()
         conn.close()
         replayed = count_replays(monkeypatch)
-        with DurableReminder(db, read_only=True) as r:
+        with GroceryReminder.open(db, read_only=True) as r:
             assert fingerprint(r) == want
         assert replayed[0] == 1  # the whole log instead
         assert not proof.exists()
@@ -654,11 +661,11 @@ def test_a_snapshot_signed_by_another_key_is_ignored(
     want = long_life(db, monkeypatch)  # signed with the session's key
     monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(tmp_path / "someone else.key"))
     replayed = count_replays(monkeypatch)
-    with DurableReminder(db) as r:  # another user opens it: the whole log, then its own
+    with GroceryReminder.open(db) as r:  # another user opens it: the whole log, then its own
         assert fingerprint(r) == want
     assert replayed[0] == 1
     replayed.clear()
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
     assert replayed == []  # that user's own snapshot, of the last event
     key = tmp_path / "someone else.key"
@@ -684,7 +691,7 @@ def test_without_a_key_no_snapshot_is_saved_and_reopening_replays(
     monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(blocked / "snapshot.key"))  # cannot exist
     want = long_life(db, monkeypatch)
     assert sqlite3.connect(db).execute("SELECT count(*) FROM snapshots").fetchone() == (0,)
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
 
 
@@ -718,7 +725,7 @@ def test_check_refuses_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
 
 
 def test_integrity_check_of_a_sound_database_finds_nothing(db: Path) -> None:
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         two_days(taught(r))
         assert r.integrity_check() == ()
 
@@ -729,17 +736,17 @@ def test_the_modules_examples_run() -> None:
 
 
 def test_stored_parameters_this_ctxmem_refuses_are_a_store_error(db: Path) -> None:
-    DurableReminder(db).close()
+    GroceryReminder.open(db).close()
     conn = sqlite3.connect(db)
     conn.execute("UPDATE meta SET value = '{\"stcm_days\": 0}' WHERE key = 'params'")
     conn.commit()
     conn.close()
     with pytest.raises(StoreError, match="refuses the parameters the database was created with"):
-        DurableReminder(db)
+        GroceryReminder.open(db)
 
 
 def test_a_write_that_waits_too_long_for_another_process_changes_nothing(db: Path) -> None:
-    with DurableReminder(db, busy_timeout=0.05) as r:
+    with GroceryReminder.open(db, busy_timeout=0.05) as r:
         taught(r)
         n, state = r.last_seq, fingerprint(r)
         other = sqlite3.connect(db, isolation_level=None)

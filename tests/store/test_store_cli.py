@@ -13,8 +13,9 @@ import pytest
 from ctxmem.cli import main
 from ctxmem.encoding import Detection as D
 from ctxmem.exceptions import StoreError
-from ctxmem.store import KINDS, DurableReminder
-from ctxmem.store_cli import EVENT_KINDS, HISTORY_FORMAT, STATUS_FORMAT
+from ctxmem.runtime import KINDS, GroceryReminder
+from ctxmem.cli.store import EVENT_KINDS
+from ctxmem.runtime import HISTORY_FORMAT, STATUS_FORMAT
 
 HOUSEHOLD = {
     "kitchen": ["milk", "apple", "cereal"],
@@ -23,13 +24,13 @@ HOUSEHOLD = {
 }
 
 
-def teach(r: DurableReminder) -> None:
+def teach(r: GroceryReminder) -> None:
     for _ in range(3):
         for context, items in HOUSEHOLD.items():
             r.teach(context, [D(i) for i in items])
 
 
-def patrol(r: DurableReminder) -> None:
+def patrol(r: GroceryReminder) -> None:
     """Four days; milk is seen on day 1 only (events 11 to 22)."""
     for day in range(1, 5):
         r.observe([D("apple"), D("Milk", 0.8)] if day == 1 else [D("apple")], "kitchen", day)
@@ -40,7 +41,7 @@ def patrol(r: DurableReminder) -> None:
 @pytest.fixture(params=["product", "probabilistic"])
 def db(request: pytest.FixtureRequest, tmp_path: Path) -> Path:
     path = tmp_path / "robot.db"
-    with DurableReminder(path, reasoner=request.param) as r:
+    with GroceryReminder.open(path, reasoner=request.param) as r:
         teach(r)
         r.learn_contexts()
         patrol(r)
@@ -65,7 +66,7 @@ def test_the_kinds_are_the_stores() -> None:
 
 
 def test_status_shows_the_list_and_why(db: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         report = r.report
     assert report is not None and "milk" in report.missing
     before = digest(db)
@@ -110,7 +111,7 @@ def test_status_json_is_the_documented_document(
         "storage": ["storage_space"],
     }
     assert (doc["last_closed_day"], doc["last_day"], doc["report_day"]) == (4, 4, 4)
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         assert r.report is not None
         assert doc["to_buy"] == list(r.report.missing)
         assert doc["in_storage"] == list(r.report.in_storage)
@@ -129,7 +130,7 @@ def test_status_of_a_database_not_learned_yet(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "new.db"
-    with DurableReminder(path) as r:
+    with GroceryReminder.open(path) as r:
         teach(r)
     code, out, _ = run(capsys, "status", "--db", str(path), "--json")
     doc = json.loads(out)
@@ -181,7 +182,7 @@ def test_history_of_an_item(db: Path, capsys: pytest.CaptureFixture[str], spelli
     doc = json.loads(out)
     assert doc["item"] == "milk"
     got = [(e["seq"], e["kind"], e.get("saw_item")) for e in doc["events"]]
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         naming = [
             (e.seq, "end_day", None)
             for e in r.history(kind="end_day")
@@ -212,16 +213,16 @@ def test_history_of_an_unknown_item_names_close_ones(
 
 def test_learn_records_the_learning(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "taught.db"
-    with DurableReminder(path) as r:
+    with GroceryReminder.open(path) as r:
         teach(r)
     code, out, err = run(capsys, "learn", "--db", str(path))
     assert (code, err) == (0, "")
     assert out.startswith("learned 3 contexts,")
     assert "kitchen (patrolled): 3 views" in out and "storage_space (storage)" in out
-    with DurableReminder(path, read_only=True) as r:
+    with GroceryReminder.open(path, read_only=True) as r:
         assert r.ltcm.is_learned()
         assert r.history()[-1].kind == "learn"
-    with DurableReminder(path) as r:
+    with GroceryReminder.open(path) as r:
         r.observe([D("apple")], "kitchen", 1)  # learned, as recorded
 
 
@@ -229,12 +230,12 @@ def test_learn_with_nothing_taught_writes_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = tmp_path / "empty.db"
-    DurableReminder(path).close()
+    GroceryReminder.open(path).close()
     before = digest(path)
     code, out, err = run(capsys, "learn", "--db", str(path))
     assert code == 2 and out == "" and len(err.splitlines()) == 1
     assert digest(path) == before
-    with DurableReminder(path, read_only=True) as r:
+    with GroceryReminder.open(path, read_only=True) as r:
         assert r.history() == ()
 
 
@@ -310,7 +311,7 @@ def test_bad_options_are_one_line(
 
 def test_a_read_only_reminder_records_nothing(db: Path) -> None:
     before = digest(db)
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         n = r.last_seq
         with pytest.raises(StoreError, match="read-only"):
             r.observe([D("apple")], "kitchen", 3)

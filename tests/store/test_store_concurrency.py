@@ -9,8 +9,7 @@ from pathlib import Path
 import pytest
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 from store._workers import APPEND_PARAMS, HOUSEHOLD, fingerprint
 
 WORKER = Path(__file__).with_name("_workers.py")
@@ -19,7 +18,7 @@ VIEWS = 1500  # per process
 
 def taught(db: Path) -> int:
     """Teach and learn the household in a new database; returns its events."""
-    with DurableReminder(db, **APPEND_PARAMS) as r:
+    with GroceryReminder.open(db, **APPEND_PARAMS) as r:
         for _ in range(3):
             for context, items in HOUSEHOLD.items():
                 r.teach(context, [Detection(i) for i in items])
@@ -56,7 +55,7 @@ def test_two_processes_appending_lose_nothing_and_agree(tmp_path: Path) -> None:
     # The processes interleaved (each waits half-way for the other's first view).
     assert max(seqs[0]) > min(seqs[1]) and max(seqs[1]) > min(seqs[0])
 
-    with DurableReminder(db) as r:
+    with GroceryReminder.open(db) as r:
         observed = r.history(kind="observe")
         assert [e.seq for e in observed] == list(range(setup + 1, total + 1))
         # Both processes ended in the state the whole log gives.

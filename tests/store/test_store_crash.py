@@ -19,8 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 from store._workers import PARAMS, apply, call_at
 
 WORKER = Path(__file__).with_name("_workers.py")
@@ -81,7 +80,7 @@ def test_sigkill_at_random_moments_loses_no_returned_call(tmp_path: Path) -> Non
         assert reported == list(range(start + 1, start + 1 + len(reported)))
         last = reported[-1] if reported else start
 
-        with DurableReminder(db) as durable:
+        with GroceryReminder.open(db) as durable:
             found = durable.last_seq
             assert last <= found <= last + 1, f"kill {kill}: reported {last}, found {found}"
             assert durable.integrity_check() == ()

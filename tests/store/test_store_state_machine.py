@@ -1,7 +1,7 @@
 """A durable reminder behaves exactly like an in-memory one, across failures and reopenings.
 
 A Hypothesis state machine makes the same random calls — valid ones and broken ones — on a
-:class:`DurableReminder` and on a plain :class:`GroceryReminder`. Both must answer alike (the
+:class:`GroceryReminder` and on a plain :class:`GroceryReminder`. Both must answer alike (the
 same result, or the same exception), the durable one must have recorded exactly the calls that
 returned, and closing and reopening it must give back the same state.
 """
@@ -17,8 +17,7 @@ from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.store import DurableReminder
+from ctxmem.runtime import GroceryReminder
 from store._workers import HOUSEHOLD, fingerprint
 
 CONTEXTS = [*HOUSEHOLD, "garage"]  # the garage is never taught
@@ -39,7 +38,7 @@ class DurableLikeMemory(RuleBasedStateMachine):
         super().__init__()
         self.folder = tempfile.TemporaryDirectory()
         self.path = Path(self.folder.name) / "robot.db"
-        self.durable = DurableReminder(self.path, **PARAMS)
+        self.durable = GroceryReminder.open(self.path, **PARAMS)
         self.memory = GroceryReminder(**PARAMS)
         self.returned = 0
         self.day = 1
@@ -92,7 +91,7 @@ class DurableLikeMemory(RuleBasedStateMachine):
     @rule()
     def reopen(self) -> None:
         self.durable.close()
-        self.durable = DurableReminder(self.path)
+        self.durable = GroceryReminder.open(self.path)
 
     @invariant()
     def same_state_and_every_returned_call_recorded(self) -> None:

@@ -1,6 +1,6 @@
 """What the GUI does, without HTTP: one durable reminder, its robot, its events.
 
-A :class:`Backend` holds one :class:`~ctxmem.store.DurableReminder` and does
+A :class:`Backend` holds one durable :class:`~ctxmem.runtime.GroceryReminder` and does
 everything the REST API offers (``ctxmem.gui.app`` only translates HTTP):
 
 - :class:`DatabaseBackend` serves the database a patrol (``ctxmem run``) may be
@@ -57,9 +57,9 @@ from ctxmem.exceptions import (
 if TYPE_CHECKING:
     from ctxmem.robot.fetch_adapter import Frame, Perceiver
     from ctxmem.robot.runtime import RobotConnection
+    from ctxmem.runtime import Event as StoreEvent
+    from ctxmem.runtime import GroceryReminder
     from ctxmem.sim.noise import NoiseModel
-    from ctxmem.store import DurableReminder
-    from ctxmem.store import Event as StoreEvent
 
 __all__ = [
     "MAX_CONTEXT_NAME",
@@ -270,7 +270,7 @@ class Backend:
 
     Parameters
     ----------
-    reminder : DurableReminder
+    reminder : GroceryReminder
         The reminder served; the backend closes it in :meth:`close`.
     perceiver : callable or PerceptionPipeline, optional
         Turns camera frames and uploaded photos into detections
@@ -290,7 +290,7 @@ class Backend:
 
     def __init__(
         self,
-        reminder: DurableReminder,
+        reminder: GroceryReminder,
         *,
         perceiver: Any = None,
         poll_interval: float = 0.5,
@@ -439,7 +439,7 @@ class Backend:
 
     def report(self) -> dict[str, Any]:
         """The latest report with each item's why (``ctxmem status --json``'s document)."""
-        from ctxmem.store_cli import status_document
+        from ctxmem.runtime import status_document
 
         with self.lock:
             self._sync()
@@ -453,7 +453,7 @@ class Backend:
         UnknownLabelError
             The household was never taught ``name``.
         """
-        from ctxmem.store_cli import history_document
+        from ctxmem.runtime import history_document
 
         with self.lock:
             self._sync()
@@ -712,13 +712,13 @@ class DatabaseBackend(Backend):
         poll_interval: float = 0.5,
     ) -> None:
         from ctxmem.robot.runtime import RobotConnection
-        from ctxmem.store import DurableReminder
+        from ctxmem.runtime import GroceryReminder
 
         owner = "DatabaseBackend"
         if robot is not None and not isinstance(robot, RobotConnection):
             raise ValidationError(must("robot", owner, "a RobotConnection or None", robot))
         self.frame_timeout = check_number(frame_timeout, "frame_timeout", owner, low=0.0)
-        reminder = DurableReminder(db)
+        reminder = GroceryReminder.open(db)
         try:
             super().__init__(reminder, perceiver=perceiver, poll_interval=poll_interval)
         except BaseException:
@@ -888,13 +888,13 @@ class DemoBackend(Backend):
         perceiver: Any = None,
         poll_interval: float = 0.5,
     ) -> None:
-        from ctxmem.patrol import make_patrol
+        from ctxmem.reasoning.patrol import make_patrol
+        from ctxmem.runtime import GroceryReminder
         from ctxmem.sim.noise import NoiseModel
         from ctxmem.sim.robot import SimulatedRobot
         from ctxmem.sim.runner import _streams, apply_overrides
         from ctxmem.sim.scenario import builtin_scenario
         from ctxmem.sim.world import World
-        from ctxmem.store import DurableReminder
 
         seed = check_int(seed, "seed", "DemoBackend", low=0)
         scenario = apply_overrides(builtin_scenario(1), reasoner=reasoner)
@@ -918,7 +918,7 @@ class DemoBackend(Backend):
         }
         self._folder = Path(tempfile.mkdtemp(prefix="ctxmem-demo-"))
         try:
-            reminder = DurableReminder(
+            reminder = GroceryReminder.open(
                 self._folder / "demo.db",
                 stcm_days=scenario.stcm_days,
                 window=scenario.window,

@@ -47,8 +47,8 @@ from ctxmem.exceptions import ValidationError
 
 if TYPE_CHECKING:
     from ctxmem.encoding import Detection
-    from ctxmem.household import GroceryReminder, Look
     from ctxmem.predict import MissingReport
+    from ctxmem.runtime import GroceryReminder, Look
 
 __all__ = [
     "DEFAULT_DAY_CHANGE",
@@ -675,7 +675,7 @@ def catch_up(
     >>> r.last_closed_day, catch_up(r, clock, datetime(2026, 3, 6, 9, tzinfo=UTC))
     (5, [])
     """
-    from ctxmem.household import GroceryReminder  # late: the runtime needs numpy and more
+    from ctxmem.runtime import GroceryReminder  # late: the runtime needs numpy and more
 
     owner = "catch_up"
     if not isinstance(reminder, GroceryReminder):
@@ -702,7 +702,7 @@ def days_to_close(reminder: GroceryReminder, clock: Clock, now: datetime | None 
     ValidationError
         As :func:`catch_up`.
     """
-    from ctxmem.household import GroceryReminder
+    from ctxmem.runtime import GroceryReminder
 
     owner = "days_to_close"
     if not isinstance(reminder, GroceryReminder):
@@ -715,12 +715,9 @@ def days_to_close(reminder: GroceryReminder, clock: Clock, now: datetime | None 
 def _days_to_close(
     reminder: GroceryReminder, clock: Clock, now: datetime | None, owner: str
 ) -> range:
-    from ctxmem.store import DurableReminder
-
     moment = _moment_now(clock, now, owner)
     today = clock.day_of(moment)
-    if isinstance(reminder, DurableReminder):
-        reminder.refresh()
+    reminder.refresh()  # what other processes recorded (nothing in memory)
     last_closed = reminder.last_closed_day
     observations = reminder.stcm.observations
     last_seen = observations[-1].day if observations else None

@@ -41,10 +41,10 @@ import numpy as np
 from ctxmem._validation import check_int, check_number, describe, must
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import ShapeError, UnknownContextError, ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import PatrolPolicy, make_patrol
 from ctxmem.predict import MissingReport
+from ctxmem.reasoning.patrol import PatrolPolicy, make_patrol
 from ctxmem.robot.clock import Clock, days_to_close
+from ctxmem.runtime import GroceryReminder
 
 __all__ = [
     "DEFAULT_CAMERA_TOPIC",

@@ -41,7 +41,6 @@ from ctxmem.exceptions import (
     UnknownContextError,
     ValidationError,
 )
-from ctxmem.household import GroceryReminder
 from ctxmem.predict import MissingReport
 from ctxmem.robot.clock import Clock, catch_up
 from ctxmem.robot.fetch_adapter import (
@@ -51,6 +50,7 @@ from ctxmem.robot.fetch_adapter import (
     as_perceiver,
     merge_views,
 )
+from ctxmem.runtime import GroceryReminder
 
 __all__ = [
     "DEFAULT_CAMERA_TOPIC",

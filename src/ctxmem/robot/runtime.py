@@ -26,9 +26,9 @@ from typing import Any
 
 from ctxmem._validation import check_int, check_number, must
 from ctxmem.exceptions import UnknownLabelError, ValidationError
-from ctxmem.household import GroceryReminder
 from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, parse_time_of_day, utc_now
 from ctxmem.robot.fetch_adapter import Camera, DayRecord, Navigator, PatrolLoop, Pose
+from ctxmem.runtime import GroceryReminder
 
 __all__ = [
     "CLOCK_SETTING",
@@ -175,13 +175,11 @@ def database_clock(
     ValidationError
         A value differs from the one the database keeps, or is malformed.
     """
-    from ctxmem.store import DurableReminder
-
     owner = "database_clock"
     if not isinstance(reminder, GroceryReminder):
         raise ValidationError(must("reminder", owner, "a GroceryReminder", reminder))
-    stored = reminder.setting(CLOCK_SETTING) if isinstance(reminder, DurableReminder) else None
-    if isinstance(reminder, DurableReminder) and stored is not None:
+    stored = reminder.setting(CLOCK_SETTING) if reminder.durable else None
+    if stored is not None:
         clock = Clock.from_dict(stored, time_source=time_source)
         kept = clock.as_dict()
         given = {
@@ -221,9 +219,7 @@ def keep_clock(reminder: GroceryReminder, clock: Clock) -> None:
     StoreError
         The database keeps another clock, or is read-only.
     """
-    from ctxmem.store import DurableReminder
-
-    if isinstance(reminder, DurableReminder):
+    if reminder.durable:
         reminder.record_setting(CLOCK_SETTING, clock.as_dict())
 
 
@@ -410,10 +406,8 @@ class PatrolService:
             self.on_record(record)
 
     def _viewed_since(self, day: int, moment: datetime) -> bool:
-        from ctxmem.store import DurableReminder
-
         reminder = self.loop.reminder
-        if not isinstance(reminder, DurableReminder):
+        if not reminder.durable:
             return False
         return any(e.time >= moment for e in reminder.history(kind="observe", day=day))
 

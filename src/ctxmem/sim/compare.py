@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ctxmem._render import FIGURES as TABLE_FIGURES
+from ctxmem._render import html_table, lines, text_table
 from ctxmem._validation import must
 from ctxmem.exceptions import ValidationError
 from ctxmem.sim.metrics import Spread, spread
@@ -110,20 +112,56 @@ class Comparison:
 
     def __repr__(self) -> str:
         """The arms side by side, at most 100 columns wide."""
-        from ctxmem._html import comparison_text
-
         return comparison_text(self)
 
     def _repr_html_(self) -> str:
         """An HTML table of the arms for Jupyter (every name escaped)."""
-        from ctxmem._html import comparison_html
-
         return comparison_html(self)
 
 
 def _ci95(s: Spread) -> float:
     """Half-width of the normal-approximation 95 % interval of a mean difference."""
     return 1.96 * s.sd / math.sqrt(s.n) if s.n > 1 else math.nan
+
+
+# -- how a comparison shows itself -----------------------------------------------------------
+
+
+def _pm(s: Spread) -> str:
+    return f"{s.mean:.2f} ± {s.sd:.2f}"
+
+
+def _comparison_rows(c: Comparison, short: bool = False) -> tuple[list[str], list[list[str]]]:
+    names = [name for _, name in TABLE_FIGURES]
+    if short:
+        names[-1] = "alarms/week"
+    head = ["arm", *names, "ΔF1 ± 95% CI" if short else "F1 − baseline (mean ± 95% CI)"]
+    rows = []
+    for i, arm in enumerate(c.arms):
+        if i == 0:
+            diff = "baseline"
+        else:
+            d = c.difference(i, "f1")
+            diff = f"{d.mean:+.3f} ± {_ci95(d):.3f}"
+        rows.append([arm.label, *(_pm(arm.summary.total[k]) for k, _ in TABLE_FIGURES), diff])
+    return head, rows
+
+
+def _comparison_title(c: Comparison) -> str:
+    seeds = f"{len(c.seeds)} seeds ({min(c.seeds)}..{max(c.seeds)})" if c.seeds else "no seed"
+    return f"Comparison · {c.scenario} · {seeds} · same seeds, paired · mean ± sd over seeds"
+
+
+def comparison_text(c: Comparison) -> str:
+    """The arms side by side, with the paired F1 difference, in at most 100 columns."""
+    head, rows = _comparison_rows(c, short=True)
+    return lines(_comparison_title(c)) + "\n" + text_table(head, rows)
+
+
+def comparison_html(c: Comparison) -> str:
+    """The arms side by side as an HTML table."""
+    head, rows = _comparison_rows(c)
+    return html_table(head, rows, caption=_comparison_title(c))
 
 
 def compare(

@@ -39,10 +39,10 @@ from datetime import UTC, datetime, timedelta
 import numpy as np
 
 from ctxmem.encoding import Detection
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import PatrolPolicy
 from ctxmem.predict import MissingReport
+from ctxmem.reasoning.patrol import PatrolPolicy
 from ctxmem.robot.fetch_adapter import Frame, PatrolLoop, teach_context
+from ctxmem.runtime import GroceryReminder
 
 __all__ = ["Camera", "SimulatedCamera", "SimulatedClock", "SimulatedNavigator", "SimulatedRobot"]
 

@@ -37,12 +37,14 @@ from typing import Any
 
 import numpy as np
 
+from ctxmem._parallel import map_tasks
+from ctxmem._render import FIGURES, html_table, lines, text, text_table
 from ctxmem._validation import describe
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import ValidationError
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import PATROL_POLICIES, make_patrol
-from ctxmem.predict import REASONERS
+from ctxmem.reasoning import REASONERS
+from ctxmem.reasoning.patrol import PATROL_POLICIES, make_patrol
+from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.metrics import Score, Spread, Totals, score, spread
 from ctxmem.sim.noise import NoiseCounts, NoiseModel, Perceiver
 from ctxmem.sim.robot import SimulatedRobot
@@ -272,15 +274,58 @@ class RunResult:
 
     def __repr__(self) -> str:
         """The headline figures and each week's list, at most 100 columns wide."""
-        from ctxmem._html import run_text
-
         return run_text(self)
 
     def _repr_html_(self) -> str:
         """An HTML table of the weeks for Jupyter (every name escaped)."""
-        from ctxmem._html import run_html
-
         return run_html(self)
+
+
+# -- how a run shows itself ------------------------------------------------------------------
+
+
+def _run_title(result: RunResult) -> str:
+    s = result.scenario
+    return f"RunResult · {s.name} · seed {result.seed} · {s.reasoner} reasoner, {s.patrol} patrol"
+
+
+def figures_line(totals: Totals) -> str:
+    """The headline figures of ``totals`` on one line (recall, precision, F1, alarms)."""
+    return " · ".join(f"{name} {getattr(totals, key):.2f}" for key, name in FIGURES)
+
+
+def _week_rows(result: RunResult) -> tuple[list[str], list[list[str]]]:
+    head = ["week", "report day", "to buy", "truly missing", "false alarms", "missed"]
+    rows = [
+        [
+            str(w.week),
+            text(w.day),
+            text(w.missing),
+            text(w.truth_missing),
+            text(w.score.fp),
+            text(w.score.fn),
+        ]
+        for w in result.weeks
+    ]
+    return head, rows
+
+
+def run_text(result: RunResult) -> str:
+    """A run's headline figures and its weekly lists, in at most 100 columns.
+
+    The truth column of the HTML table is left out: it is the list less its false alarms,
+    plus the items missed.
+    """
+    head, rows = _week_rows(result)
+    head, rows = head[:3] + head[4:], [r[:3] + r[4:] for r in rows]
+    return lines(_run_title(result), figures_line(result.totals)) + "\n" + text_table(head, rows)
+
+
+def run_html(result: RunResult) -> str:
+    """A run's weekly lists as an HTML table, its headline figures in the caption."""
+    head, rows = _week_rows(result)
+    caption = f"{_run_title(result)} · {figures_line(result.totals)}"
+    return html_table(head, rows, caption=caption)
 
 
 # -- settings ------------------------------------------------------------------------------
@@ -563,8 +608,6 @@ def run_seeds(
     **overrides
         As for :func:`run_experiment`.
     """
-    from ctxmem.sim.sweep import map_tasks
-
     scenario = apply_overrides(resolve_scenario(experiment), **overrides)
     seeds = [_check_seed(s) for s in seeds]
     return map_tasks(

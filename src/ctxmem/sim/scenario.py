@@ -53,6 +53,7 @@ import re
 import reprlib
 import stat
 import unicodedata
+from collections import Counter
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -89,6 +90,7 @@ __all__ = [
     "SCENARIO_KEYS",
     "SUSTAIN_EPOCHS",
     "Event",
+    "Layout",
     "Perception",
     "Scenario",
     "UserList",
@@ -554,6 +556,61 @@ class Scenario:
 _FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Scenario))
 
 
+class Layout:
+    """Where every object of a scenario's household is, as its events leave it.
+
+    Each week starts again from the initial layout (:meth:`start_week`); :meth:`apply`
+    plays one event. It is what a scenario's events *mean*: loading a scenario plays
+    them in order to check that each changes something, and the simulated world
+    (:class:`~ctxmem.sim.world.World`) is a layout that the days pass over.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self._initial: dict[str, Counter[str]] = {
+            c: Counter(objs) for c, objs in scenario.contexts + scenario.storage
+        }
+        self._home: dict[str, str] = {}
+        for c, objs in scenario.contexts:
+            for o in objs:
+                self._home.setdefault(o, c)
+        self.state: dict[str, Counter[str]] = {}
+        self.start_week()
+
+    def start_week(self) -> None:
+        """Back to the initial layout (the user has shopped and tidied up)."""
+        self.state = {c: Counter(n) for c, n in self._initial.items()}
+
+    def apply(self, event: Event) -> None:
+        """Apply one event (see :class:`Event`)."""
+        patrolled = self.scenario.patrolled
+        item = event.item
+        if event.kind == "remove":
+            for c in (event.source,) if event.source is not None else patrolled:
+                self.state[c].pop(item, None)
+        elif event.kind == "move":
+            to = event.to if event.to is not None else self._home[item]
+            n = sum(self.state[c].pop(item, 0) for c in patrolled)
+            if n:
+                self.state[to][item] += n
+        else:  # restock
+            to = event.to if event.to is not None else self._home[item]
+            self.state[to][item] += 1
+
+    def objects(self, context: str) -> list[str]:
+        """The objects in ``context`` now, one entry per copy (sorted)."""
+        return sorted(self.state[context].elements())
+
+    def where(self, item: str, *, patrolled_only: bool = False) -> tuple[str, ...]:
+        """The contexts holding ``item`` now."""
+        ctxs = self.scenario.patrolled if patrolled_only else self.scenario.all_contexts
+        return tuple(c for c in ctxs if self.state[c][item] > 0)
+
+
 def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
     """The work of running ``scenario`` over ``seeds`` seeds, in units of about 0.1 ms.
 
@@ -832,9 +889,7 @@ def _check(s: Scenario) -> None:
 
 def _check_events_apply(s: Scenario) -> None:
     """Play the events in order: each must change the layout the earlier ones left."""
-    from ctxmem.sim.world import World  # local: world imports this module
-
-    world = World(s)
+    world = Layout(s)
     week = 0
     for i, e in enumerate(s.events):
         if e.week != week:

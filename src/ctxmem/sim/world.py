@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
-from ctxmem.sim.scenario import Event, Scenario
+from ctxmem.sim.scenario import Event, Layout
 
 __all__ = ["Truth", "World", "truth_of"]
 
@@ -68,10 +68,10 @@ def truth_of(
     return Truth(missing=tuple(sorted(gone - stored)), in_storage=tuple(sorted(gone & stored)))
 
 
-class World:
-    """The state of a scenario's household.
+class World(Layout):
+    """The state of a scenario's household, day by day.
 
-    Each week starts again from the initial layout (:meth:`start_week`);
+    Each week starts again from the initial layout (:meth:`~Layout.start_week`);
     :meth:`start_day` applies the events of that day in file order.
 
     Parameters
@@ -79,53 +79,12 @@ class World:
     scenario : Scenario
     """
 
-    def __init__(self, scenario: Scenario) -> None:
-        self.scenario = scenario
-        self._initial: dict[str, Counter[str]] = {
-            c: Counter(objs) for c, objs in scenario.contexts + scenario.storage
-        }
-        self._home: dict[str, str] = {}
-        for c, objs in scenario.contexts:
-            for o in objs:
-                self._home.setdefault(o, c)
-        self.state: dict[str, Counter[str]] = {}
-        self.start_week()
-
-    def start_week(self) -> None:
-        """Back to the initial layout (the user has shopped and tidied up)."""
-        self.state = {c: Counter(n) for c, n in self._initial.items()}
-
     def start_day(self, week: int, day: int) -> tuple[Event, ...]:
         """Apply the events of ``day`` of ``week``; returns them."""
         events = self.scenario.events_on(week, day)
         for e in events:
             self.apply(e)
         return events
-
-    def apply(self, event: Event) -> None:
-        """Apply one event (see :class:`~ctxmem.sim.scenario.Event`)."""
-        patrolled = self.scenario.patrolled
-        item = event.item
-        if event.kind == "remove":
-            for c in (event.source,) if event.source is not None else patrolled:
-                self.state[c].pop(item, None)
-        elif event.kind == "move":
-            to = event.to if event.to is not None else self._home[item]
-            n = sum(self.state[c].pop(item, 0) for c in patrolled)
-            if n:
-                self.state[to][item] += n
-        else:  # restock
-            to = event.to if event.to is not None else self._home[item]
-            self.state[to][item] += 1
-
-    def objects(self, context: str) -> list[str]:
-        """The objects in ``context`` now, one entry per copy (sorted)."""
-        return sorted(self.state[context].elements())
-
-    def where(self, item: str, *, patrolled_only: bool = False) -> tuple[str, ...]:
-        """The contexts holding ``item`` now."""
-        ctxs = self.scenario.patrolled if patrolled_only else self.scenario.all_contexts
-        return tuple(c for c in ctxs if self.state[c][item] > 0)
 
     def truth(self) -> Truth:
         """The truth now (see :func:`truth_of`)."""

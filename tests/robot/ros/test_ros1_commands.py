@@ -112,17 +112,17 @@ def set_world(env: dict[str, str], objects: dict[str, list[str]]) -> None:
 
 
 def events(db: Path) -> list[Any]:
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         return list(r.history())
 
 
 def kept_clock(db: Path) -> Any:
     from ctxmem.robot.runtime import CLOCK_SETTING
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(db, read_only=True) as r:
+    with GroceryReminder.open(db, read_only=True) as r:
         return r.setting(CLOCK_SETTING)
 
 

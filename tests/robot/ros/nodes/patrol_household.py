@@ -19,10 +19,10 @@ from typing import Any
 import rospy
 from fake_world import HOUSE, VOCABULARY, perceive  # this folder is the script's path[0]
 
-from ctxmem.household import GroceryReminder
-from ctxmem.patrol import ScheduledPatrol
+from ctxmem.reasoning.patrol import ScheduledPatrol
 from ctxmem.robot import PatrolLoop, Pose, load_poses, teach_context
 from ctxmem.robot.ros1 import MoveBaseNavigator, RosCamera, connect, ros_now
+from ctxmem.runtime import GroceryReminder
 
 
 def main() -> None:

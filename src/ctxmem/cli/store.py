@@ -8,29 +8,34 @@ they never change it.
 
 from __future__ import annotations
 
-import difflib
 import json
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ctxmem.cli.options import (
+    choice,
+    int_option,
+)
+from ctxmem.exceptions import (
+    ValidationError,
+)
+
 if TYPE_CHECKING:
-    from ctxmem.store import DurableReminder, Event
+    from ctxmem.runtime import GroceryReminder
 
 __all__ = ["EVENT_KINDS", "HISTORY_FORMAT", "STATUS_FORMAT", "register"]
 
 #: The kinds ``ctxmem history --kind`` takes (those of :data:`ctxmem.store.KINDS`; kept here
 #: so that ``ctxmem --help`` does not load the store).
 EVENT_KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
-#: The ``format`` field of ``ctxmem status --json``.
+#: The ``format`` fields of ``ctxmem status --json`` and ``ctxmem history --json``.
 STATUS_FORMAT = "ctxmem.status/1"
-#: The ``format`` field of ``ctxmem history --json``.
 HISTORY_FORMAT = "ctxmem.history/1"
 
 
 def register(subparsers: Any) -> None:
     """Add ``ctxmem check``, ``status``, ``history`` and ``learn`` to the ``ctxmem`` parser."""
-    from ctxmem.cli import choice, int_option
 
     check = subparsers.add_parser(
         "check",
@@ -87,8 +92,7 @@ def register(subparsers: Any) -> None:
 
 def _database(db: str) -> str:
     """``db`` if it names an existing file, else :class:`ValidationError` (nothing created)."""
-    from ctxmem.exceptions import ValidationError
-    from ctxmem.store import MEMORY
+    from ctxmem.runtime import MEMORY
 
     if not db.strip() or db == MEMORY:
         raise ValidationError(f"The '--db' option must be a database file. Got {db!r} instead.")
@@ -104,10 +108,10 @@ def _database(db: str) -> str:
     return db
 
 
-def _open_read_only(db: str) -> DurableReminder:
-    from ctxmem.store import DurableReminder
+def _open_read_only(db: str) -> GroceryReminder:
+    from ctxmem.runtime import GroceryReminder
 
-    return DurableReminder(_database(db), read_only=True)
+    return GroceryReminder.open(_database(db), read_only=True)
 
 
 def _print_json(document: Mapping[str, Any]) -> None:
@@ -115,7 +119,7 @@ def _print_json(document: Mapping[str, Any]) -> None:
 
 
 def _print_lines(lines: Iterable[str]) -> None:
-    from ctxmem._html import WIDTH
+    from ctxmem._render import WIDTH
 
     for line in lines:
         text = "".join(ch if ch.isprintable() else " " for ch in line)
@@ -130,8 +134,7 @@ def _names(items: Sequence[str]) -> str:
 
 
 def _cmd_check(args: Any) -> int:
-    from ctxmem.exceptions import ValidationError
-    from ctxmem.store import MEMORY, check_database  # late: numpy and the reminder load here
+    from ctxmem.runtime import MEMORY, check_database  # late: numpy and the reminder load here
 
     if not args.db.strip() or args.db == MEMORY:
         raise ValidationError(
@@ -151,75 +154,8 @@ def _cmd_check(args: Any) -> int:
 # -- ctxmem status ----------------------------------------------------------------------------
 
 
-def _seen_labels(event: Event, keys: set[str] | None = None) -> set[str]:
-    """The normalised labels an ``observe`` or ``teach`` event detected."""
-    from ctxmem.encoding import normalize_name
-
-    found = {normalize_name(d["label"]) for d in event.payload.get("detections", [])}
-    return found if keys is None else found & keys
-
-
-def _last_seen(events: Sequence[Event], min_confidence: float) -> dict[str, dict[str, Any]]:
-    """Per normalised label: the day and context of the last patrol view that detected it."""
-    from ctxmem.encoding import normalize_name
-
-    out: dict[str, dict[str, Any]] = {}
-    for e in events:
-        if e.kind == "observe":
-            for d in e.payload.get("detections", []):
-                if d["confidence"] >= min_confidence:
-                    out[normalize_name(d["label"])] = {
-                        "day": e.day,
-                        "context": e.payload["context"],
-                    }
-    return out
-
-
-def status_document(reminder: DurableReminder) -> dict[str, Any]:
-    """What ``ctxmem status --json`` prints (see the guide, "Commands")."""
-    from ctxmem.encoding import normalize_name
-
-    events = reminder.history()
-    seen = _last_seen(events, float(reminder.params.get("min_confidence", 0.0)))
-    report = reminder.report
-    items = []
-    for i in () if report is None else report.items:
-        why = dict(i.explanation)
-        last = seen.get(normalize_name(i.name))  # now, not as of the report (the explanation's)
-        items.append(
-            {
-                "name": i.name,
-                "to_do": "fetch" if i.in_storage else "buy",
-                "probability": i.probability,
-                "strength": i.strength,
-                "last_seen": last,
-                "expected_in": list(why.get("expected_in", [])),
-                "in_storage": i.in_storage,
-                "spare_in": why.get("spare_in"),
-                "explanation": why,
-            }
-        )
-    return {
-        "format": STATUS_FORMAT,
-        "database": reminder.path,
-        "events": reminder.last_seq,
-        "reasoner": reminder.params.get("reasoner"),
-        "learned": reminder.ltcm.is_learned(),
-        "contexts": {
-            "patrolled": list(reminder.patrolled_contexts),
-            "storage": list(reminder.storage_contexts),
-        },
-        "last_closed_day": reminder.last_closed_day,
-        "last_day": max((e.day for e in events if e.day is not None), default=None),
-        "report_day": None if report is None else report.day,
-        "to_buy": [] if report is None else list(report.missing),
-        "in_storage": [] if report is None else list(report.in_storage),
-        "items": items,
-    }
-
-
 def _status_lines(doc: Mapping[str, Any]) -> list[str]:
-    from ctxmem._html import text, text_table
+    from ctxmem._render import text, text_table
 
     contexts = doc["contexts"]
     learned = "learned" if doc["learned"] else "not learned (run 'ctxmem learn --db FILE')"
@@ -251,6 +187,8 @@ def _status_lines(doc: Mapping[str, Any]) -> list[str]:
 
 
 def _cmd_status(args: Any) -> int:
+    from ctxmem.runtime import status_document
+
     with _open_read_only(args.db) as reminder:
         doc = status_document(reminder)
     if args.json:
@@ -261,100 +199,6 @@ def _cmd_status(args: Any) -> int:
 
 
 # -- ctxmem history ---------------------------------------------------------------------------
-
-
-def _item_key(reminder: DurableReminder, item: str) -> tuple[str, str]:
-    """The normalised key and the taught spelling of ``item``, or :class:`ValidationError`."""
-    from ctxmem.encoding import normalize_name
-    from ctxmem.exceptions import ValidationError
-
-    key = normalize_name(item)
-    if not key:
-        raise ValidationError(f"The '--item' option must be an item name. Got {item!r} instead.")
-    labels = {normalize_name(label): label for label in reminder.vocabulary.labels}
-    if key not in labels:
-        close = difflib.get_close_matches(key, list(labels), n=3, cutoff=0.6)
-        hint = (
-            f"; did you mean {', '.join(repr(labels[c]) for c in close)}?"
-            if close
-            else f" (it knows {len(labels)})"
-        )
-        raise ValidationError(
-            f"The '--item' option must be an item the household was taught. Got {item!r}, "
-            f"which it does not know, instead{hint}"
-        )
-    return key, labels[key]
-
-
-def _expected_contexts(reminder: DurableReminder, events: Sequence[Event], key: str) -> set[str]:
-    """The patrolled contexts where the item is expected: the learned model's, else the
-    contexts taught with it."""
-    from ctxmem.encoding import normalize_name
-
-    if reminder.ltcm.is_learned():
-        return {
-            c
-            for c in reminder.patrolled_contexts
-            if key in {normalize_name(n) for n in reminder.ltcm.items_of(c)}
-        }
-    return {
-        e.payload["context"]
-        for e in events
-        if e.kind == "teach"
-        and _seen_labels(e, {key})
-        and e.payload["context"] not in reminder.storage_contexts
-    }
-
-
-def _report_names(event: Event) -> set[str]:
-    from ctxmem.encoding import normalize_name
-
-    report = event.payload.get("report") or {}
-    return {normalize_name(i["name"]) for i in report.get("items", [])}
-
-
-def _event_entry(event: Event, key: str | None) -> dict[str, Any]:
-    entry: dict[str, Any] = {
-        "seq": event.seq,
-        "kind": event.kind,
-        "day": event.day,
-        "time": event.time.isoformat(),
-        "payload": event.payload,
-    }
-    if key is not None and event.kind == "observe":
-        entry["saw_item"] = bool(_seen_labels(event, {key}))
-    return entry
-
-
-def history_document(
-    reminder: DurableReminder,
-    item: str | None = None,
-    kind: str | None = None,
-    day: int | None = None,
-) -> dict[str, Any]:
-    """What ``ctxmem history --json`` prints (see the guide, "Commands")."""
-    key = label = None
-    if item is not None:
-        key, label = _item_key(reminder, item)
-    events = reminder.history(kind=kind, day=day)
-    if key is not None:
-        expected = _expected_contexts(reminder, reminder.history(kind="teach"), key)
-        events = tuple(
-            e
-            for e in events
-            if (
-                e.kind == "observe" and (_seen_labels(e, {key}) or e.payload["context"] in expected)
-            )
-            or (e.kind == "end_day" and key in _report_names(e))
-        )
-    return {
-        "format": HISTORY_FORMAT,
-        "database": reminder.path,
-        "item": label,
-        "kind": kind,
-        "day": day,
-        "events": [_event_entry(e, key) for e in events],
-    }
 
 
 def _detections_text(detections: Sequence[Mapping[str, Any]]) -> str:
@@ -404,6 +248,8 @@ def _history_lines(doc: Mapping[str, Any]) -> list[str]:
 
 
 def _cmd_history(args: Any) -> int:
+    from ctxmem.runtime import history_document
+
     with _open_read_only(args.db) as reminder:
         doc = history_document(reminder, args.item, args.kind, args.day)
     if args.json:
@@ -419,9 +265,9 @@ def _cmd_history(args: Any) -> int:
 def _cmd_learn(args: Any) -> int:
     from collections import Counter
 
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-    with DurableReminder(_database(args.db)) as reminder:
+    with GroceryReminder.open(_database(args.db)) as reminder:
         reminder.learn_contexts()
         clusters = Counter(reminder.ltcm.cluster_contexts_)
         views = reminder.ltcm.n_examples()

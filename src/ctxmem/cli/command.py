@@ -1,14 +1,12 @@
-"""The ``ctxmem`` command.
+"""The ``ctxmem`` command: its sub-commands assembled, and every error made one line.
 
-Each sub-command lives in the module that owns its work and exposes
-``register(subparsers)``, which adds its parser and sets ``func`` on it. This
-module only assembles them, so ``ctxmem --help`` stays cheap: heavy imports
-(torch, matplotlib, dask) happen inside the command functions.
+Each sub-command lives in a module of this package that exposes
+``register(subparsers)``, which adds its parser and sets ``func`` on it; the options
+several commands share are written once in :mod:`ctxmem.cli.options`. This module only
+assembles them, so ``ctxmem --help`` stays cheap: heavy imports (torch, matplotlib, dask,
+the robot's binding) happen inside the command functions.
 
-It also holds what every sub-command shares: the value types of the flags
-(:func:`int_option`, :func:`choice`), which refuse a bad value with one line
-naming the flag, the rule and the value, and :func:`main`, which turns every
-error into one line on stderr and an exit status:
+:func:`main` turns every error into one line on stderr and an exit status:
 
 ======  ==================================================================
 status  meaning
@@ -25,33 +23,28 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
-import math
 import os
 import re
 import sys
-from collections.abc import Callable, Sequence
-from typing import NoReturn
+from collections.abc import Sequence
+from types import ModuleType
 
 from ctxmem import __version__
+from ctxmem.cli import demo, gui, perception, robot, shj, sim, store
+from ctxmem.cli.options import EXIT_USAGE, CommandParser, one_line
 from ctxmem.exceptions import CtxmemError
 from ctxmem.perception.threads import prefer_passive_wait
 
 __all__ = [
+    "COMMANDS",
     "EXIT_BROKEN_PIPE",
     "EXIT_FAILURE",
     "EXIT_INTERRUPTED",
     "EXIT_USAGE",
-    "BadValue",
-    "CommandParser",
     "build_parser",
-    "choice",
-    "int_option",
     "main",
 ]
 
-#: Exit status of a bad command line, flag value or input file.
-EXIT_USAGE = 2
 #: Exit status of an unexpected failure (reported in one line).
 EXIT_FAILURE = 1
 #: Exit status after Ctrl-C, as a shell reports a process stopped by SIGINT.
@@ -59,180 +52,11 @@ EXIT_INTERRUPTED = 130
 #: Exit status when the output's reader went away, as a shell reports SIGPIPE.
 EXIT_BROKEN_PIPE = 141
 
-#: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES: tuple[str, ...] = (
-    "ctxmem.demo",
-    "ctxmem.sim.cli",
-    "ctxmem.perception.cli",
-    "ctxmem.bench",
-    "ctxmem.fit",
-    "ctxmem.store_cli",
-    "ctxmem.robot.cli",
-    "ctxmem.gui.cli",
-)
+#: The modules that contribute sub-commands, in the order ``--help`` lists them.
+COMMANDS: tuple[ModuleType, ...] = (demo, sim, perception, shj, store, robot, gui)
 
 #: Set this environment variable to see the traceback of an unexpected failure.
 DEBUG_ENV = "CTXMEM_DEBUG"
-
-
-class BadValue(argparse.ArgumentTypeError):
-    """A flag's value breaks its rule; :class:`CommandParser` reports it in one line.
-
-    Parameters
-    ----------
-    constraint : str
-        What the value must be ("an integer in [1, 256]").
-    value : str
-        The text given on the command line.
-    """
-
-    def __init__(self, constraint: str, value: str) -> None:
-        super().__init__(constraint)
-        self.constraint = constraint
-        self.value = value
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
-
-
-class CommandParser(argparse.ArgumentParser):
-    """An argument parser whose errors read the same in every sub-command.
-
-    A flag given a bad value (a :class:`BadValue` from its type) is one line,
-    ``ctxmem simulate: error: The '--seeds' option must be …. Got '…' instead.``;
-    a command line of the wrong shape (an unknown flag, a missing value, flags
-    that exclude each other) is the usage of the sub-command at fault, then one
-    error line. Both exit with status 2 on stderr.
-    """
-
-    def parse_known_args(  # type: ignore[override]  # the same call, stricter
-        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
-    ) -> tuple[argparse.Namespace, list[str]]:
-        """As argparse's, but a word this parser does not know is an error *here*.
-
-        argparse hands a sub-command's unknown words up to the top-level parser, which
-        would show its own usage; refusing them where they were met shows the usage
-        of the sub-command at fault.
-        """
-        ns, extras = super().parse_known_args(args, namespace)
-        if extras:
-            self.error(f"unrecognized arguments: {' '.join(extras)}")
-        return ns, extras
-
-    def error(self, message: str) -> NoReturn:
-        exc = sys.exc_info()[1]
-        cause = exc.__context__ if isinstance(exc, argparse.ArgumentError) else None
-        if isinstance(exc, argparse.ArgumentError) and isinstance(cause, BadValue):
-            names = (exc.argument_name or "value").split("/")
-            name = max(names, key=len)  # '--experiment', not '-e'
-            kind = "option" if name.startswith("-") else "argument"
-            self.exit(
-                EXIT_USAGE,
-                f"{self.prog}: error: "
-                + _one_line(
-                    f"The {name!r} {kind} must be {cause.constraint}. Got {cause.value!r} instead."
-                )
-                + "\n",
-            )
-        self.print_usage(sys.stderr)
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {_one_line(message)}\n")
-
-
-def _parse_int(text: str, constraint: str) -> int:
-    t = text.strip().replace("_", "")
-    if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):  # \d would take other scripts' digits
-        raise BadValue(constraint, text)
-    return int(t)
-
-
-def _bound_text(low: int | None, high: int | None) -> str:
-    if low is not None and high is not None:
-        return f"an integer in [{low}, {high}]"
-    if low is not None:
-        return f"an integer >= {low}"
-    if high is not None:
-        return f"an integer <= {high}"
-    return "an integer"
-
-
-def int_option(low: int | None = None, high: int | None = None) -> Callable[[str], int]:
-    """The type of an integer flag in ``[low, high]`` (``None``: no bound).
-
-    Examples
-    --------
-    >>> int_option(1, 8)("3")
-    3
-    >>> int_option(1, 8)("9")
-    Traceback (most recent call last):
-    ...
-    ctxmem.cli.BadValue: an integer in [1, 8]
-    """
-    constraint = _bound_text(low, high)
-
-    def parse(text: str) -> int:
-        v = _parse_int(text, constraint)
-        if (low is not None and v < low) or (high is not None and v > high):
-            raise BadValue(constraint, text)
-        return v
-
-    parse.__name__ = "integer"
-    return parse
-
-
-def number_option(
-    low: float | None = None, high: float | None = None, *, low_inclusive: bool = True
-) -> Callable[[str], float]:
-    """The type of a finite-number flag in ``[low, high]`` (``(low, high]`` without
-    ``low_inclusive``; ``None``: no bound).
-
-    Examples
-    --------
-    >>> number_option(0.0)("1.5")
-    1.5
-    >>> number_option(0.0)("nan")
-    Traceback (most recent call last):
-    ...
-    ctxmem.cli.BadValue: a finite number >= 0
-    """
-    op = ">=" if low_inclusive else ">"
-    if low is not None and high is not None:
-        constraint = f"a finite number in {'[' if low_inclusive else '('}{low:g}, {high:g}]"
-    elif low is not None:
-        constraint = f"a finite number {op} {low:g}"
-    elif high is not None:
-        constraint = f"a finite number <= {high:g}"
-    else:
-        constraint = "a finite number"
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise BadValue(constraint, text) from None
-        if (
-            not math.isfinite(v)
-            or (low is not None and (v < low or (v == low and not low_inclusive)))
-            or (high is not None and v > high)
-        ):
-            raise BadValue(constraint, text)
-        return v
-
-    parse.__name__ = "number"
-    return parse
-
-
-def choice(options: Sequence[str]) -> Callable[[str], str]:
-    """The type of a flag that takes one of ``options`` (exact spelling)."""
-    shown = ", ".join(repr(o) for o in options)
-
-    def parse(text: str) -> str:
-        if text not in options:
-            raise BadValue(f"one of {shown}", text)
-        return text
-
-    parse.__name__ = "choice"
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -246,8 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"ctxmem {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(sub)
+    for module in COMMANDS:
+        module.register(sub)
     return parser
 
 
@@ -324,7 +148,7 @@ def _quiet_stdout() -> None:
 
 def _report(prog: str, message: str) -> None:
     with contextlib.suppress(OSError, ValueError):  # stderr is gone too: nothing to say
-        print(f"{prog}: error: {_one_line(message)}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

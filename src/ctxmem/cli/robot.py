@@ -8,7 +8,6 @@ the clock) before it connects to the robot, and writes nothing before then.
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import sys
@@ -18,188 +17,44 @@ from datetime import UTC, date, datetime, time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
+from ctxmem.cli.options import (
+    CAMERA_TOPIC,
+    add_clock,
+    add_database,
+    add_output,
+    add_patrol,
+    add_perceiver,
+    add_robot,
+    add_visit,
+    check_robot,
+    connect_robot_of,
+    int_option,
+    perceiver_of,
+)
+from ctxmem.exceptions import (
+    NotFittedError,
+    RobotError,
+    UnknownContextError,
+    ValidationError,
+)
+
 if TYPE_CHECKING:
-    from ctxmem.household import GroceryReminder
     from ctxmem.robot.clock import Clock
     from ctxmem.robot.fetch_adapter import DayRecord
     from ctxmem.robot.runtime import RobotConnection, RoundRecord
-    from ctxmem.store import DurableReminder
+    from ctxmem.runtime import GroceryReminder
 
-__all__ = ["DEFAULT_REASONER", "DEFAULT_TIMES", "load_callable", "register"]
+__all__ = ["DEFAULT_REASONER", "DEFAULT_TIMES", "register"]
 
 #: The reasoner of a database ``ctxmem teach`` creates, unless ``--reasoner`` says otherwise:
 #: the probabilistic one, for which a place the robot could not see is no evidence of absence.
 DEFAULT_REASONER = "probabilistic"
 #: The patrol times of ``ctxmem run`` when ``--times`` is not given.
 DEFAULT_TIMES = "09:00,13:00,18:00"
-_CAMERA_TOPIC = "/head_camera/rgb/image_raw"  # = fetch_adapter.DEFAULT_CAMERA_TOPIC (a test checks)
-_LOG_LEVELS = ("debug", "info", "warning", "error")
-
-
-# -- options shared by the commands ----------------------------------------------------------
-def _add_db(p: Any, help_text: str) -> None:
-    p.add_argument("--db", required=True, metavar="FILE", help=help_text)
-
-
-def _add_perceiver(p: Any) -> None:
-    from ctxmem.cli import choice
-
-    g = p.add_argument_group(
-        "perception",
-        "How frames become detections: your own callable, or by default the perception "
-        "pipeline with the objects taught by 'ctxmem teach-objects'.",
-    )
-    g.add_argument(
-        "--perceiver",
-        metavar="MODULE:CALLABLE",
-        help="your perception: a callable frame -> detections, imported from MODULE",
-    )
-    g.add_argument(
-        "--objects",
-        metavar="FILE",
-        default=None,
-        help="the taught objects (.npz of 'ctxmem teach-objects'; default: objects.npz)",
-    )
-    g.add_argument("--weights", metavar="FILE", help="the backbone's weights (for resnet18)")
-    g.add_argument(
-        "--detector",
-        type=choice(("yolov3-tiny", "none")),
-        default="yolov3-tiny",
-        help="boxes from the packaged COCO yolov3-tiny, or none: the whole frame is one "
-        "crop (default: %(default)s)",
-    )
-    g.add_argument("--device", help="cpu, cuda, cuda:N or mps (default: cuda if present)")
-
-
-def _add_robot(p: Any, *, navigation: bool) -> None:
-    from ctxmem.cli import number_option
-
-    g = p.add_argument_group("robot")
-    g.add_argument(
-        "--robot",
-        default="ros1",
-        metavar="NAME|MODULE:CALLABLE",
-        help="the robot's binding, or your factory (poses, **options) -> RobotConnection "
-        "(default: %(default)s)",
-    )
-    g.add_argument("--master", metavar="URI", help="the ROS master (default: $ROS_MASTER_URI)")
-    g.add_argument(
-        "--node-name", default="ctxmem", help="this program's ROS node (default: %(default)s)"
-    )
-    g.add_argument(
-        "--camera-topic",
-        metavar="T",
-        default=_CAMERA_TOPIC,
-        help="a sensor_msgs/Image topic (default: %(default)s)",
-    )
-    g.add_argument(
-        "--frame-timeout",
-        type=number_option(0.0, low_inclusive=False),
-        default=2.0,
-        metavar="S",
-        help="seconds to wait for a frame (default: %(default)s)",
-    )
-    if not navigation:
-        return
-    g.add_argument(
-        "--poses",
-        required=True,
-        metavar="FILE",
-        help="JSON (or YAML) mapping each context to its pose {x, y, yaw[, frame]}",
-    )
-    g.add_argument(
-        "--move-base",
-        default="move_base",
-        metavar="NAME",
-        help="the move_base action (default: %(default)s)",
-    )
-    g.add_argument(
-        "--cmd-vel", default="/cmd_vel", metavar="T", help="velocity topic (default: %(default)s)"
-    )
-    g.add_argument(
-        "--nav-timeout",
-        type=number_option(0.0, low_inclusive=False),
-        default=120.0,
-        metavar="S",
-        help="seconds a goal may take before it is cancelled (default: %(default)s)",
-    )
-
-
-def _add_visit(p: Any) -> None:
-    from ctxmem.cli import int_option, number_option
-
-    p.add_argument(
-        "--frames",
-        type=int_option(low=1, high=100),
-        default=1,
-        help="good frames per visit, merged into one view (default: %(default)s)",
-    )
-    p.add_argument(
-        "--settle",
-        type=number_option(0.0, 3600.0),
-        default=1.0,
-        metavar="S",
-        help="seconds after arrival before frames count (default: %(default)s)",
-    )
-
-
-def _add_patrol(p: Any) -> None:
-    from ctxmem.cli import choice, int_option
-
-    _add_visit(p)
-    p.add_argument(
-        "--patrol",
-        type=choice(("random", "cyclic", "active")),
-        default="random",
-        help="how each visit's context is chosen (default: %(default)s)",
-    )
-    p.add_argument(
-        "--schedule",
-        metavar="C1,C2,...",
-        help="a fixed tour of contexts instead of --patrol (restarts each day)",
-    )
-    p.add_argument(
-        "--seed",
-        type=int_option(low=0),
-        default=None,
-        help="seeds the patrol policy's choices (default: fresh randomness)",
-    )
-
-
-def _add_clock(p: Any) -> None:
-    g = p.add_argument_group(
-        "days",
-        "How the wall clock becomes logical days. The database keeps the clock the first "
-        "time it is used; later values must match (or be left out).",
-    )
-    g.add_argument(
-        "--start", metavar="DATE", help="the date of logical day 1, YYYY-MM-DD (default: today)"
-    )
-    g.add_argument(
-        "--timezone", help="the household's zone, e.g. Europe/London (default: this machine's)"
-    )
-    g.add_argument(
-        "--day-change",
-        metavar="HH:MM",
-        help="local time one logical day ends (default: 04:00)",
-    )
-
-
-def _add_output(p: Any, *, json_help: str) -> None:
-    from ctxmem.cli import choice
-
-    p.add_argument("--json", action="store_true", help=json_help)
-    p.add_argument(
-        "--log-level",
-        type=choice(_LOG_LEVELS),
-        default="warning",
-        help="what the robot's log shows on stderr (default: %(default)s)",
-    )
 
 
 def register(subparsers: Any) -> None:
     """Add ``ctxmem teach``, ``patrol``, ``run`` and ``replay`` to the ``ctxmem`` parser."""
-    from ctxmem.cli import int_option
 
     teach = subparsers.add_parser(
         "teach",
@@ -208,7 +63,7 @@ def register(subparsers: Any) -> None:
         "them as views of --context in the database (created if absent). Teach every "
         "context, then run 'ctxmem learn --db FILE'.",
     )
-    _add_db(teach, "the database (created if absent)")
+    add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
     teach.add_argument(
         "--views", type=int_option(low=1, high=200), default=5, help="views (default: 5)"
@@ -226,9 +81,9 @@ def register(subparsers: Any) -> None:
         "own; product is the paper's rule, which also names the items of a place the robot "
         "could not reach)",
     )
-    _add_robot(teach, navigation=False)
-    _add_perceiver(teach)
-    _add_output(teach, json_help="print what was taught as JSON")
+    add_robot(teach, navigation=False)
+    add_perceiver(teach)
+    add_output(teach, json_help="print what was taught as JSON")
     teach.set_defaults(func=_cmd_teach)
 
     patrol = subparsers.add_parser(
@@ -238,21 +93,21 @@ def register(subparsers: Any) -> None:
         "report is due), make --visits visits today, print what happened, and exit. What "
         "to run first on a real robot.",
     )
-    _add_db(patrol, "the database of a taught, learned reminder")
-    _add_robot(patrol, navigation=True)
+    add_database(patrol, "the database of a taught, learned reminder")
+    add_robot(patrol, navigation=True)
     patrol.add_argument(
         "--visits", type=int_option(low=1, high=200), default=3, help="visits (default: 3)"
     )
-    _add_patrol(patrol)
-    _add_perceiver(patrol)
-    _add_clock(patrol)
+    add_patrol(patrol)
+    add_perceiver(patrol)
+    add_clock(patrol)
     patrol.add_argument(
         "--now",
         metavar="TIME",
         help="the moment the round counts as, ISO 8601 with its offset (default: now; for "
         "trials and tests)",
     )
-    _add_output(patrol, json_help="print the round and the days closed as JSON")
+    add_output(patrol, json_help="print the round and the days closed as JSON")
     patrol.set_defaults(func=_cmd_patrol)
 
     run = subparsers.add_parser(
@@ -262,8 +117,8 @@ def register(subparsers: Any) -> None:
         "passes its end (after a restart, every day skipped, in order). Prints a line per "
         "round and per day closed; stops cleanly on SIGINT or SIGTERM (exit status 0).",
     )
-    _add_db(run, "the database of a taught, learned reminder")
-    _add_robot(run, navigation=True)
+    add_database(run, "the database of a taught, learned reminder")
+    add_robot(run, navigation=True)
     run.add_argument(
         "--times",
         default=DEFAULT_TIMES,
@@ -276,10 +131,10 @@ def register(subparsers: Any) -> None:
         default=1,
         help="visits per round (default: %(default)s)",
     )
-    _add_patrol(run)
-    _add_perceiver(run)
-    _add_clock(run)
-    _add_output(run, json_help="print one JSON object per line (JSON Lines)")
+    add_patrol(run)
+    add_perceiver(run)
+    add_clock(run)
+    add_output(run, json_help="print one JSON object per line (JSON Lines)")
     run.set_defaults(func=_cmd_run)
 
     replay = subparsers.add_parser(
@@ -291,7 +146,7 @@ def register(subparsers: Any) -> None:
         "checked before the first write. Needs rosbags (pip install 'ctxmem[replay]').",
     )
     replay.add_argument("bag", metavar="BAG", help="a ROS 1 .bag file or a ROS 2 bag folder")
-    _add_db(replay, "the database of a taught, learned reminder")
+    add_database(replay, "the database of a taught, learned reminder")
     where = replay.add_mutually_exclusive_group(required=True)
     where.add_argument(
         "--contexts", metavar="FILE", help="JSON list of {context, start, end} time ranges"
@@ -302,81 +157,19 @@ def register(subparsers: Any) -> None:
     replay.add_argument(
         "--camera-topic",
         metavar="T",
-        default=_CAMERA_TOPIC,
+        default=CAMERA_TOPIC,
         help="a sensor_msgs/Image topic (default: %(default)s)",
     )
-    _add_visit(replay)
-    _add_perceiver(replay)
-    _add_clock(replay)
+    add_visit(replay)
+    add_perceiver(replay)
+    add_clock(replay)
     replay.add_argument("--quiet", action="store_true", help="no progress bar")
     replay.add_argument("--json", action="store_true", help="print the summary as JSON")
     replay.set_defaults(func=_cmd_replay)
 
 
 # -- checking what was given -----------------------------------------------------------------
-def load_callable(spec: str, option: str) -> Any:
-    """The callable ``MODULE:NAME`` names (``NAME`` may be dotted).
-
-    Raises
-    ------
-    ValidationError
-        ``spec`` is not of that form, the module cannot be imported, or the
-        name is missing or not callable.
-    """
-    from ctxmem.exceptions import ValidationError
-
-    module, sep, name = spec.partition(":")
-    if not sep or not module.strip() or not name.strip():
-        raise ValidationError(
-            f"The {option!r} option must be MODULE:CALLABLE (mypkg.vision:detect). "
-            f"Got {spec!r} instead."
-        )
-    try:
-        obj: Any = importlib.import_module(module)
-    except ImportError as e:
-        raise ValidationError(
-            f"The {option!r} option must name an importable module. Got {module!r} instead ({e})."
-        ) from e
-    for part in name.split("."):
-        if not hasattr(obj, part):
-            raise ValidationError(
-                f"The {option!r} option must name a callable of {module}. Got {name!r}, "
-                "which it does not have, instead."
-            )
-        obj = getattr(obj, part)
-    if not callable(obj):
-        raise ValidationError(
-            f"The {option!r} option must name a callable. Got {spec!r}, which is not, instead."
-        )
-    return obj
-
-
-def _perceiver(args: Any) -> Any:
-    """``--perceiver``'s callable, or the perception pipeline of ``--objects``."""
-    from ctxmem.exceptions import ValidationError
-
-    if args.perceiver is not None:
-        for flag, value in (("--objects", args.objects), ("--weights", args.weights)):
-            if value is not None:
-                raise ValidationError(
-                    f"The {flag!r} option is for the default perception; with '--perceiver' "
-                    f"your callable perceives. Got {flag} {value!r} as well instead."
-                )
-        return load_callable(args.perceiver, "--perceiver")
-    objects = "objects.npz" if args.objects is None else args.objects
-    if not Path(objects).is_file():
-        raise ValidationError(
-            "The '--objects' option must name the objects file 'ctxmem teach-objects' wrote "
-            f"(or give '--perceiver MODULE:CALLABLE'). Got {objects!r}, which is not a file, "
-            "instead."
-        )
-    from ctxmem.perception.pipeline import load_pipeline
-
-    return load_pipeline(objects, weights=args.weights, detector=args.detector, device=args.device)
-
-
 def _parse_date(text: str | None, flag: str) -> date | None:
-    from ctxmem.exceptions import ValidationError
 
     if text is None:
         return None
@@ -389,7 +182,6 @@ def _parse_date(text: str | None, flag: str) -> date | None:
 
 
 def _parse_moment(text: str | None, flag: str) -> datetime | None:
-    from ctxmem.exceptions import ValidationError
 
     if text is None:
         return None
@@ -413,7 +205,6 @@ def _day_change(text: str | None) -> time | None:
 
 def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) -> Clock:
     """The database's clock, with the command line's values checked against it."""
-    from ctxmem.exceptions import ValidationError
     from ctxmem.robot.runtime import database_clock
 
     try:
@@ -435,9 +226,8 @@ def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) ->
         raise ValidationError(text) from None
 
 
-def _check_moment(args: Any, reminder: DurableReminder, clock: Clock, now: datetime | None) -> None:
+def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime | None) -> None:
     """The round's moment (``--now``, or this machine's time) is one the database can use."""
-    from ctxmem.exceptions import ValidationError
     from ctxmem.robot.clock import days_to_close
 
     moment = clock.time_source() if now is None else now
@@ -473,20 +263,18 @@ def _check_moment(args: Any, reminder: DurableReminder, clock: Clock, now: datet
     days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
 
 
-def _existing_database(db: str) -> DurableReminder:
+def _existing_database(db: str) -> GroceryReminder:
     """The database ``db`` names, opened for writing; it must exist already."""
-    from ctxmem.exceptions import ValidationError
-    from ctxmem.store import MEMORY, DurableReminder
+    from ctxmem.runtime import MEMORY, GroceryReminder
 
     if not db.strip() or db == MEMORY or not Path(db).is_file() or Path(db).stat().st_size == 0:
         raise ValidationError(
             f"The '--db' option must be the database file of a taught reminder. Got {db!r} instead."
         )
-    return DurableReminder(db)
+    return GroceryReminder.open(db)
 
 
-def _learned(reminder: DurableReminder) -> None:
-    from ctxmem.exceptions import NotFittedError
+def _learned(reminder: GroceryReminder) -> None:
 
     if not reminder.ltcm.is_learned():
         raise NotFittedError(
@@ -496,8 +284,7 @@ def _learned(reminder: DurableReminder) -> None:
 
 
 def _patrol_policy(args: Any, reminder: GroceryReminder) -> Any:
-    from ctxmem.exceptions import UnknownContextError, ValidationError
-    from ctxmem.patrol import ScheduledPatrol
+    from ctxmem.reasoning.patrol import ScheduledPatrol
 
     if args.schedule is None:
         return args.patrol
@@ -523,65 +310,6 @@ def _configure_logging(level: str) -> None:
         stream=sys.stderr,
         format="%(asctime)s %(name)s %(levelname)s: %(message)s",
     )
-
-
-def _check_robot(args: Any) -> None:
-    """``--robot`` names a registered robot, or ``MODULE:CALLABLE``, a robot factory."""
-    from ctxmem.exceptions import UnknownLabelError, ValidationError
-    from ctxmem.robot.runtime import available_robots, register_robot
-
-    if ":" in args.robot:
-        import inspect
-
-        factory = load_callable(args.robot, "--robot")
-        try:
-            inspect.signature(factory).bind(None, master=None, node_name="", camera_topic="")
-        except TypeError:
-            raise ValidationError(
-                "The '--robot' option must name a factory called as factory(poses, **options). "
-                f"Got {args.robot!r}, which cannot be, instead."
-            ) from None
-        except ValueError:
-            pass  # a builtin without a signature: it is called as it is
-        register_robot(args.robot, factory, replace=True)
-        return
-    if args.robot not in available_robots():
-        shown = ", ".join(repr(n) for n in available_robots())
-        raise UnknownLabelError(
-            f"The '--robot' option must be one of {shown}, or MODULE:CALLABLE naming your "
-            f"robot's factory. Got {args.robot!r} instead."
-        )
-
-
-def _connect(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
-    from ctxmem.exceptions import ValidationError
-    from ctxmem.robot.fetch_adapter import Camera, Navigator
-    from ctxmem.robot.runtime import RobotConnection, connect_robot
-
-    options: dict[str, Any] = {
-        "master": args.master,
-        "node_name": args.node_name,
-        "camera_topic": args.camera_topic,
-    }
-    if poses is not None:
-        options.update(action=args.move_base, cmd_vel=args.cmd_vel, timeout=args.nav_timeout)
-    robot = connect_robot(args.robot, poses, **options)
-    problem = None
-    if not isinstance(robot, RobotConnection):
-        problem = "a RobotConnection"
-    elif not isinstance(robot.camera, Camera):
-        problem = "a RobotConnection whose camera has frame(timeout)"
-    elif poses is not None and not isinstance(robot.navigator, Navigator):
-        problem = "a RobotConnection whose navigator has go_to(context)"
-    if problem is not None:
-        close = getattr(robot, "close", None)
-        if callable(close):
-            close()
-        raise ValidationError(
-            f"The '--robot' option must name a robot whose factory returns {problem}. "
-            f"Got {args.robot!r}, which returned {type(robot).__name__}, instead."
-        )
-    return robot
 
 
 # -- printing ---------------------------------------------------------------------------------
@@ -668,13 +396,11 @@ def _emit(record: Any, as_json: bool, stream: TextIO | None = None) -> None:
 # -- teach -------------------------------------------------------------------------------------
 def _cmd_teach(args: Any) -> int:
     from ctxmem.encoding import Detection
-    from ctxmem.exceptions import RobotError, ValidationError
-    from ctxmem.household import GroceryReminder
     from ctxmem.robot.fetch_adapter import teach_context
-    from ctxmem.store import MEMORY, DurableReminder
+    from ctxmem.runtime import MEMORY, GroceryReminder
 
     _configure_logging(args.log_level)
-    _check_robot(args)
+    check_robot(args)
     if not args.context.strip():
         raise ValidationError(
             f"The '--context' option must be a name. Got {args.context!r} instead."
@@ -698,18 +424,18 @@ def _cmd_teach(args: Any) -> int:
         params["reasoner"] = DEFAULT_REASONER
     # An existing database is checked (a ctxmem one, the same parameters) before the robot is
     # reached; a new one is created only once a view was taken.
-    reminder: DurableReminder | None = DurableReminder(args.db, **params) if exists else None
+    reminder: GroceryReminder | None = GroceryReminder.open(args.db, **params) if exists else None
     try:
         if reminder is None:
             GroceryReminder(**params)  # the parameters are checked before the robot is reached
-        perceiver = _perceiver(args)
+        perceiver = perceiver_of(args)
         views: list[list[Detection]] = []
 
         class _Views(GroceryReminder):
             def teach(self, context: str, detections: Any) -> None:
                 views.append(list(detections))
 
-        robot = _connect(args, None)
+        robot = connect_robot_of(args, None)
         try:
             taken = teach_context(
                 _Views(),
@@ -728,7 +454,7 @@ def _cmd_teach(args: Any) -> int:
                 "(--log-level info shows which). Nothing was written."
             )
         if reminder is None:
-            reminder = DurableReminder(args.db, **params)
+            reminder = GroceryReminder.open(args.db, **params)
         for view in views:
             reminder.teach(args.context, view)
         labels = sorted({d.label for view in views for d in view})
@@ -759,12 +485,11 @@ def _cmd_teach(args: Any) -> int:
 
 
 # -- patrol and run ------------------------------------------------------------------------------
-def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | None]:
+def _prepare(args: Any) -> tuple[GroceryReminder, Clock, Any, Any, datetime | None]:
     """Everything ``patrol`` and ``run`` check before they reach the robot."""
-    from ctxmem.exceptions import ValidationError
     from ctxmem.robot.fetch_adapter import load_poses
 
-    _check_robot(args)
+    check_robot(args)
     now = _parse_moment(getattr(args, "now", None), "--now")
     reminder = _existing_database(args.db)
     try:
@@ -778,7 +503,7 @@ def _prepare(args: Any) -> tuple[DurableReminder, Clock, Any, Any, datetime | No
         policy = _patrol_policy(args, reminder)
         clock = _clock(args, reminder, now)
         _check_moment(args, reminder, clock, now)
-        perceiver = _perceiver(args)
+        perceiver = perceiver_of(args)
     except BaseException:
         reminder.close()
         raise
@@ -821,7 +546,7 @@ def _cmd_patrol(args: Any) -> int:
     try:
         reminder, clock, (poses, policy), perceiver, now = _prepare(args)
         try:
-            robot = _connect(args, poses)
+            robot = connect_robot_of(args, poses)
             try:
                 loop = _loop(args, reminder, robot, policy, perceiver, stop)
                 keep_clock(reminder, clock)
@@ -856,7 +581,7 @@ def _cmd_run(args: Any) -> int:
         schedule = PatrolSchedule(_times(args.times), visits=args.visits)
         reminder, clock, (poses, policy), perceiver, _ = _prepare(args)
         try:
-            robot = _connect(args, poses)
+            robot = connect_robot_of(args, poses)
             try:
                 loop = _loop(args, reminder, robot, policy, perceiver, stop)
                 keep_clock(reminder, clock)
@@ -877,7 +602,6 @@ def _cmd_run(args: Any) -> int:
 
 
 def _times(text: str) -> Sequence[str]:
-    from ctxmem.exceptions import ValidationError
 
     times = [t.strip() for t in text.split(",")]
     if not text.strip() or any(not t for t in times):
@@ -916,7 +640,6 @@ class _ProgressBar:
 
 
 def _cmd_replay(args: Any) -> int:
-    from ctxmem.exceptions import ValidationError
     from ctxmem.robot.replay import replay_bag
     from ctxmem.robot.runtime import CLOCK_SETTING, keep_clock
 
@@ -924,7 +647,7 @@ def _cmd_replay(args: Any) -> int:
     try:
         _parse_date(args.start, "--start")
         _day_change(args.day_change)
-        perceiver = _perceiver(args)
+        perceiver = perceiver_of(args)
         clock: Clock | None = None
         if reminder.setting(CLOCK_SETTING) is not None or args.start is not None:
             clock = _clock(args, reminder)

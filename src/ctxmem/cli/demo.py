@@ -13,6 +13,10 @@ import argparse
 import sys
 from typing import Any
 
+from ctxmem.cli.options import (
+    int_option,
+)
+
 __all__ = ["demo_command", "register"]
 
 ARMS: tuple[tuple[str, str, str], ...] = (
@@ -23,8 +27,7 @@ ARMS: tuple[tuple[str, str, str], ...] = (
 
 def register(subparsers: Any) -> None:
     """Add ``demo`` to the ``ctxmem`` command."""
-    from ctxmem.cli import int_option
-    from ctxmem.sim.cli import MAX_SEED, MAX_SEEDS, MAX_WORKERS
+    from ctxmem.cli.sim import MAX_SEED, MAX_SEEDS, MAX_WORKERS
 
     p = subparsers.add_parser(
         "demo",

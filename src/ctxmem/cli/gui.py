@@ -23,6 +23,18 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from ctxmem.cli.options import (
+    add_perceiver,
+    add_robot,
+    check_robot,
+    connect_robot_of,
+    int_option,
+    perceiver_of,
+)
+from ctxmem.exceptions import (
+    ValidationError,
+)
+
 if TYPE_CHECKING:
     from ctxmem.gui.backend import Backend
 
@@ -40,8 +52,6 @@ _TOKEN_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz01
 
 def register(subparsers: Any) -> None:
     """Add ``ctxmem serve`` to the ``ctxmem`` parser."""
-    from ctxmem.cli import int_option
-    from ctxmem.robot.cli import _add_perceiver, _add_robot
 
     p = subparsers.add_parser(
         "serve",
@@ -89,9 +99,9 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="do not open the page in a web browser (none is opened without a display)",
     )
-    _add_robot(p, navigation=True)
+    add_robot(p, navigation=True)
     _robot_optional(p)
-    _add_perceiver(p)
+    add_perceiver(p)
     p.set_defaults(func=_cmd_serve)
 
 
@@ -130,7 +140,6 @@ def is_loopback(host: str) -> bool:
 
 
 def _user_token(args: Any) -> str | None:
-    from ctxmem.exceptions import ValidationError
 
     given = args.token if args.token is not None else os.environ.get(TOKEN_ENV) or None
     if given is None:
@@ -147,7 +156,6 @@ def _user_token(args: Any) -> str | None:
 
 def _check_args(args: Any) -> str | None:
     """Everything checked before anything starts; the user's token."""
-    from ctxmem.exceptions import ValidationError
 
     token = _user_token(args)
     if not args.host.strip():
@@ -183,8 +191,7 @@ def _wants_perception(args: Any) -> bool:
 
 
 def _database_path(db: str) -> str:
-    from ctxmem.exceptions import ValidationError
-    from ctxmem.store import MEMORY
+    from ctxmem.runtime import MEMORY
 
     path = Path(db)
     if not db.strip() or db == MEMORY or path.is_dir():
@@ -200,17 +207,15 @@ def _backend(args: Any) -> Backend:
     """The demo, or the database with its robot and perception (checked before the robot
     is reached)."""
     from ctxmem.gui.backend import DatabaseBackend, DemoBackend
-    from ctxmem.robot.cli import _check_robot, _connect, _perceiver
 
-    perceiver = _perceiver(args) if _wants_perception(args) else None
+    perceiver = perceiver_of(args) if _wants_perception(args) else None
     if args.demo:
         return DemoBackend(args.seed, perceiver=perceiver)
     db = _database_path(args.db)
     poses = None
     if args.robot is not None:
-        _check_robot(args)
+        check_robot(args)
         if args.poses is not None:
-            from ctxmem.exceptions import ValidationError
             from ctxmem.robot.fetch_adapter import load_poses
 
             if not Path(args.poses).is_file():
@@ -222,7 +227,7 @@ def _backend(args: Any) -> Backend:
     backend = DatabaseBackend(db, perceiver=perceiver, frame_timeout=args.frame_timeout)
     if args.robot is not None:
         try:
-            backend.robot = _connect(args, poses)
+            backend.robot = connect_robot_of(args, poses)
         except BaseException:
             backend.close()
             raise
@@ -232,7 +237,6 @@ def _backend(args: Any) -> Backend:
 def _bind(host: str, port: int) -> socket.socket:
     """A listening socket on ``host``:``port`` (bound here, so a taken port is one error
     line before anything is printed)."""
-    from ctxmem.exceptions import ValidationError
 
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)

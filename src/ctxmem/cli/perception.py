@@ -20,7 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from ctxmem._validation import must
-from ctxmem.exceptions import ValidationError
+from ctxmem.exceptions import (
+    ValidationError,
+)
 
 __all__ = ["register", "run_teach_objects"]
 

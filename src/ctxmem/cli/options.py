@@ -1,0 +1,561 @@
+"""What every ``ctxmem`` sub-command shares: its parser, its value types, its options.
+
+* :class:`CommandParser` and :class:`BadValue`: every error reads the same, one line naming
+  the flag, the rule and the value;
+* the value types of the flags (:func:`int_option`, :func:`number_option`,
+  :func:`choice`, :func:`parse_seeds`);
+* the option blocks several commands take, each written once: the database
+  (:func:`add_database`), the robot and its poses (:func:`add_robot`), the perceiver
+  (:func:`add_perceiver`), a visit and the patrol (:func:`add_visit`,
+  :func:`add_patrol`), the clock (:func:`add_clock`), the seeds (:func:`add_seeds`), the
+  JSON output (:func:`add_json`, :func:`add_output`); and what they resolve to
+  (:func:`perceiver_of`, :func:`check_robot`, :func:`connect_robot_of`).
+
+Nothing heavy is imported here: ``ctxmem --help`` stays cheap, and what a value needs
+(torch, a robot's binding) loads when a command resolves it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import math
+import re
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn
+
+from ctxmem.exceptions import UnknownLabelError, ValidationError
+
+if TYPE_CHECKING:
+    from ctxmem.robot.runtime import RobotConnection
+
+__all__ = [
+    "CAMERA_TOPIC",
+    "EXIT_USAGE",
+    "LOG_LEVELS",
+    "MAX_SEED",
+    "MAX_SEEDS",
+    "BadValue",
+    "CommandParser",
+    "add_clock",
+    "add_database",
+    "add_json",
+    "add_output",
+    "add_patrol",
+    "add_perceiver",
+    "add_robot",
+    "add_seeds",
+    "add_visit",
+    "check_robot",
+    "choice",
+    "connect_robot_of",
+    "int_option",
+    "int_part",
+    "load_callable",
+    "number_option",
+    "one_line",
+    "parse_seeds",
+    "perceiver_of",
+]
+
+#: Exit status of a bad command line, flag value or input file.
+EXIT_USAGE = 2
+#: The camera topic of the Fetch's head camera (= ``ctxmem.robot.DEFAULT_CAMERA_TOPIC``).
+CAMERA_TOPIC = "/head_camera/rgb/image_raw"
+#: The levels of ``--log-level``.
+LOG_LEVELS = ("debug", "info", "warning", "error")
+
+
+# -- the parser and the value types ------------------------------------------------------------
+
+
+class BadValue(argparse.ArgumentTypeError):
+    """A flag's value breaks its rule; :class:`CommandParser` reports it in one line.
+
+    Parameters
+    ----------
+    constraint : str
+        What the value must be ("an integer in [1, 256]").
+    value : str
+        The text given on the command line.
+    """
+
+    def __init__(self, constraint: str, value: str) -> None:
+        super().__init__(constraint)
+        self.constraint = constraint
+        self.value = value
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line, its runs of white space made one space."""
+    return " ".join(str(text).split())
+
+
+class CommandParser(argparse.ArgumentParser):
+    """An argument parser whose errors read the same in every sub-command.
+
+    A flag given a bad value (a :class:`BadValue` from its type) is one line,
+    ``ctxmem simulate: error: The '--seeds' option must be …. Got '…' instead.``;
+    a command line of the wrong shape (an unknown flag, a missing value, flags
+    that exclude each other) is the usage of the sub-command at fault, then one
+    error line. Both exit with status 2 on stderr.
+    """
+
+    def parse_known_args(  # type: ignore[override]  # the same call, stricter
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        """As argparse's, but a word this parser does not know is an error *here*.
+
+        argparse hands a sub-command's unknown words up to the top-level parser, which
+        would show its own usage; refusing them where they were met shows the usage
+        of the sub-command at fault.
+        """
+        ns, extras = super().parse_known_args(args, namespace)
+        if extras:
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return ns, extras
+
+    def error(self, message: str) -> NoReturn:
+        exc = sys.exc_info()[1]
+        cause = exc.__context__ if isinstance(exc, argparse.ArgumentError) else None
+        if isinstance(exc, argparse.ArgumentError) and isinstance(cause, BadValue):
+            names = (exc.argument_name or "value").split("/")
+            name = max(names, key=len)  # '--experiment', not '-e'
+            kind = "option" if name.startswith("-") else "argument"
+            self.exit(
+                EXIT_USAGE,
+                f"{self.prog}: error: "
+                + one_line(
+                    f"The {name!r} {kind} must be {cause.constraint}. Got {cause.value!r} instead."
+                )
+                + "\n",
+            )
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)}\n")
+
+
+def _parse_int(text: str, constraint: str) -> int:
+    t = text.strip().replace("_", "")
+    if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):  # \d would take other scripts' digits
+        raise BadValue(constraint, text)
+    return int(t)
+
+
+def _bound_text(low: int | None, high: int | None) -> str:
+    if low is not None and high is not None:
+        return f"an integer in [{low}, {high}]"
+    if low is not None:
+        return f"an integer >= {low}"
+    if high is not None:
+        return f"an integer <= {high}"
+    return "an integer"
+
+
+def int_option(low: int | None = None, high: int | None = None) -> Callable[[str], int]:
+    """The type of an integer flag in ``[low, high]`` (``None``: no bound).
+
+    Examples
+    --------
+    >>> int_option(1, 8)("3")
+    3
+    >>> int_option(1, 8)("9")
+    Traceback (most recent call last):
+    ...
+    ctxmem.cli.options.BadValue: an integer in [1, 8]
+    """
+    constraint = _bound_text(low, high)
+
+    def parse(text: str) -> int:
+        v = _parse_int(text, constraint)
+        if (low is not None and v < low) or (high is not None and v > high):
+            raise BadValue(constraint, text)
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def number_option(
+    low: float | None = None, high: float | None = None, *, low_inclusive: bool = True
+) -> Callable[[str], float]:
+    """The type of a finite-number flag in ``[low, high]`` (``(low, high]`` without
+    ``low_inclusive``; ``None``: no bound).
+
+    Examples
+    --------
+    >>> number_option(0.0)("1.5")
+    1.5
+    >>> number_option(0.0)("nan")
+    Traceback (most recent call last):
+    ...
+    ctxmem.cli.options.BadValue: a finite number >= 0
+    """
+    op = ">=" if low_inclusive else ">"
+    if low is not None and high is not None:
+        constraint = f"a finite number in {'[' if low_inclusive else '('}{low:g}, {high:g}]"
+    elif low is not None:
+        constraint = f"a finite number {op} {low:g}"
+    elif high is not None:
+        constraint = f"a finite number <= {high:g}"
+    else:
+        constraint = "a finite number"
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise BadValue(constraint, text) from None
+        if (
+            not math.isfinite(v)
+            or (low is not None and (v < low or (v == low and not low_inclusive)))
+            or (high is not None and v > high)
+        ):
+            raise BadValue(constraint, text)
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+def choice(options: Sequence[str]) -> Callable[[str], str]:
+    """The type of a flag that takes one of ``options`` (exact spelling)."""
+    shown = ", ".join(repr(o) for o in options)
+
+    def parse(text: str) -> str:
+        if text not in options:
+            raise BadValue(f"one of {shown}", text)
+        return text
+
+    parse.__name__ = "choice"
+    return parse
+
+
+# -- seeds ------------------------------------------------------------------------------------
+
+#: The most seeds one command runs (``--seeds A:B`` with ``B - A`` above it is refused).
+MAX_SEEDS = 10_000
+#: The largest seed: seeds are integers in ``[0, MAX_SEED]``.
+MAX_SEED = 2**63 - 1
+
+_SEEDS_RULE = f"A:B with 0 <= A < B <= 2**63 (seeds A..B-1), at most {MAX_SEEDS:,} of them"
+
+
+def int_part(part: str, rule: str, text: str) -> int:
+    """``part`` of the flag's ``text`` as an int (at most 30 digits), or a BadValue on ``text``."""
+    t = part.strip()
+    if not re.fullmatch(r"[+-]?[0-9]{1,30}", t):
+        raise BadValue(rule, text)
+    return int(t)
+
+
+def parse_seeds(text: str) -> range:
+    """``"A:B"`` -> seeds A, A+1, …, B-1 (half-open, like Python's ``range``).
+
+    Raises
+    ------
+    BadValue
+        Not two integers, a negative seed (numpy's generators take seeds >= 0),
+        an empty range, or more than :data:`MAX_SEEDS` seeds.
+
+    Examples
+    --------
+    >>> parse_seeds("3:6")
+    range(3, 6)
+    """
+    a, sep, b = text.partition(":")
+    if not sep:
+        raise BadValue(_SEEDS_RULE, text)
+    lo, hi = int_part(a, _SEEDS_RULE, text), int_part(b, _SEEDS_RULE, text)
+    if lo < 0 or hi < 0:
+        raise BadValue(_SEEDS_RULE + " (seeds are never negative)", text)
+    if hi <= lo or hi > MAX_SEED + 1:
+        raise BadValue(_SEEDS_RULE, text)
+    if hi - lo > MAX_SEEDS:
+        raise BadValue(_SEEDS_RULE + f" (this asks for {hi - lo:,})", text)
+    return range(lo, hi)
+
+
+def add_seeds(p: argparse.ArgumentParser, help_text: str) -> None:
+    """``--seeds A:B``, seeds 0 to 99 by default."""
+    p.add_argument("--seeds", type=parse_seeds, default=range(100), metavar="A:B", help=help_text)
+
+
+# -- the robot's commands ------------------------------------------------------------------------
+
+
+def add_database(p: Any, help_text: str, *, required: bool = True) -> None:
+    """``--db FILE``: the database a command works on."""
+    p.add_argument("--db", required=required, metavar="FILE", help=help_text)
+
+
+def add_perceiver(p: Any) -> None:
+    """How frames become detections: ``--perceiver``, or the pipeline's ``--objects`` & co."""
+    g = p.add_argument_group(
+        "perception",
+        "How frames become detections: your own callable, or by default the perception "
+        "pipeline with the objects taught by 'ctxmem teach-objects'.",
+    )
+    g.add_argument(
+        "--perceiver",
+        metavar="MODULE:CALLABLE",
+        help="your perception: a callable frame -> detections, imported from MODULE",
+    )
+    g.add_argument(
+        "--objects",
+        metavar="FILE",
+        default=None,
+        help="the taught objects (.npz of 'ctxmem teach-objects'; default: objects.npz)",
+    )
+    g.add_argument("--weights", metavar="FILE", help="the backbone's weights (for resnet18)")
+    g.add_argument(
+        "--detector",
+        type=choice(("yolov3-tiny", "none")),
+        default="yolov3-tiny",
+        help="boxes from the packaged COCO yolov3-tiny, or none: the whole frame is one "
+        "crop (default: %(default)s)",
+    )
+    g.add_argument("--device", help="cpu, cuda, cuda:N or mps (default: cuda if present)")
+
+
+def add_robot(p: Any, *, navigation: bool) -> None:
+    """The robot's binding and its camera; with ``navigation``, its ``--poses`` and base."""
+    g = p.add_argument_group("robot")
+    g.add_argument(
+        "--robot",
+        default="ros1",
+        metavar="NAME|MODULE:CALLABLE",
+        help="the robot's binding, or your factory (poses, **options) -> RobotConnection "
+        "(default: %(default)s)",
+    )
+    g.add_argument("--master", metavar="URI", help="the ROS master (default: $ROS_MASTER_URI)")
+    g.add_argument(
+        "--node-name", default="ctxmem", help="this program's ROS node (default: %(default)s)"
+    )
+    g.add_argument(
+        "--camera-topic",
+        metavar="T",
+        default=CAMERA_TOPIC,
+        help="a sensor_msgs/Image topic (default: %(default)s)",
+    )
+    g.add_argument(
+        "--frame-timeout",
+        type=number_option(0.0, low_inclusive=False),
+        default=2.0,
+        metavar="S",
+        help="seconds to wait for a frame (default: %(default)s)",
+    )
+    if not navigation:
+        return
+    g.add_argument(
+        "--poses",
+        required=True,
+        metavar="FILE",
+        help="JSON (or YAML) mapping each context to its pose {x, y, yaw[, frame]}",
+    )
+    g.add_argument(
+        "--move-base",
+        default="move_base",
+        metavar="NAME",
+        help="the move_base action (default: %(default)s)",
+    )
+    g.add_argument(
+        "--cmd-vel", default="/cmd_vel", metavar="T", help="velocity topic (default: %(default)s)"
+    )
+    g.add_argument(
+        "--nav-timeout",
+        type=number_option(0.0, low_inclusive=False),
+        default=120.0,
+        metavar="S",
+        help="seconds a goal may take before it is cancelled (default: %(default)s)",
+    )
+
+
+def add_visit(p: Any) -> None:
+    """What one visit takes: ``--frames`` merged into a view, after ``--settle`` seconds."""
+    p.add_argument(
+        "--frames",
+        type=int_option(low=1, high=100),
+        default=1,
+        help="good frames per visit, merged into one view (default: %(default)s)",
+    )
+    p.add_argument(
+        "--settle",
+        type=number_option(0.0, 3600.0),
+        default=1.0,
+        metavar="S",
+        help="seconds after arrival before frames count (default: %(default)s)",
+    )
+
+
+def add_patrol(p: Any) -> None:
+    """A visit's options, and how each visit's context is chosen."""
+    add_visit(p)
+    p.add_argument(
+        "--patrol",
+        type=choice(("random", "cyclic", "active")),
+        default="random",
+        help="how each visit's context is chosen (default: %(default)s)",
+    )
+    p.add_argument(
+        "--schedule",
+        metavar="C1,C2,...",
+        help="a fixed tour of contexts instead of --patrol (restarts each day)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int_option(low=0),
+        default=None,
+        help="seeds the patrol policy's choices (default: fresh randomness)",
+    )
+
+
+def add_clock(p: Any) -> None:
+    """How the wall clock becomes logical days: ``--start``, ``--timezone``, ``--day-change``."""
+    g = p.add_argument_group(
+        "days",
+        "How the wall clock becomes logical days. The database keeps the clock the first "
+        "time it is used; later values must match (or be left out).",
+    )
+    g.add_argument(
+        "--start", metavar="DATE", help="the date of logical day 1, YYYY-MM-DD (default: today)"
+    )
+    g.add_argument(
+        "--timezone", help="the household's zone, e.g. Europe/London (default: this machine's)"
+    )
+    g.add_argument(
+        "--day-change",
+        metavar="HH:MM",
+        help="local time one logical day ends (default: 04:00)",
+    )
+
+
+def add_json(p: Any, help_text: str) -> None:
+    """``--json``: print JSON instead of lines for people."""
+    p.add_argument("--json", action="store_true", help=help_text)
+
+
+def add_output(p: Any, *, json_help: str) -> None:
+    """``--json`` and ``--log-level``, of the commands that drive a robot."""
+    add_json(p, json_help)
+    p.add_argument(
+        "--log-level",
+        type=choice(LOG_LEVELS),
+        default="warning",
+        help="what the robot's log shows on stderr (default: %(default)s)",
+    )
+
+
+def load_callable(spec: str, option: str) -> Any:
+    """The callable ``MODULE:NAME`` names (``NAME`` may be dotted).
+
+    Raises
+    ------
+    ValidationError
+        ``spec`` is not of that form, the module cannot be imported, or the
+        name is missing or not callable.
+    """
+    module, sep, name = spec.partition(":")
+    if not sep or not module.strip() or not name.strip():
+        raise ValidationError(
+            f"The {option!r} option must be MODULE:CALLABLE (mypkg.vision:detect). "
+            f"Got {spec!r} instead."
+        )
+    try:
+        obj: Any = importlib.import_module(module)
+    except ImportError as e:
+        raise ValidationError(
+            f"The {option!r} option must name an importable module. Got {module!r} instead ({e})."
+        ) from e
+    for part in name.split("."):
+        if not hasattr(obj, part):
+            raise ValidationError(
+                f"The {option!r} option must name a callable of {module}. Got {name!r}, "
+                "which it does not have, instead."
+            )
+        obj = getattr(obj, part)
+    if not callable(obj):
+        raise ValidationError(
+            f"The {option!r} option must name a callable. Got {spec!r}, which is not, instead."
+        )
+    return obj
+
+
+def perceiver_of(args: Any) -> Any:
+    """``--perceiver``'s callable, or the perception pipeline of ``--objects``."""
+    if args.perceiver is not None:
+        for flag, value in (("--objects", args.objects), ("--weights", args.weights)):
+            if value is not None:
+                raise ValidationError(
+                    f"The {flag!r} option is for the default perception; with '--perceiver' "
+                    f"your callable perceives. Got {flag} {value!r} as well instead."
+                )
+        return load_callable(args.perceiver, "--perceiver")
+    objects = "objects.npz" if args.objects is None else args.objects
+    if not Path(objects).is_file():
+        raise ValidationError(
+            "The '--objects' option must name the objects file 'ctxmem teach-objects' wrote "
+            f"(or give '--perceiver MODULE:CALLABLE'). Got {objects!r}, which is not a file, "
+            "instead."
+        )
+    from ctxmem.perception.pipeline import load_pipeline  # late: torch loads here
+
+    return load_pipeline(objects, weights=args.weights, detector=args.detector, device=args.device)
+
+
+def check_robot(args: Any) -> None:
+    """``--robot`` names a registered robot, or ``MODULE:CALLABLE``, a robot factory."""
+    from ctxmem.robot.runtime import available_robots, register_robot
+
+    if ":" in args.robot:
+        factory = load_callable(args.robot, "--robot")
+        try:
+            inspect.signature(factory).bind(None, master=None, node_name="", camera_topic="")
+        except TypeError:
+            raise ValidationError(
+                "The '--robot' option must name a factory called as factory(poses, **options). "
+                f"Got {args.robot!r}, which cannot be, instead."
+            ) from None
+        except ValueError:
+            pass  # a builtin without a signature: it is called as it is
+        register_robot(args.robot, factory, replace=True)
+        return
+    if args.robot not in available_robots():
+        shown = ", ".join(repr(n) for n in available_robots())
+        raise UnknownLabelError(
+            f"The '--robot' option must be one of {shown}, or MODULE:CALLABLE naming your "
+            f"robot's factory. Got {args.robot!r} instead."
+        )
+
+
+def connect_robot_of(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
+    from ctxmem.exceptions import ValidationError
+    from ctxmem.robot.fetch_adapter import Camera, Navigator
+    from ctxmem.robot.runtime import RobotConnection, connect_robot
+
+    options: dict[str, Any] = {
+        "master": args.master,
+        "node_name": args.node_name,
+        "camera_topic": args.camera_topic,
+    }
+    if poses is not None:
+        options.update(action=args.move_base, cmd_vel=args.cmd_vel, timeout=args.nav_timeout)
+    robot = connect_robot(args.robot, poses, **options)
+    problem = None
+    if not isinstance(robot, RobotConnection):
+        problem = "a RobotConnection"
+    elif not isinstance(robot.camera, Camera):
+        problem = "a RobotConnection whose camera has frame(timeout)"
+    elif poses is not None and not isinstance(robot.navigator, Navigator):
+        problem = "a RobotConnection whose navigator has go_to(context)"
+    if problem is not None:
+        close = getattr(robot, "close", None)
+        if callable(close):
+            close()
+        raise ValidationError(
+            f"The '--robot' option must name a robot whose factory returns {problem}. "
+            f"Got {args.robot!r}, which returned {type(robot).__name__}, instead."
+        )
+    return robot
