@@ -295,8 +295,8 @@ def test_the_service_closes_skipped_days_patrols_and_stops_on_sigint(
 
 
 def test_the_commands_default_camera_topic_is_the_adapters() -> None:
-    from ctxmem.robot import DEFAULT_CAMERA_TOPIC
     from ctxmem.cli.options import CAMERA_TOPIC as _CAMERA_TOPIC
+    from ctxmem.robot import DEFAULT_CAMERA_TOPIC
 
     assert _CAMERA_TOPIC == DEFAULT_CAMERA_TOPIC
 

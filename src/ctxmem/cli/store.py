@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = ["EVENT_KINDS", "HISTORY_FORMAT", "STATUS_FORMAT", "register"]
 
-#: The kinds ``ctxmem history --kind`` takes (those of :data:`ctxmem.store.KINDS`; kept here
+#: The kinds ``ctxmem history --kind`` takes (those of :data:`ctxmem.runtime.KINDS`; kept here
 #: so that ``ctxmem --help`` does not load the store).
 EVENT_KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
 #: The ``format`` fields of ``ctxmem status --json`` and ``ctxmem history --json``.

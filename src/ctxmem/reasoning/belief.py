@@ -119,11 +119,11 @@ class BeliefParams:
     decision : {"threshold", "expected-f1", "pooled-f1", "cost"}, default "threshold"
         How a report chooses its items from their P(gone): those reaching
         ``threshold``; the set of highest expected F1 of this report under the beliefs
-        (:func:`ctxmem.decision.best_f1_set`); the set of highest expected F1 pooled
+        (:func:`ctxmem.reasoning.decision.best_f1_set`); the set of highest expected F1 pooled
         with the reports before it since :meth:`~ProbabilisticReasoner.bind` (their
         expected true positives and misses, as a household's record is scored); or
         the set of least expected cost, P(gone) · ``miss_cost`` > (1 − P(gone)) ·
-        ``false_alarm_cost`` (:func:`ctxmem.decision.cost_set`). The active patrol
+        ``false_alarm_cost`` (:func:`ctxmem.reasoning.decision.cost_set`). The active patrol
         aims its visits at the same cut: ``threshold``, the cost ratio's
         ``false_alarm_cost / (false_alarm_cost + miss_cost)``, or half the expected F1
         of the reports so far for the F1 rules (the F1-optimal cut, Lipton et al. 2014).

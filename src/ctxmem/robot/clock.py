@@ -1,6 +1,6 @@
 """Logical days from the wall clock.
 
-A :class:`~ctxmem.household.GroceryReminder` counts *logical days*: whole
+A :class:`~ctxmem.runtime.GroceryReminder` counts *logical days*: whole
 numbers that never go back within a shopping period. A robot lives in
 wall-clock time. :class:`Clock` turns timezone-aware timestamps into logical
 days of one household's time zone, with a *day-change* time (04:00 by
@@ -279,7 +279,7 @@ class Clock:
     day when ``day_change`` is midnight.
 
     The clock never restarts: with :meth:`GroceryReminder.reset
-    <ctxmem.household.GroceryReminder.reset>` after shopping, day numbers go on
+    <ctxmem.runtime.GroceryReminder.reset>` after shopping, day numbers go on
     counting, which the reminder allows (a new period may start at any day).
 
     Examples
@@ -624,7 +624,7 @@ def catch_up(
     ----------
     reminder : GroceryReminder
         In memory or durable (:meth:`GroceryReminder.open
-        <ctxmem.household.GroceryReminder.open>`); a durable one first applies
+        <ctxmem.runtime.GroceryReminder.open>`); a durable one first applies
         what other processes wrote, and commits each closed day.
     clock : Clock
     now : datetime.datetime, optional
@@ -652,7 +652,7 @@ def catch_up(
     Which days: after the last day ``end_day`` closed in the reminder's
     period, or from its last observed day when none was closed. A period with
     neither (a fresh reminder, or one just :meth:`reset
-    <ctxmem.household.GroceryReminder.reset>` after shopping) has not begun
+    <ctxmem.runtime.GroceryReminder.reset>` after shopping) has not begun
     and nothing is closed: it begins on the first day the robot observes.
     The clock never restarts, so days keep counting across shopping periods.
 
@@ -663,7 +663,7 @@ def catch_up(
     --------
     >>> from datetime import UTC, date, datetime
     >>> from ctxmem.encoding import Detection as D
-    >>> from ctxmem.household import GroceryReminder
+    >>> from ctxmem.runtime import GroceryReminder
     >>> r = GroceryReminder(storage=())
     >>> for _ in range(3):
     ...     r.teach("kitchen", [D("milk"), D("apple")])

@@ -12,7 +12,7 @@ A robot plugs into ctxmem through three things:
   :class:`~ctxmem.perception.pipeline.PerceptionPipeline`, whose ``detect`` is
   applied to the frame's image).
 
-:class:`PatrolLoop` drives a :class:`~ctxmem.household.GroceryReminder` with
+:class:`PatrolLoop` drives a :class:`~ctxmem.runtime.GroceryReminder` with
 them: each day's visits go where the patrol policy says, each visit takes a
 few frames once the robot has arrived and the camera has settled, and at
 report time the robot looks into the storage contexts. Failures are logged,
@@ -748,7 +748,7 @@ def teach_context(
     Each good frame is perceived and taught as one view; frames that are
     missing, not newer than the previous one, or whose perception fails are
     logged and skipped, up to ``tries`` frames in all (default ``2 * views``).
-    Call :meth:`~ctxmem.household.GroceryReminder.learn_contexts` once every
+    Call :meth:`~ctxmem.runtime.GroceryReminder.learn_contexts` once every
     context is taught.
 
     Returns

@@ -412,7 +412,7 @@ def replay_bag(
         A ROS 1 ``.bag`` file or a ROS 2 bag folder.
     reminder : GroceryReminder
         Taught and learned; in memory or durable (:meth:`GroceryReminder.open
-        <ctxmem.household.GroceryReminder.open>`), where each call is committed.
+        <ctxmem.runtime.GroceryReminder.open>`), where each call is committed.
     perceiver : callable or PerceptionPipeline
         ``frame -> detections`` (see :func:`~ctxmem.robot.fetch_adapter.as_perceiver`).
     clock : Clock, optional

@@ -26,6 +26,7 @@ import pickle
 import sqlite3
 import threading
 from collections.abc import Callable, Iterable, Mapping
+from contextlib import AbstractContextManager
 from typing import Any, Protocol, TypeVar
 
 import numpy as np
@@ -60,8 +61,9 @@ class Replica(Protocol):
     def _replay(self, event: Event, where: str) -> None:
         """Apply one recorded event through the reminder's own code, checking its result."""
 
-    def _reinit(self) -> None:
-        """Become the reminder its creation parameters make, before any event."""
+    def _rebuilding(self) -> AbstractContextManager[None]:
+        """Become the reminder its creation parameters make, before any event, for the
+        time of a rebuild (its observers hear nothing of it)."""
 
     def _memory(self) -> dict[str, Any]:
         """The state a snapshot keeps (what ``_reinit`` resets)."""
@@ -223,18 +225,17 @@ class Journal:
         saved, and the events after it."""
         self.inside += 1
         try:
-            try:
-                self.replica._reinit()
-            except ValidationError as e:
-                raise StoreError(
-                    f"{self.where}: this ctxmem refuses the parameters the database "
-                    f"was created with ({e})."
-                ) from e
-            self.seq = 0
-            self.snap_seq = 0
-            self.broken = None
-            self._restore_snapshot()
-            self._apply_new(self.log)
+            with self.replica._rebuilding():
+                self.seq = 0
+                self.snap_seq = 0
+                self.broken = None
+                self._restore_snapshot()
+                self._apply_new(self.log)
+        except ValidationError as e:  # a replay raises StoreError only: this is the rebuild
+            raise StoreError(
+                f"{self.where}: this ctxmem refuses the parameters the database "
+                f"was created with ({e})."
+            ) from e
         finally:
             self.inside -= 1
 

@@ -42,10 +42,11 @@ True
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import inspect
 import os
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from types import TracebackType
 from typing import Any, Self
 
@@ -266,6 +267,20 @@ class GroceryReminder:
             does not reproduce a recorded result.
         ValidationError
             A parameter is malformed or cannot be stored (a reasoner object).
+
+        Examples
+        --------
+        >>> from ctxmem.encoding import Detection as D
+        >>> r = GroceryReminder.open(":memory:", storage=())
+        >>> for _ in range(3):
+        ...     r.teach("kitchen", [D("milk"), D("apple")])
+        >>> r.learn_contexts()
+        >>> r.observe([D("apple")], "kitchen", day=1)
+        >>> r.end_day(1) is None, r.end_day(2).missing
+        (True, ('milk',))
+        >>> [e.kind for e in r.history()][-3:]
+        ['observe', 'end_day', 'end_day']
+        >>> r.close()
         """
         where = path_text(path)
         timeout = check_number(busy_timeout, "busy_timeout", _OPEN, low=0.0)
@@ -830,12 +845,17 @@ class GroceryReminder:
         return self._journal
 
     # -- what the journal calls (see ctxmem.runtime.journal.Replica) ---------------------------
-    def _reinit(self) -> None:
-        """Become the reminder the creation parameters make, keeping the database and the
-        observers (a user's callbacks are no state)."""
+    @contextlib.contextmanager
+    def _rebuilding(self) -> Iterator[None]:
+        """Become the reminder the creation parameters make, keeping the database; the
+        observers (a user's callbacks are no state) hear nothing until the rebuild ends."""
         journal, observers, params = self._journal, self._observers, self._params
         GroceryReminder.__init__(self, **params)
-        self._journal, self._observers, self._params = journal, observers, params
+        self._journal, self._params = journal, params
+        try:
+            yield
+        finally:
+            self._observers = observers
 
     def _memory(self) -> dict[str, Any]:
         return {k: v for k, v in vars(self).items() if k not in _NOT_MEMORY}

@@ -1,4 +1,4 @@
-"""The simulated robot: drives a :class:`~ctxmem.household.GroceryReminder` end to end.
+"""The simulated robot: drives a :class:`~ctxmem.runtime.GroceryReminder` end to end.
 
 The robot holds a *camera* (a callable ``camera(context) -> detections``), a
 patrol policy and the reminder — and nothing else. It has no reference to

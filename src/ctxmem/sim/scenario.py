@@ -440,9 +440,9 @@ class Scenario:
     user_list : UserList or None
         The list the user uploads, if any.
     patrol : str
-        Name of the patrol policy (:func:`ctxmem.patrol.make_patrol`).
+        Name of the patrol policy (:func:`ctxmem.reasoning.patrol.make_patrol`).
     reasoner : str
-        Name of the reasoner the robot's :class:`~ctxmem.household.GroceryReminder` uses.
+        Name of the reasoner the robot's :class:`~ctxmem.runtime.GroceryReminder` uses.
     window : {"tumbling", "sliding"}
         The STCM window kind.
     description : str

@@ -6,10 +6,10 @@ import dataclasses
 from html.parser import HTMLParser
 
 import pytest
-from ctxmem._render import WIDTH, explain, html_table, text_table
 from hypothesis import given
 from hypothesis import strategies as st
 
+from ctxmem._render import WIDTH, explain, html_table, text_table
 from ctxmem.encoding import Detection as D
 from ctxmem.predict import MissingItem, MissingReport
 from ctxmem.runtime import GroceryReminder

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import hashlib
 import inspect
 import pickle
@@ -15,7 +14,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-import ctxmem.store as store
 from ctxmem.cli import main
 from ctxmem.encoding import Detection as D
 from ctxmem.exceptions import (
@@ -25,8 +23,16 @@ from ctxmem.exceptions import (
     ValidationError,
 )
 from ctxmem.reasoning import ProductReasoner
-from ctxmem.runtime import APPLICATION_ID, KINDS, SCHEMA_VERSION, GroceryReminder, check_database
-from store._workers import HOUSEHOLD, apply, fingerprint, script
+from ctxmem.runtime import (
+    APPLICATION_ID,
+    KINDS,
+    SCHEMA_VERSION,
+    GroceryReminder,
+    check_database,
+    journal,
+    log,
+)
+from runtime._workers import HOUSEHOLD, apply, fingerprint, script
 
 LOOK = {"storage_space": [D("cereal")]}
 
@@ -287,7 +293,7 @@ def test_a_failed_commit_is_a_store_error_and_changes_nothing(
         def no_json(value: Any) -> str:
             raise TypeError("the disk said no")
 
-        monkeypatch.setattr(store, "_dumps", no_json)
+        monkeypatch.setattr(journal, "dumps", no_json)
         with pytest.raises(StoreError, match="observe cannot be recorded"):
             r.observe([D("apple")], "kitchen", 1)
         monkeypatch.undo()
@@ -531,16 +537,16 @@ def test_a_version_1_database_is_migrated(db: Path) -> None:
         for call in calls:
             apply(model, call)
         rows = [
-            (e.seq, e.kind, e.day, e.time.isoformat(), store._dumps(e.payload))
+            (e.seq, e.kind, e.day, e.time.isoformat(), log.dumps(e.payload))
             for e in model.history()
         ]
-        params = {k: store._param_to_json(k, v) for k, v in model.params.items()}
+        params = {k: journal.param_to_json(k, v) for k, v in model.params.items()}
         want = fingerprint(model)
     conn = sqlite3.connect(db)
     conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
     conn.execute("PRAGMA journal_mode = WAL")
-    store._create_v1(conn)
-    conn.execute("INSERT INTO meta VALUES ('params', ?)", (store._dumps(params),))
+    log._create_v1(conn)
+    conn.execute("INSERT INTO meta VALUES ('params', ?)", (log.dumps(params),))
     conn.executemany("INSERT INTO events VALUES (?, ?, ?, ?, ?)", rows)
     conn.execute("PRAGMA user_version = 1")
     conn.commit()
@@ -561,9 +567,9 @@ def test_each_migration_step_runs_once_in_order(db: Path, monkeypatch: pytest.Mo
     ran: list[int] = []
     steps = {
         v: (lambda conn, v=v, step=step: (ran.append(v), step(conn))[1])
-        for v, step in store._MIGRATIONS.items()
+        for v, step in log._MIGRATIONS.items()
     }
-    monkeypatch.setattr(store, "_MIGRATIONS", steps)
+    monkeypatch.setattr(log, "_MIGRATIONS", steps)
     GroceryReminder.open(db).close()
     GroceryReminder.open(db).close()
     assert ran == list(range(SCHEMA_VERSION))
@@ -571,13 +577,13 @@ def test_each_migration_step_runs_once_in_order(db: Path, monkeypatch: pytest.Mo
 
 def count_replays(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     replayed: list[int] = []
-    real = store._apply
+    real = GroceryReminder._replay
 
-    def counting(reminder: GroceryReminder, event: store.Event, where: str) -> None:
+    def counting(reminder: GroceryReminder, event: log.Event, where: str) -> None:
         replayed.append(event.seq)
         real(reminder, event, where)
 
-    monkeypatch.setattr(store, "_apply", counting)
+    monkeypatch.setattr(GroceryReminder, "_replay", counting)
     return replayed
 
 
@@ -585,7 +591,7 @@ EVERY = 16  # snapshots this often in these tests, to keep them short
 
 
 def long_life(db: Path, monkeypatch: pytest.MonkeyPatch) -> str:
-    monkeypatch.setattr(store, "SNAPSHOT_EVERY", EVERY)
+    monkeypatch.setattr(journal, "SNAPSHOT_EVERY", EVERY)
     n = 2 * EVERY + 10
     with GroceryReminder.open(db, reasoner="probabilistic") as r:
         for call in script(n):
@@ -619,7 +625,7 @@ def test_a_snapshot_of_other_code_or_a_damaged_one_is_ignored(
         assert fingerprint(r) == want
         assert replayed[0] == 1  # the whole log, every report checked
     # that open saved a new snapshot; code that differs does not use it
-    monkeypatch.setattr(store, "_CODE_VERSION", "another version")
+    monkeypatch.setattr(log, "_CODE_VERSION", "another version")
     replayed.clear()
     with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
@@ -643,7 +649,7 @@ def test_a_planted_snapshot_is_never_unpickled(
     proof = tmp_path / "the planted pickle ran"
     planted = pickle.dumps(_Planted(proof))
     (seq,) = sqlite3.connect(db).execute("SELECT seq FROM snapshots").fetchone()
-    for blob in (planted, store._SNAPSHOT_MAGIC + bytes(32) + planted):
+    for blob in (planted, log._SNAPSHOT_MAGIC + bytes(32) + planted):
         conn = sqlite3.connect(db)
         conn.execute("UPDATE snapshots SET state = ?, seq = ?", (blob, seq))
         conn.commit()
@@ -659,7 +665,7 @@ def test_a_snapshot_signed_by_another_key_is_ignored(
     db: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     want = long_life(db, monkeypatch)  # signed with the session's key
-    monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(tmp_path / "someone else.key"))
+    monkeypatch.setenv(log.SNAPSHOT_KEY_ENV, str(tmp_path / "someone else.key"))
     replayed = count_replays(monkeypatch)
     with GroceryReminder.open(db) as r:  # another user opens it: the whole log, then its own
         assert fingerprint(r) == want
@@ -675,12 +681,12 @@ def test_a_snapshot_signed_by_another_key_is_ignored(
 def test_the_snapshot_key_lives_in_the_users_state_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.delenv(store.SNAPSHOT_KEY_ENV)
+    monkeypatch.delenv(log.SNAPSHOT_KEY_ENV)
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
-    assert store.snapshot_key_path() == tmp_path / "state" / "ctxmem" / "snapshot.key"
+    assert log.snapshot_key_path() == tmp_path / "state" / "ctxmem" / "snapshot.key"
     monkeypatch.delenv("XDG_STATE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
-    assert store.snapshot_key_path() == tmp_path / "home" / ".local/state/ctxmem/snapshot.key"
+    assert log.snapshot_key_path() == tmp_path / "home" / ".local/state/ctxmem/snapshot.key"
 
 
 def test_without_a_key_no_snapshot_is_saved_and_reopening_replays(
@@ -688,7 +694,7 @@ def test_without_a_key_no_snapshot_is_saved_and_reopening_replays(
 ) -> None:
     blocked = tmp_path / "a file"
     blocked.write_text("")
-    monkeypatch.setenv(store.SNAPSHOT_KEY_ENV, str(blocked / "snapshot.key"))  # cannot exist
+    monkeypatch.setenv(log.SNAPSHOT_KEY_ENV, str(blocked / "snapshot.key"))  # cannot exist
     want = long_life(db, monkeypatch)
     assert sqlite3.connect(db).execute("SELECT count(*) FROM snapshots").fetchone() == (0,)
     with GroceryReminder.open(db) as r:
@@ -728,11 +734,6 @@ def test_integrity_check_of_a_sound_database_finds_nothing(db: Path) -> None:
     with GroceryReminder.open(db) as r:
         two_days(taught(r))
         assert r.integrity_check() == ()
-
-
-def test_the_modules_examples_run() -> None:
-    result = doctest.testmod(store, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_stored_parameters_this_ctxmem_refuses_are_a_store_error(db: Path) -> None:

@@ -481,7 +481,7 @@ def test_the_guide_states_the_defaults_and_limits_the_code_applies() -> None:
         MAX_WORKERS,
     )
 
-    text = (Path(__file__).parents[1] / "docs" / "fit.md").read_text(encoding="utf-8")
+    text = (Path(__file__).parents[2] / "docs" / "fit.md").read_text(encoding="utf-8")
     guide = " ".join(text.split())
     de, nm = DEFAULT_MAXITER["differential-evolution"], DEFAULT_MAXITER["nelder-mead"]
     for line in (

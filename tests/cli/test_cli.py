@@ -16,18 +16,19 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import ctxmem._parallel
 from ctxmem.cli import (
     EXIT_BROKEN_PIPE,
     EXIT_FAILURE,
     EXIT_INTERRUPTED,
     BadValue,
-    _join_dashed_values,
     int_option,
     main,
 )
-from ctxmem.exceptions import ScenarioError
+from ctxmem.cli.command import _join_dashed_values
 from ctxmem.cli.options import MAX_SEEDS, parse_seeds
 from ctxmem.cli.sim import MAX_WORK, parse_int_list
+from ctxmem.exceptions import ScenarioError
 from ctxmem.sim.scenario import builtin_scenario
 
 #: The module (``ctxmem.sim.sweep`` as an attribute is the function of that name).
@@ -297,7 +298,7 @@ def test_an_unreachable_dask_address_fails_fast_naming_it(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     pytest.importorskip("distributed")
-    monkeypatch.setattr(SWEEP_MODULE, "DASK_CONNECT_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(ctxmem._parallel, "DASK_CONNECT_TIMEOUT_S", 0.5)
     address = f"tcp://127.0.0.1:{_free_port()}"
     for addr, why in ((address, "nothing answered within 0.5 s"), ("nonsense", "port")):
         code, _, err = run(
@@ -403,7 +404,7 @@ def test_the_guide_states_the_limits_the_code_applies() -> None:
     from ctxmem.cli.sim import MAX_GRID_VALUES, MAX_WORK_CEILING, MAX_WORKERS
     from ctxmem.sim.scenario import MAX_DAYS_PER_WEEK, MAX_VISITS_PER_DAY
 
-    text = (Path(__file__).parents[1] / "docs" / "simulator.md").read_text(encoding="utf-8")
+    text = (Path(__file__).parents[2] / "docs" / "simulator.md").read_text(encoding="utf-8")
     guide = " ".join(text.split())
     assert MAX_WORK_CEILING == 10**12 and "1 to 10¹²" in guide
     for text in (

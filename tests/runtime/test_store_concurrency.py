@@ -10,7 +10,7 @@ import pytest
 
 from ctxmem.encoding import Detection
 from ctxmem.runtime import GroceryReminder
-from store._workers import APPEND_PARAMS, HOUSEHOLD, fingerprint
+from runtime._workers import APPEND_PARAMS, HOUSEHOLD, fingerprint
 
 WORKER = Path(__file__).with_name("_workers.py")
 VIEWS = 1500  # per process

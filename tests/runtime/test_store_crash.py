@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from ctxmem.runtime import GroceryReminder
-from store._workers import PARAMS, apply, call_at
+from runtime._workers import PARAMS, apply, call_at
 
 WORKER = Path(__file__).with_name("_workers.py")
 KILLS = 50

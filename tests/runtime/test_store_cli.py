@@ -11,11 +11,10 @@ from typing import Any
 import pytest
 
 from ctxmem.cli import main
+from ctxmem.cli.store import EVENT_KINDS
 from ctxmem.encoding import Detection as D
 from ctxmem.exceptions import StoreError
-from ctxmem.runtime import KINDS, GroceryReminder
-from ctxmem.cli.store import EVENT_KINDS
-from ctxmem.runtime import HISTORY_FORMAT, STATUS_FORMAT
+from ctxmem.runtime import HISTORY_FORMAT, KINDS, STATUS_FORMAT, GroceryReminder
 
 HOUSEHOLD = {
     "kitchen": ["milk", "apple", "cereal"],

@@ -25,7 +25,7 @@ from hypothesis import strategies as st_
 from ctxmem.exceptions import ShapeError, ValidationError
 from ctxmem.sustain import RRandom, slp_sustain
 
-DATA = Path(__file__).parent / "data" / "catlearn"
+DATA = Path(__file__).parents[1] / "data" / "catlearn"
 FIXTURES = sorted(p.name[: -len("_meta.csv")] for p in DATA.glob("*_meta.csv"))
 LOVE = {"r": 9.01245, "beta": 1.252233, "d": 16.924073, "eta": 0.092327, "tau": 0.0}
 TOL = {"rtol": 1e-12, "atol": 1e-13}

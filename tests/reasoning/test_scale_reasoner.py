@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ctxmem.encoding import Detection
-from ctxmem.predict import MissingItem, MissingReport, _entropy, _logsumexp, _shrunk, _shrunk_to
+from ctxmem.predict import MissingItem, MissingReport
 from ctxmem.reasoning import (
     REASONERS,
     BeliefParams,
@@ -30,6 +30,7 @@ from ctxmem.reasoning import (
     day_transition,
     observation_log_likelihood,
 )
+from ctxmem.reasoning.belief import _entropy, _logsumexp, _shrunk, _shrunk_to
 from ctxmem.reasoning.patrol import ActivePatrol
 from ctxmem.runtime import GroceryReminder
 from ctxmem.sim.runner import run_experiment

@@ -18,7 +18,7 @@ from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
 from ctxmem.encoding import Detection
 from ctxmem.runtime import GroceryReminder
-from store._workers import HOUSEHOLD, fingerprint
+from runtime._workers import HOUSEHOLD, fingerprint
 
 CONTEXTS = [*HOUSEHOLD, "garage"]  # the garage is never taught
 ITEMS = sorted({i for items in HOUSEHOLD.values() for i in items} | {"hammer"})
