@@ -25,34 +25,18 @@ are compared in constant time. A refused request changes nothing.
 
 from __future__ import annotations
 
-import hmac
 import json
 import secrets
 import time
-from collections.abc import AsyncIterator, Iterable, Mapping
-from io import BytesIO
+from collections.abc import AsyncIterator, Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
-
-import numpy as np
+from typing import Any
 
 from ctxmem import __version__
 from ctxmem._optional import require
 from ctxmem._validation import must
-from ctxmem.exceptions import (
-    CtxmemError,
-    EmptyMemoryError,
-    MissingDependencyError,
-    NotFittedError,
-    RobotError,
-    StoreError,
-    UnknownContextError,
-    UnknownLabelError,
-    ValidationError,
-)
-
-if TYPE_CHECKING:
-    from ctxmem.gui.backend import Backend
+from ctxmem.exceptions import CtxmemError, ValidationError
+from ctxmem.gui.backend import Backend, DemoBackend
 
 
 def _require_extra() -> None:
@@ -71,509 +55,56 @@ from fastapi import Depends, FastAPI, Request  # noqa: E402  # after the install
 from fastapi.exceptions import RequestValidationError  # noqa: E402
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse  # noqa: E402
 from fastapi.staticfiles import StaticFiles  # noqa: E402
-from pydantic import BaseModel, ConfigDict, Field  # noqa: E402
 from starlette.concurrency import run_in_threadpool  # noqa: E402
 from starlette.datastructures import UploadFile  # noqa: E402
 from starlette.exceptions import HTTPException as StarletteHTTPException  # noqa: E402
-from starlette.types import ASGIApp, Message, Receive, Scope, Send  # noqa: E402
+
+from ctxmem.gui.bodies import (  # noqa: E402
+    MAX_IMAGE_BYTES,
+    MAX_IMAGE_SIDE,
+    MAX_LIST_BYTES,
+    MAX_OTHER_BYTES,
+    decode_image,
+    media_type,
+    nonblank_lines,
+    parse_json,
+    read_form,
+    too_large,
+    utf8_text,
+)
+from ctxmem.gui.errors import ApiError, error_response, status_of  # noqa: E402
+from ctxmem.gui.guard import Guard, check_access, checked_token  # noqa: E402
+from ctxmem.gui.schemas import (  # noqa: E402
+    DayModel,
+    DriveBody,
+    GotoBody,
+    GotoModel,
+    LearnModel,
+    OkModel,
+    ResetModel,
+    StatusModel,
+    TeachModel,
+    UserListBody,
+    UserListModel,
+    VisitModel,
+    error_responses,
+    json_body,
+)
 
 __all__ = [
     "MAX_IMAGE_BYTES",
     "MAX_IMAGE_SIDE",
     "MAX_LIST_BYTES",
+    "MAX_OTHER_BYTES",
     "STATIC_DIR",
     "ApiError",
     "create_app",
 ]
 
-#: The largest user's list read (a JSON or text body, or an uploaded file): 64 KiB.
-MAX_LIST_BYTES = 64 * 1024
-#: The largest photo read: 10 MiB.
-MAX_IMAGE_BYTES = 10 * 1024 * 1024
-#: The widest and tallest photo read, in pixels.
-MAX_IMAGE_SIDE = 8000
-#: The largest body of any other request.
-MAX_OTHER_BYTES = 64 * 1024
-#: What a multipart envelope may add to its file.
-_MULTIPART_SLACK = 64 * 1024
 #: The page's files.
 STATIC_DIR = Path(__file__).parent / "static"
 #: Seconds between two ``: ping`` comments of the event stream.
 PING_SECONDS = 15.0
-
-_MIN_TOKEN, _MAX_TOKEN = 8, 256
-_TOKEN_CHARS = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-._~")
-_SECURITY_HEADERS = [
-    (b"x-content-type-options", b"nosniff"),
-    (b"referrer-policy", b"no-referrer"),  # the page's URL carries the access code
-    (b"x-frame-options", b"DENY"),
-    (b"content-security-policy", b"frame-ancestors 'none'"),
-]
-
-
-# -- errors --------------------------------------------------------------------------------
-class ApiError(Exception):
-    """An HTTP error with its JSON body ``{"error": code, "detail": detail}``.
-
-    Parameters
-    ----------
-    status : int
-    code : str
-    detail : str
-    headers : mapping, optional
-    """
-
-    def __init__(
-        self, status: int, code: str, detail: str, headers: Mapping[str, str] | None = None
-    ) -> None:
-        super().__init__(detail)
-        self.status, self.code, self.detail = status, code, detail
-        self.headers = dict(headers or {})
-
-
-_CODES = {
-    400: "bad_request",
-    401: "unauthorized",
-    403: "forbidden",
-    404: "not_found",
-    405: "method_not_allowed",
-    409: "conflict",
-    413: "too_large",
-    415: "unsupported_media_type",
-    422: "invalid",
-    503: "no_robot",
-}
-
-
-def _error(status: int, detail: str, headers: Mapping[str, str] | None = None) -> JSONResponse:
-    return JSONResponse(
-        {"error": _CODES.get(status, "error"), "detail": detail},
-        status_code=status,
-        headers=dict(headers or {}),
-    )
-
-
-def _status_of(e: CtxmemError) -> int:
-    from ctxmem.gui.backend import BusyError
-
-    if isinstance(e, (UnknownLabelError, UnknownContextError)):
-        return 404
-    if isinstance(e, ValidationError):
-        return 422
-    if isinstance(e, (NotFittedError, EmptyMemoryError, StoreError, BusyError)):
-        return 409
-    if isinstance(e, (RobotError, MissingDependencyError)):
-        return 503
-    return 422
-
-
-# -- the models of the OpenAPI document ------------------------------------------------------
-class ErrorBody(BaseModel):
-    """Every error's body."""
-
-    error: str = Field(description="A code: bad_request, unauthorized, not_found, ...")
-    detail: str = Field(description="What went wrong, in words a user understands")
-
-
-class ContextsModel(BaseModel):
-    """The taught places."""
-
-    patrolled: list[str]
-    storage: list[str]
-    views: dict[str, int] = Field(description="Views taught of each place")
-
-
-class ListModel(BaseModel):
-    """The grocery list of the latest report."""
-
-    day: int | None
-    to_buy: list[str]
-    in_storage: list[str]
-
-
-class RobotModel(BaseModel):
-    """The robot, as the page shows it."""
-
-    connected: bool
-    can_move: bool = Field(description="Go to a place works")
-    can_drive: bool = Field(description="Driving by hand (arrows, STOP) works")
-    at: str | None
-    busy: bool
-    linear: float | None = None
-    angular: float | None = None
-
-
-class DemoModel(BaseModel):
-    """Where the simulation stands (demo only)."""
-
-    scenario: str
-    seed: int
-    week: int
-    day: int = Field(description="The day of the week, 0 before the first")
-    visits_today: int
-    visits_per_day: int
-    days_per_week: int
-    user_list: list[str] = Field(description="The scenario's own user list, to try")
-
-
-class AuthModel(BaseModel):
-    """Which requests need the access code."""
-
-    token_set: bool = Field(description="Every state-changing request needs the code")
-    robot_needs_token: bool = True
-
-
-class StatusModel(BaseModel):
-    """``GET /api/status``."""
-
-    model_config = ConfigDict(populate_by_name=True)
-
-    mode: Literal["demo", "database"]
-    database: str | None
-    day: int | None = Field(description="Today's logical day")
-    last_closed_day: int | None
-    learned: bool
-    contexts: ContextsModel
-    items: list[str] = Field(description="Every item the household was taught")
-    can_teach_photo: bool = Field(
-        description="A place can be taught from an uploaded photo (there is a perceiver)"
-    )
-    list_: ListModel = Field(alias="list")
-    robot: RobotModel
-    demo: DemoModel | None
-    auth: AuthModel
-    events: int = Field(description="The number of the last event of /api/events")
-
-
-class DetectionModel(BaseModel):
-    """One detection."""
-
-    label: str
-    confidence: float
-    box: list[float] | None
-
-
-class TeachModel(BaseModel):
-    """``POST /api/contexts/{name}/views``."""
-
-    context: str
-    views: int = Field(description="Views taught of this place in all")
-    detections: list[DetectionModel]
-
-
-class LearnModel(BaseModel):
-    """``POST /api/learn``."""
-
-    contexts: list[str]
-    clusters: dict[str, int]
-    items: list[str]
-
-
-class ResetModel(BaseModel):
-    """``POST /api/reset``."""
-
-    reset: bool
-    status: StatusModel
-
-
-class UserListModel(BaseModel):
-    """``POST /api/user-list``."""
-
-    user_list: list[str] = Field(description="The list as compared (tidied, repeats once)")
-    robot_adds: list[str] = Field(description="What the robot believes to buy that it lacks")
-    unknown: list[str] = Field(description="Items the robot was never taught")
-
-
-class UserListBody(BaseModel):
-    """A user's list as JSON (a bare list of strings is read too)."""
-
-    items: list[str]
-
-
-class GotoBody(BaseModel):
-    """Where to drive."""
-
-    context: str
-
-
-class DriveBody(BaseModel):
-    """Speeds of manual driving."""
-
-    linear: float = Field(ge=-1.0, le=1.0, description="m/s")
-    angular: float = Field(ge=-2.0, le=2.0, description="rad/s")
-
-
-class GotoModel(BaseModel):
-    """``POST /api/robot/goto``."""
-
-    arrived: bool
-    at: str | None
-
-
-class OkModel(BaseModel):
-    """A command was taken."""
-
-    ok: bool
-
-
-class VisitModel(BaseModel):
-    """One simulated patrol visit."""
-
-    day: int
-    context: str | None
-    labels: list[str]
-    week: int | None = None
-    day_of_week: int | None = None
-    visit: int | None = None
-    closed: ListModel | None = None
-
-
-class DayVisitModel(BaseModel):
-    """One visit of a simulated day."""
-
-    day: int
-    context: str | None
-    labels: list[str]
-
-
-class DayModel(BaseModel):
-    """The rest of a simulated day, and its end."""
-
-    day: int | None
-    week: int
-    day_of_week: int
-    visits: list[DayVisitModel]
-    report: ListModel | None
-
-
-def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
-    return {s: {"model": ErrorBody, "description": _CODES[s]} for s in statuses}
-
-
-def _json_body(model: type[BaseModel], media: str = "application/json") -> dict[str, Any]:
-    return {
-        "requestBody": {
-            "required": True,
-            "content": {media: {"schema": model.model_json_schema()}},
-        }
-    }
-
-
-# -- limits and headers ------------------------------------------------------------------------
-class _TooLarge(Exception):
-    pass
-
-
-def _limit_of(path: str) -> int:
-    if path.startswith("/api/contexts/"):
-        return MAX_IMAGE_BYTES + _MULTIPART_SLACK
-    if path == "/api/user-list":
-        return MAX_LIST_BYTES + _MULTIPART_SLACK
-    return MAX_OTHER_BYTES
-
-
-def _too_large(limit: int) -> str:
-    return f"The request is larger than this endpoint reads ({limit // 1024:,} KiB at most)."
-
-
-def _host_name(host: bytes) -> str:
-    """The name of a ``Host`` header, without its port (``[::1]:8765`` -> ``::1``)."""
-    text = host.decode("latin-1").strip().lower()
-    if text.startswith("["):
-        return text[1:].partition("]")[0]
-    return text.rpartition(":")[0] if text.count(":") == 1 else text
-
-
-class _Guard:
-    """Refuses a request for another host name (a web site that re-points its name to this
-    computer), a body over its limit before reading it (by its length, else as it arrives),
-    and adds the security headers to every response."""
-
-    def __init__(self, app: ASGIApp, hosts: frozenset[str] | None = None) -> None:
-        self.app = app
-        self.hosts = hosts
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        limit = _limit_of(scope["path"])
-        headers = dict(scope.get("headers") or [])
-        started = False
-
-        async def guarded_send(message: Message) -> None:
-            nonlocal started
-            if message["type"] == "http.response.start":
-                started = True
-                message = {**message, "headers": [*message.get("headers", []), *_SECURITY_HEADERS]}
-            await send(message)
-
-        if self.hosts is not None and _host_name(headers.get(b"host", b"")) not in self.hosts:
-            await _error(403, "This server does not answer to that address.")(
-                scope, receive, guarded_send
-            )
-            return
-        length = headers.get(b"content-length")
-        if length is not None:
-            try:
-                n = int(length)
-            except ValueError:
-                await _error(400, "The Content-Length header is not a number.")(
-                    scope, receive, guarded_send
-                )
-                return
-            if n > limit:
-                await _error(413, _too_large(limit))(scope, receive, guarded_send)
-                return
-        received = 0
-
-        async def limited_receive() -> Message:
-            nonlocal received
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > limit:
-                    raise _TooLarge
-            return message
-
-        try:
-            await self.app(scope, limited_receive, guarded_send)
-        except _TooLarge:
-            if started:
-                raise
-            await _error(413, _too_large(limit))(scope, receive, guarded_send)
-
-
-# -- reading bodies ----------------------------------------------------------------------------
-def _media_type(request: Request) -> tuple[str, dict[str, str]]:
-    raw = request.headers.get("content-type", "")
-    kind, *params = raw.split(";")
-    out = {}
-    for p in params:
-        k, _, v = p.partition("=")
-        out[k.strip().lower()] = v.strip().strip('"').lower()
-    return kind.strip().lower(), out
-
-
-def _utf8(data: bytes, what: str) -> str:
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ApiError(
-            400,
-            "bad_request",
-            f"The {what} is not UTF-8 text (byte {e.start} cannot be read); save it as UTF-8 "
-            "and send it again.",
-        ) from None
-
-
-def _parse_json(data: bytes) -> Any:
-    try:
-        return json.loads(_utf8(data, "JSON body"))
-    except json.JSONDecodeError as e:
-        raise ApiError(
-            400,
-            "bad_request",
-            f"The body is not valid JSON: {e.msg} (line {e.lineno}, column {e.colno}).",
-        ) from None
-
-
-async def _form(request: Request, body: bytes, max_part: int) -> Any:
-    """The multipart form of ``body`` (already read, so its size was checked)."""
-
-    async def replay() -> Message:
-        return {"type": "http.request", "body": body, "more_body": False}
-
-    try:
-        return await Request(request.scope, replay).form(
-            max_files=1, max_fields=8, max_part_size=max_part
-        )
-    except StarletteHTTPException as e:  # the parser's own refusal of a malformed form
-        raise ApiError(400, "bad_request", f"The form cannot be read: {e.detail}") from None
-
-
-def _lines(text: str) -> list[str]:
-    return [line for line in text.splitlines() if line.strip()]
-
-
-def _decode_image(data: bytes, content_type: str | None) -> np.ndarray[Any, np.dtype[np.uint8]]:
-    """An uploaded photo as RGB ``uint8``, or :class:`ApiError` (400, 413 or 415)."""
-    image_mod = require("PIL.Image", "gui")
-    if content_type and content_type.split(";")[0].strip().lower() not in (
-        "image/jpeg",
-        "image/png",
-        "application/octet-stream",
-    ):
-        raise ApiError(
-            415,
-            "unsupported_media_type",
-            f"The photo must be a JPEG or PNG picture. Got a file of type {content_type!r}.",
-        )
-    if not data:
-        raise ApiError(400, "bad_request", "The photo is empty.")
-    if len(data) > MAX_IMAGE_BYTES:
-        raise ApiError(
-            413,
-            "too_large",
-            f"The photo must be at most {MAX_IMAGE_BYTES // 2**20} MiB. Got "
-            f"{len(data) / 2**20:.1f} MiB.",
-        )
-    try:
-        img = image_mod.open(BytesIO(data))
-    except image_mod.DecompressionBombError:
-        raise ApiError(
-            413,
-            "too_large",
-            f"The photo must be at most {MAX_IMAGE_SIDE} × {MAX_IMAGE_SIDE} pixels. Got one "
-            "far larger.",
-        ) from None
-    except Exception:
-        raise ApiError(
-            400,
-            "bad_request",
-            "The photo cannot be read: it is not a JPEG or PNG picture, or it is damaged.",
-        ) from None
-    with img:
-        if img.format not in ("JPEG", "PNG"):
-            raise ApiError(
-                415,
-                "unsupported_media_type",
-                f"The photo must be a JPEG or PNG picture. Got a {img.format} picture.",
-            )
-        width, height = img.size
-        if width > MAX_IMAGE_SIDE or height > MAX_IMAGE_SIDE or width < 1 or height < 1:
-            raise ApiError(
-                413,
-                "too_large",
-                f"The photo must be at most {MAX_IMAGE_SIDE} × "
-                f"{MAX_IMAGE_SIDE} pixels. Got {width} × {height}.",
-            )
-        try:
-            rgb = img.convert("RGB")
-        except Exception:
-            raise ApiError(
-                400, "bad_request", "The photo cannot be read: the file is damaged or cut short."
-            ) from None
-    return np.asarray(rgb, dtype=np.uint8).copy()
-
-
-def _checked_token(value: Any, name: str) -> str | None:
-    if value is None:
-        return None
-    if (
-        not isinstance(value, str)
-        or not _MIN_TOKEN <= len(value) <= _MAX_TOKEN
-        or not set(value) <= _TOKEN_CHARS
-    ):
-        raise ValidationError(
-            must(
-                name,
-                "create_app",
-                f"{_MIN_TOKEN} to {_MAX_TOKEN} letters, digits, '-', '.', '_' or '~'",
-                "a code of another form" if isinstance(value, str) else value,
-            )
-        )
-    return value
 
 
 # -- the app -------------------------------------------------------------------------------------
@@ -625,12 +156,10 @@ def create_app(
     401
     >>> backend.close()
     """
-    from ctxmem.gui.backend import Backend, DemoBackend
-
     if not isinstance(backend, Backend):
         raise ValidationError(must("backend", "create_app", "a Backend", backend))
-    user_token = _checked_token(token, "token")
-    moving_token = _checked_token(robot_token, "robot_token")
+    user_token = checked_token(token, "token")
+    moving_token = checked_token(robot_token, "robot_token")
     if user_token is not None:
         moving_token = user_token
     elif moving_token is None:
@@ -649,16 +178,16 @@ def create_app(
     app.state.backend = backend
     app.state.robot_token = moving_token
     allowed = None if hosts is None else frozenset(h.strip("[]").lower() for h in hosts)
-    app.add_middleware(_Guard, hosts=allowed)
+    app.add_middleware(Guard, hosts=allowed)
 
     # -- errors ------------------------------------------------------------------------
     @app.exception_handler(ApiError)
     async def _api_error(request: Request, e: ApiError) -> JSONResponse:
-        return _error(e.status, e.detail, e.headers)
+        return error_response(e.status, e.detail, e.headers)
 
     @app.exception_handler(CtxmemError)
     async def _ctxmem_error(request: Request, e: CtxmemError) -> JSONResponse:
-        return _error(_status_of(e), str(e))
+        return error_response(status_of(e), str(e))
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request: Request, e: StarletteHTTPException) -> JSONResponse:
@@ -666,7 +195,7 @@ def create_app(
             404: "There is nothing at this address.",
             405: f"This address does not take a {request.method} request.",
         }.get(e.status_code, str(e.detail))
-        return _error(e.status_code, detail, e.headers)
+        return error_response(e.status_code, detail, e.headers)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(request: Request, e: RequestValidationError) -> JSONResponse:
@@ -674,50 +203,14 @@ def create_app(
         for err in e.errors():
             where = ".".join(str(x) for x in err.get("loc", ()) if x not in ("body", "path"))
             parts.append(f"{where}: {err.get('msg', 'invalid')}" if where else err.get("msg", ""))
-        return _error(422, "; ".join(parts) or "The request is invalid.")
+        return error_response(422, "; ".join(parts) or "The request is invalid.")
 
     # -- access --------------------------------------------------------------------------
-    def _given(request: Request) -> str | None:
-        scheme, _, value = request.headers.get("authorization", "").partition(" ")
-        return value.strip() if scheme.lower() == "bearer" and value.strip() else None
-
-    def _matches(given: str | None, expected: str) -> bool:
-        return given is not None and hmac.compare_digest(given.encode(), expected.encode())
-
-    def _same_site(request: Request) -> None:
-        origin = request.headers.get("origin")
-        if origin is None or origin == "null":
-            if origin == "null":
-                raise ApiError(403, "forbidden", "Requests from another web site are refused.")
-            return
-        host = request.headers.get("host", "")
-        if origin.partition("://")[2].rstrip("/") != host:
-            raise ApiError(403, "forbidden", "Requests from another web site are refused.")
-
-    def _refuse(why: str) -> ApiError:
-        return ApiError(
-            401,
-            "unauthorized",
-            f"This needs the access code printed by ctxmem serve ({why}); send it as "
-            "'Authorization: Bearer CODE'.",
-            {"WWW-Authenticate": "Bearer"},
-        )
-
-    def _check(request: Request, expected: str | None) -> None:
-        _same_site(request)
-        if expected is None:
-            return
-        given = _given(request)
-        if given is None:
-            raise _refuse("none was given")
-        if not _matches(given, expected):
-            raise _refuse("the one given is wrong")
-
     async def user_access(request: Request) -> None:
-        _check(request, user_token)
+        check_access(request, user_token)
 
     async def robot_access(request: Request) -> None:
-        _check(request, moving_token)
+        check_access(request, moving_token)
 
     def _demo_only() -> DemoBackend:
         if not isinstance(backend, DemoBackend):
@@ -765,7 +258,7 @@ def create_app(
         "/api/items/{name}",
         summary="One item's timeline",
         response_model=dict[str, Any],
-        responses=_errors(404),
+        responses=error_responses(404),
     )
     def item(name: str) -> dict[str, Any]:
         """The ``ctxmem history --item NAME --json`` document: each patrol view that saw
@@ -777,7 +270,7 @@ def create_app(
         "/api/camera.jpg",
         summary="The latest camera picture with the detections drawn",
         response_class=Response,
-        responses={200: {"content": {"image/jpeg": {}}}, **_errors(404)},
+        responses={200: {"content": {"image/jpeg": {}}}, **error_responses(404)},
     )
     def camera() -> Response:
         """The latest frame (in the demo, the picture of the simulated view) with a box
@@ -833,7 +326,7 @@ def create_app(
         summary="Teach one view of a place",
         response_model=TeachModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(400, 401, 403, 404, 409, 413, 415, 422, 503),
+        responses=error_responses(400, 401, 403, 404, 409, 413, 415, 422, 503),
         openapi_extra={
             "requestBody": {
                 "required": False,
@@ -857,20 +350,20 @@ def create_app(
         ``image``, or a JPEG or PNG body, at most 10 MiB and 8000 × 8000 pixels),
         through perception."""
         body = await request.body()
-        kind, _ = _media_type(request)
+        kind, _ = media_type(request)
         image = None
         if body:
             if kind == "multipart/form-data":
-                form = await _form(request, body, MAX_LIST_BYTES)
+                form = await read_form(request, body, MAX_LIST_BYTES)
                 upload = form.get("image")
                 if not isinstance(upload, UploadFile):
                     raise ApiError(
                         400, "bad_request", "The form must hold the photo in a field 'image'."
                     )
                 data = await upload.read(MAX_IMAGE_BYTES + 1)
-                image = _decode_image(data, upload.content_type)
+                image = decode_image(data, upload.content_type)
             elif kind in ("image/jpeg", "image/png"):
-                image = _decode_image(body, kind)
+                image = decode_image(body, kind)
             else:
                 raise ApiError(
                     415,
@@ -886,7 +379,7 @@ def create_app(
         summary="Learn the taught places",
         response_model=LearnModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(401, 403, 409),
+        responses=error_responses(401, 403, 409),
     )
     def learn() -> dict[str, Any]:
         """Learn the places from their views (SUSTAIN); 409 when nothing was taught."""
@@ -897,7 +390,7 @@ def create_app(
         summary="Reset after shopping",
         response_model=ResetModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(401, 403, 409),
+        responses=error_responses(401, 403, 409),
     )
     def reset() -> dict[str, Any]:
         """Empty the list and the short-term memory (the list's history is kept)."""
@@ -910,7 +403,7 @@ def create_app(
         summary="Compare the user's own list with the robot's",
         response_model=UserListModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(400, 401, 403, 413, 415, 422),
+        responses=error_responses(400, 401, 403, 413, 415, 422),
         openapi_extra={
             "requestBody": {
                 "required": True,
@@ -934,12 +427,12 @@ def create_app(
         UTF-8. Returns what the robot would add and the items it does not know; the
         list is recorded."""
         body = await request.body()
-        kind, params = _media_type(request)
+        kind, params = media_type(request)
         charset = params.get("charset", "utf-8")
         if kind == "application/json":
             if len(body) > MAX_LIST_BYTES:
-                raise ApiError(413, "too_large", _too_large(MAX_LIST_BYTES))
-            value = _parse_json(body)
+                raise ApiError(413, "too_large", too_large(MAX_LIST_BYTES))
+            value = parse_json(body)
             items = value.get("items") if isinstance(value, dict) else value
             if not isinstance(items, list) or (isinstance(value, dict) and set(value) != {"items"}):
                 raise ApiError(
@@ -953,10 +446,10 @@ def create_app(
                     415, "unsupported_media_type", f"The list must be UTF-8 text. Got {charset!r}."
                 )
             if len(body) > MAX_LIST_BYTES:
-                raise ApiError(413, "too_large", _too_large(MAX_LIST_BYTES))
-            items = _lines(_utf8(body, "list"))
+                raise ApiError(413, "too_large", too_large(MAX_LIST_BYTES))
+            items = nonblank_lines(utf8_text(body, "list"))
         elif kind == "multipart/form-data":
-            form = await _form(request, body, MAX_LIST_BYTES)
+            form = await read_form(request, body, MAX_LIST_BYTES)
             upload = form.get("file")
             if not isinstance(upload, UploadFile):
                 raise ApiError(400, "bad_request", "The form must hold the list in a field 'file'.")
@@ -969,8 +462,8 @@ def create_app(
                 )
             data = await upload.read(MAX_LIST_BYTES + 1)
             if len(data) > MAX_LIST_BYTES:
-                raise ApiError(413, "too_large", _too_large(MAX_LIST_BYTES))
-            items = _lines(_utf8(data, "list file"))
+                raise ApiError(413, "too_large", too_large(MAX_LIST_BYTES))
+            items = nonblank_lines(utf8_text(data, "list file"))
         else:
             raise ApiError(
                 415,
@@ -983,12 +476,12 @@ def create_app(
 
     # -- the robot ----------------------------------------------------------------------------
     async def _object(request: Request) -> dict[str, Any]:
-        kind, _ = _media_type(request)
+        kind, _ = media_type(request)
         if kind != "application/json":
             raise ApiError(
                 415, "unsupported_media_type", f"Send application/json. Got {kind or 'no type'!r}."
             )
-        value = _parse_json(await request.body())
+        value = parse_json(await request.body())
         if not isinstance(value, dict):
             raise ApiError(422, "invalid", "The body must be a JSON object.")
         return value
@@ -998,8 +491,8 @@ def create_app(
         summary="Drive to a place",
         response_model=GotoModel,
         dependencies=[Depends(robot_access)],
-        responses=_errors(400, 401, 403, 409, 415, 422, 503),
-        openapi_extra=_json_body(GotoBody),
+        responses=error_responses(400, 401, 403, 409, 415, 422, 503),
+        openapi_extra=json_body(GotoBody),
     )
     async def goto(request: Request) -> dict[str, Any]:
         """Drive to ``{"context": name}`` through the robot's navigator; always needs the
@@ -1015,8 +508,8 @@ def create_app(
         summary="Drive by hand",
         response_model=OkModel,
         dependencies=[Depends(robot_access)],
-        responses=_errors(400, 401, 403, 415, 422, 503),
-        openapi_extra=_json_body(DriveBody),
+        responses=error_responses(400, 401, 403, 415, 422, 503),
+        openapi_extra=json_body(DriveBody),
     )
     async def drive(request: Request) -> dict[str, Any]:
         """Drive at ``{"linear": m/s, "angular": rad/s}`` (at most 1 m/s and 2 rad/s)
@@ -1034,7 +527,7 @@ def create_app(
         summary="Stop at once",
         response_model=OkModel,
         dependencies=[Depends(robot_access)],
-        responses=_errors(401, 403, 503),
+        responses=error_responses(401, 403, 503),
     )
     def stop() -> dict[str, Any]:
         """Stop the robot; always needs the access code."""
@@ -1046,7 +539,7 @@ def create_app(
         summary="Demo: the simulated robot's next patrol visit",
         response_model=VisitModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(401, 403, 404),
+        responses=error_responses(401, 403, 404),
     )
     def next_visit() -> dict[str, Any]:
         """One patrol visit; when the day's visits are done, the day is closed first
@@ -1058,7 +551,7 @@ def create_app(
         summary="Demo: the rest of the day and its end",
         response_model=DayModel,
         dependencies=[Depends(user_access)],
-        responses=_errors(401, 403, 404),
+        responses=error_responses(401, 403, 404),
     )
     def next_day() -> dict[str, Any]:
         """The day's remaining visits and the end of the day (``report`` when the
