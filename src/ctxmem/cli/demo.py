@@ -14,7 +14,7 @@ import sys
 from typing import Any
 
 from ctxmem.cli.options import (
-    int_option,
+    add_int,
 )
 
 __all__ = ["demo_command", "register"]
@@ -35,24 +35,24 @@ def register(subparsers: Any) -> None:
         description="Teach the simulated household, patrol it for the paper's three "
         "experiments, print the paper's tables for one seed and a summary over many seeds.",
     )
-    p.add_argument(
-        "--seed",
-        type=int_option(0, MAX_SEED),
-        default=0,
-        metavar="N",
-        help="the seed of the tables (default 0)",
+    add_int(
+        p, "--seed", 0, MAX_SEED, default=0, metavar="N", help="the seed of the tables (default 0)"
     )
-    p.add_argument(
+    add_int(
+        p,
         "--seeds",
-        type=int_option(0, MAX_SEEDS),
+        0,
+        MAX_SEEDS,
         default=50,
         metavar="N",
         help=f"seeds 0..N-1 for the summary's means (default 50, at most {MAX_SEEDS:,}; "
         "0 skips them)",
     )
-    p.add_argument(
+    add_int(
+        p,
         "--workers",
-        type=int_option(1, MAX_WORKERS),
+        1,
+        MAX_WORKERS,
         default=None,
         metavar="N",
         help=f"worker processes, 1 to {MAX_WORKERS} (default: all cores)",

@@ -24,11 +24,11 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 from ctxmem.cli.options import (
+    add_int,
     add_perceiver,
     add_robot,
     check_robot,
     connect_robot_of,
-    int_option,
     perceiver_of,
 )
 from ctxmem.exceptions import (
@@ -75,9 +75,11 @@ def register(subparsers: Any) -> None:
         help="the address to listen on (default: %(default)s, this computer only; any other "
         "needs --token)",
     )
-    p.add_argument(
+    add_int(
+        p,
         "--port",
-        type=int_option(0, 65535),
+        0,
+        65535,
         default=DEFAULT_PORT,
         help="the port (default: %(default)s; 0: any free one, shown at start)",
     )
@@ -88,12 +90,7 @@ def register(subparsers: Any) -> None:
         "digits, '-', '.', '_', '~'); the robot's buttons always need one, made up when "
         "none is given",
     )
-    p.add_argument(
-        "--seed",
-        type=int_option(0, 2**32 - 1),
-        default=0,
-        help="the demo's seed (default: %(default)s)",
-    )
+    add_int(p, "--seed", 0, 2**32 - 1, default=0, help="the demo's seed (default: %(default)s)")
     p.add_argument(
         "--no-browser",
         action="store_true",

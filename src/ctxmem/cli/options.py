@@ -40,8 +40,11 @@ __all__ = [
     "MAX_SEEDS",
     "BadValue",
     "CommandParser",
+    "add_choice",
     "add_clock",
+    "add_command",
     "add_database",
+    "add_int",
     "add_json",
     "add_output",
     "add_patrol",
@@ -233,6 +236,42 @@ def choice(options: Sequence[str]) -> Callable[[str], str]:
     return parse
 
 
+def add_int(
+    p: Any,
+    flag: str,
+    low: int | None,
+    high: int | None,
+    *,
+    default: int | None = None,
+    metavar: str | None = None,
+    help: str | None = None,  # argparse's own name for it
+) -> None:
+    """An integer flag in ``[low, high]`` (``None``: no bound): :func:`int_option`'s type."""
+    p.add_argument(flag, type=int_option(low, high), default=default, metavar=metavar, help=help)
+
+
+def add_choice(
+    p: Any,
+    flag: str,
+    options: Sequence[str],
+    *,
+    default: str | None = None,
+    metavar: str | None = None,
+    help: str | None = None,  # argparse's own name for it
+) -> None:
+    """A flag that takes one of ``options``: :func:`choice`'s type."""
+    p.add_argument(flag, type=choice(options), default=default, metavar=metavar, help=help)
+
+
+def add_command(
+    subparsers: Any, name: str, func: Callable[[argparse.Namespace], int], *, help: str, **kw: Any
+) -> Any:
+    """A sub-command ``name`` that runs ``func(args)``; ``kw`` go to ``add_parser``."""
+    parser = subparsers.add_parser(name, help=help, **kw)
+    parser.set_defaults(func=func)
+    return parser
+
+
 # -- seeds ------------------------------------------------------------------------------------
 
 #: The most seeds one command runs (``--seeds A:B`` with ``B - A`` above it is refused).
@@ -310,9 +349,10 @@ def add_perceiver(p: Any) -> None:
         help="the taught objects (.npz of 'ctxmem teach-objects'; default: objects.npz)",
     )
     g.add_argument("--weights", metavar="FILE", help="the backbone's weights (for resnet18)")
-    g.add_argument(
+    add_choice(
+        g,
         "--detector",
-        type=choice(("yolov3-tiny", "none")),
+        ("yolov3-tiny", "none"),
         default="yolov3-tiny",
         help="boxes from the packaged COCO yolov3-tiny, or none: the whole frame is one "
         "crop (default: %(default)s)",
@@ -375,9 +415,11 @@ def add_robot(p: Any, *, navigation: bool) -> None:
 
 def add_visit(p: Any) -> None:
     """What one visit takes: ``--frames`` merged into a view, after ``--settle`` seconds."""
-    p.add_argument(
+    add_int(
+        p,
         "--frames",
-        type=int_option(low=1, high=100),
+        1,
+        100,
         default=1,
         help="good frames per visit, merged into one view (default: %(default)s)",
     )
@@ -393,9 +435,10 @@ def add_visit(p: Any) -> None:
 def add_patrol(p: Any) -> None:
     """A visit's options, and how each visit's context is chosen."""
     add_visit(p)
-    p.add_argument(
+    add_choice(
+        p,
         "--patrol",
-        type=choice(("random", "cyclic", "active")),
+        ("random", "cyclic", "active"),
         default="random",
         help="how each visit's context is chosen (default: %(default)s)",
     )
@@ -404,9 +447,11 @@ def add_patrol(p: Any) -> None:
         metavar="C1,C2,...",
         help="a fixed tour of contexts instead of --patrol (restarts each day)",
     )
-    p.add_argument(
+    add_int(
+        p,
         "--seed",
-        type=int_option(low=0),
+        0,
+        None,
         default=None,
         help="seeds the patrol policy's choices (default: fresh randomness)",
     )
@@ -440,9 +485,10 @@ def add_json(p: Any, help_text: str) -> None:
 def add_output(p: Any, *, json_help: str) -> None:
     """``--json`` and ``--log-level``, of the commands that drive a robot."""
     add_json(p, json_help)
-    p.add_argument(
+    add_choice(
+        p,
         "--log-level",
-        type=choice(LOG_LEVELS),
+        LOG_LEVELS,
         default="warning",
         help="what the robot's log shows on stderr (default: %(default)s)",
     )

@@ -21,6 +21,7 @@ from ctxmem.cli.options import (
     CAMERA_TOPIC,
     add_clock,
     add_database,
+    add_int,
     add_output,
     add_patrol,
     add_perceiver,
@@ -28,7 +29,6 @@ from ctxmem.cli.options import (
     add_visit,
     check_robot,
     connect_robot_of,
-    int_option,
     perceiver_of,
 )
 from ctxmem.exceptions import (
@@ -65,9 +65,7 @@ def register(subparsers: Any) -> None:
     )
     add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
-    teach.add_argument(
-        "--views", type=int_option(low=1, high=200), default=5, help="views (default: 5)"
-    )
+    add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)")
     teach.add_argument(
         "--storage",
         action="append",
@@ -95,9 +93,7 @@ def register(subparsers: Any) -> None:
     )
     add_database(patrol, "the database of a taught, learned reminder")
     add_robot(patrol, navigation=True)
-    patrol.add_argument(
-        "--visits", type=int_option(low=1, high=200), default=3, help="visits (default: 3)"
-    )
+    add_int(patrol, "--visits", 1, 200, default=3, help="visits (default: 3)")
     add_patrol(patrol)
     add_perceiver(patrol)
     add_clock(patrol)
@@ -125,12 +121,7 @@ def register(subparsers: Any) -> None:
         metavar="HH:MM,...",
         help="local times of the day's patrol rounds (default: %(default)s)",
     )
-    run.add_argument(
-        "--visits",
-        type=int_option(low=1, high=200),
-        default=1,
-        help="visits per round (default: %(default)s)",
-    )
+    add_int(run, "--visits", 1, 200, default=1, help="visits per round (default: %(default)s)")
     add_patrol(run)
     add_perceiver(run)
     add_clock(run)

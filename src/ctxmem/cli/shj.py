@@ -13,7 +13,7 @@ import math
 from typing import Any
 
 from ctxmem.bench import MAX_SUBJECTS, run_shj
-from ctxmem.cli.options import BadValue, choice, int_option
+from ctxmem.cli.options import BadValue, add_choice, add_int
 from ctxmem.fit import (
     DEFAULT_BOUNDS,
     DEFAULT_MAXITER,
@@ -64,19 +64,20 @@ def _register_bench(subparsers: Any) -> None:
         description="Simulate SUSTAIN subjects on the six SHJ problems (Nosofsky et al. 1994 "
         "procedure) and compare their error curves with the human data.",
     )
-    shj.add_argument(
+    add_int(
+        shj,
         "--subjects",
-        type=int_option(1, MAX_SUBJECTS),
+        1,
+        MAX_SUBJECTS,
         default=1000,
         metavar="N",
         help=f"subjects per type, 1 to {MAX_SUBJECTS:,} (default 1000)",
     )
-    shj.add_argument(
-        "--seed", type=int_option(0, 2**63 - 1), default=0, metavar="N", help="random seed (0)"
-    )
-    shj.add_argument(
+    add_int(shj, "--seed", 0, 2**63 - 1, default=0, metavar="N", help="random seed (0)")
+    add_choice(
+        shj,
         "--engine",
-        type=choice(("batch", "loop")),
+        ("batch", "loop"),
         default="batch",
         metavar="{batch,loop}",
         help="vectorised batch (default) or the per-trial Sustain loop",
@@ -171,43 +172,50 @@ def _register_fit(subparsers: Any) -> None:
         "candidate on the same simulated subjects; then score the winner and Love et al.'s "
         "(2004) parameters on fresh subjects (seed + 1).",
     )
-    shj.add_argument(
+    add_int(
+        shj,
         "--subjects",
-        type=int_option(1, MAX_SUBJECTS),
+        1,
+        MAX_SUBJECTS,
         default=DEFAULT_SUBJECTS,
         metavar="N",
         help=f"simulated subjects per type, 1 to {MAX_SUBJECTS:,} (default {DEFAULT_SUBJECTS})",
     )
-    shj.add_argument(
-        "--seed", type=int_option(0, 2**63 - 2), default=0, metavar="N", help="random seed (0)"
-    )
-    shj.add_argument(
+    add_int(shj, "--seed", 0, 2**63 - 2, default=0, metavar="N", help="random seed (0)")
+    add_choice(
+        shj,
         "--method",
-        type=choice(FIT_METHODS),
+        FIT_METHODS,
         default="differential-evolution",
         metavar="{" + ",".join(FIT_METHODS) + "}",
         help="global differential evolution (default) or a Nelder-Mead simplex from --start",
     )
     de, nm = (DEFAULT_MAXITER[k] for k in FIT_METHODS)
-    shj.add_argument(
+    add_int(
+        shj,
         "--maxiter",
-        type=int_option(1, MAX_MAXITER),
+        1,
+        MAX_MAXITER,
         default=None,
         metavar="N",
         help=f"generations (differential evolution, default {de}) or iterations "
         f"(Nelder-Mead, default {nm}), 1 to {MAX_MAXITER:,}",
     )
-    shj.add_argument(
+    add_int(
+        shj,
         "--popsize",
-        type=int_option(2, MAX_POPSIZE),
+        2,
+        MAX_POPSIZE,
         default=DEFAULT_POPSIZE,
         metavar="N",
         help=f"differential evolution's population per parameter, 2 to {MAX_POPSIZE} "
         f"(default {DEFAULT_POPSIZE}: {4 * DEFAULT_POPSIZE} candidates a generation)",
     )
-    shj.add_argument(
+    add_int(
+        shj,
         "--workers",
-        type=int_option(1, MAX_WORKERS),
+        1,
+        MAX_WORKERS,
         default=1,
         metavar="N",
         help=f"local processes for differential evolution, 1 to {MAX_WORKERS} (default 1)",

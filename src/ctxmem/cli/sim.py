@@ -33,8 +33,9 @@ from ctxmem.cli.options import (
     MAX_SEED,
     MAX_SEEDS,
     BadValue,
+    add_choice,
+    add_int,
     add_seeds,
-    choice,
     int_option,
     int_part,
     parse_seeds,
@@ -182,9 +183,10 @@ def _scenario_arguments(
 
 
 def _noise_argument(p: argparse.ArgumentParser, help_text: str) -> None:
-    p.add_argument(
+    add_choice(
+        p,
         "--noise",
-        type=choice(tuple(NOISE_PRESETS)),
+        tuple(NOISE_PRESETS),
         metavar="{" + ",".join(NOISE_PRESETS) + "}",
         help=help_text,
     )
@@ -247,22 +249,15 @@ def register(subparsers: Any) -> None:
         metavar="A:B",
         help=f"seeds A..B-1 (at most {MAX_SEEDS:,})",
     )
-    sim.add_argument(
-        "--stcm-days",
-        type=int_option(1, MAX_DAYS_PER_WEEK),
-        metavar="N",
-        help="STCM size in days",
-    )
-    sim.add_argument(
-        "--visits-per-day",
-        type=int_option(1, MAX_VISITS_PER_DAY),
-        metavar="N",
-        help="patrol visits per day",
+    add_int(sim, "--stcm-days", 1, MAX_DAYS_PER_WEEK, metavar="N", help="STCM size in days")
+    add_int(
+        sim, "--visits-per-day", 1, MAX_VISITS_PER_DAY, metavar="N", help="patrol visits per day"
     )
     sim.add_argument("--json", action="store_true", help="print one JSON document")
-    sim.add_argument(
+    add_choice(
+        sim,
         "--color",
-        type=choice(("auto", "always", "never")),
+        ("auto", "always", "never"),
         default="auto",
         metavar="{auto,always,never}",
         help="colour the tables (default: on a terminal)",
@@ -335,15 +330,8 @@ def register(subparsers: Any) -> None:
     )
     add_seeds(cmp, f"default 0:100, at most {MAX_SEEDS:,}")
     _noise_argument(cmp, "perception noise preset")
-    cmp.add_argument(
-        "--stcm-days", type=int_option(1, MAX_DAYS_PER_WEEK), metavar="N", help="STCM size in days"
-    )
-    cmp.add_argument(
-        "--visits-per-day",
-        type=int_option(1, MAX_VISITS_PER_DAY),
-        metavar="N",
-        help="visits per day",
-    )
+    add_int(cmp, "--stcm-days", 1, MAX_DAYS_PER_WEEK, metavar="N", help="STCM size in days")
+    add_int(cmp, "--visits-per-day", 1, MAX_VISITS_PER_DAY, metavar="N", help="visits per day")
     _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
     cmp.set_defaults(func=compare_command)
@@ -382,16 +370,19 @@ def _register_calibration(subparsers: Any) -> None:
     )
     _noise_argument(cal, "perception noise preset (default: the scenario's rates)")
     add_seeds(cal, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
-    cal.add_argument(
+    add_int(
+        cal,
         "--bins",
-        type=int_option(1, MAX_BINS),
+        1,
+        MAX_BINS,
         default=10,
         metavar="N",
         help=f"equal-width bins of [0, 1], 1 to {MAX_BINS} (default 10)",
     )
-    cal.add_argument(
+    add_choice(
+        cal,
         "--which",
-        type=choice(CALIBRATION_SOURCES),
+        CALIBRATION_SOURCES,
         default="weekly",
         metavar="{" + ",".join(CALIBRATION_SOURCES) + "}",
         help="score each week's handed-over report (default) or every report",

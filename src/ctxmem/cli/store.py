@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ctxmem.cli.options import (
-    choice,
-    int_option,
+    add_choice,
+    add_int,
 )
 from ctxmem.exceptions import (
     ValidationError,
@@ -68,12 +68,10 @@ def register(subparsers: Any) -> None:
     )
     history.add_argument("--db", required=True, metavar="FILE", help="the database file")
     history.add_argument("--item", metavar="NAME", help="only what concerns this item")
-    history.add_argument(
-        "--kind",
-        type=choice(EVENT_KINDS),
-        help=f"only events of this kind ({', '.join(EVENT_KINDS)})",
+    add_choice(
+        history, "--kind", EVENT_KINDS, help=f"only events of this kind ({', '.join(EVENT_KINDS)})"
     )
-    history.add_argument("--day", type=int_option(low=0), metavar="N", help="only day N")
+    add_int(history, "--day", 0, None, metavar="N", help="only day N")
     history.add_argument("--json", action="store_true", help=f"print a {HISTORY_FORMAT} document")
     history.set_defaults(func=_cmd_history)
 
