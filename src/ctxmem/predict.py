@@ -416,3 +416,7 @@ def __getattr__(name: str) -> Any:
     if name in _MOVED:
         return deprecated_alias(__name__, name, _MOVED[name])
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_MOVED])

@@ -11,7 +11,7 @@ HEAVY = ("torch", "cv2", "rospy", "rclpy", "matplotlib", "dask", "distributed", 
 def test_core_import_leaves_optional_dependencies_out() -> None:
     code = (
         "import sys, ctxmem, ctxmem.sustain, ctxmem.encoding, ctxmem.stcm, ctxmem.ltcm, "
-        "ctxmem.predict, ctxmem.grocery, ctxmem.household, ctxmem.cli\n"
+        "ctxmem.predict, ctxmem.reasoning, ctxmem.runtime, ctxmem.cli\n"
         "ctxmem.cli.build_parser()\n"
         f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))"
     )
