@@ -8,12 +8,11 @@ from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
 
-__getattr__, __dir__ = moved_names(
-    __name__,
-    {
-        "best_f1_set": "ctxmem.reasoning.decision",
-        "cost_set": "ctxmem.reasoning.decision",
-        "expected_f1": "ctxmem.reasoning.decision",
-        "expected_f1_by_size": "ctxmem.reasoning.decision",
-    },
-)
+_MOVED = {
+    "best_f1_set": "ctxmem.reasoning.decision",
+    "cost_set": "ctxmem.reasoning.decision",
+    "expected_f1": "ctxmem.reasoning.decision",
+    "expected_f1_by_size": "ctxmem.reasoning.decision",
+}
+__all__ = sorted(_MOVED)
+__getattr__, __dir__ = moved_names(__name__, _MOVED)

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
 
-__getattr__, __dir__ = moved_names(
-    __name__,
-    {
-        "GroceryList": "ctxmem.runtime",
-    },
-)
+_MOVED = {
+    "GroceryList": "ctxmem.runtime",
+}
+__all__ = sorted(_MOVED)
+__getattr__, __dir__ = moved_names(__name__, _MOVED)

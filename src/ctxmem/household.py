@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
 
-__getattr__, __dir__ = moved_names(
-    __name__,
-    {
-        "MAX_EPOCHS": "ctxmem.runtime",
-        "GroceryReminder": "ctxmem.runtime",
-        "Look": "ctxmem.runtime",
-    },
-)
+_MOVED = {
+    "MAX_EPOCHS": "ctxmem.runtime",
+    "GroceryReminder": "ctxmem.runtime",
+    "Look": "ctxmem.runtime",
+}
+__all__ = sorted(_MOVED)
+__getattr__, __dir__ = moved_names(__name__, _MOVED)

@@ -8,16 +8,15 @@ from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
 
-__getattr__, __dir__ = moved_names(
-    __name__,
-    {
-        "PATROL_POLICIES": "ctxmem.reasoning.patrol",
-        "ActivePatrol": "ctxmem.reasoning.patrol",
-        "CyclicPatrol": "ctxmem.reasoning.patrol",
-        "PatrolPolicy": "ctxmem.reasoning.patrol",
-        "RandomPatrol": "ctxmem.reasoning.patrol",
-        "ScheduledPatrol": "ctxmem.reasoning.patrol",
-        "make_patrol": "ctxmem.reasoning.patrol",
-        "register_patrol": "ctxmem.reasoning.patrol",
-    },
-)
+_MOVED = {
+    "PATROL_POLICIES": "ctxmem.reasoning.patrol",
+    "ActivePatrol": "ctxmem.reasoning.patrol",
+    "CyclicPatrol": "ctxmem.reasoning.patrol",
+    "PatrolPolicy": "ctxmem.reasoning.patrol",
+    "RandomPatrol": "ctxmem.reasoning.patrol",
+    "ScheduledPatrol": "ctxmem.reasoning.patrol",
+    "make_patrol": "ctxmem.reasoning.patrol",
+    "register_patrol": "ctxmem.reasoning.patrol",
+}
+__all__ = sorted(_MOVED)
+__getattr__, __dir__ = moved_names(__name__, _MOVED)

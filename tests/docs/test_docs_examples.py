@@ -480,8 +480,18 @@ def test_what_a_page_registers_stays_on_that_page(tmp_path: Path) -> None:
 
     before = dict(PATROL_POLICIES)
     register, use = (
-        Block("x.md", 1, "python", "from ctxmem.patrol import *\nregister_patrol('mine', object)"),
-        Block("x.md", 5, "python", "from ctxmem.patrol import PATROL_POLICIES as P\nP['mine']"),
+        Block(
+            "x.md",
+            1,
+            "python",
+            "from ctxmem.reasoning.patrol import *\nregister_patrol('mine', object)",
+        ),
+        Block(
+            "x.md",
+            5,
+            "python",
+            "from ctxmem.reasoning.patrol import PATROL_POLICIES as P\nP['mine']",
+        ),
     )
     session = PageSession("x.md", sandbox=tmp_path)
     session._exec(register)
@@ -490,7 +500,12 @@ def test_what_a_page_registers_stays_on_that_page(tmp_path: Path) -> None:
     assert session.outcomes == {1: None, 5: None}  # yet the page's next block still sees it
     other = PageSession("y.md", sandbox=tmp_path)
     other._exec(
-        Block("y.md", 1, "python", "from ctxmem.patrol import PATROL_POLICIES as P\nP['mine']")
+        Block(
+            "y.md",
+            1,
+            "python",
+            "from ctxmem.reasoning.patrol import PATROL_POLICIES as P\nP['mine']",
+        )
     )
     assert isinstance(other.outcomes[1], KeyError) and before == PATROL_POLICIES
 

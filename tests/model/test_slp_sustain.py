@@ -2,10 +2,10 @@
 
 The fixtures in ``tests/data/catlearn`` were computed by catlearn itself (R 4.2.2,
 ``make_fixtures.R`` there): catlearn's own unit tests (F1-F3), frozen test trials of
-Shepard Types I-III (F5), the first subjects and the whole of ``nosof94sustain`` (G1,
-G2), three categories, a given initial state with a reset, unsupervised learning with
-and without ``maxcat``, one-unit dimensions, and ``ties = "random"`` after
-``set.seed`` (G3-G10).
+Shepard Types I-III (F5), the first subjects and Type VI's subjects of ``nosof94sustain``
+(G1, G2; ``benchmarks/bench_catlearn.py`` checks the whole of it), three categories, a
+given initial state with a reset, unsupervised learning with and without ``maxcat``,
+one-unit dimensions, and ``ties = "random"`` after ``set.seed`` (G3-G10).
 """
 
 from __future__ import annotations
@@ -102,15 +102,21 @@ def test_a_losing_first_cluster_gives_no_output() -> None:
     np.testing.assert_array_equal(out["probs"][:10][lost], 1 / 8)
 
 
-@pytest.mark.slow
-def test_reproduces_nosof94sustain_in_full() -> None:
-    """catlearn's nosof94sustain(): 600 subjects x 256 trials, its error table to 1e-12."""
-    tr = _matrix(DATA / "G2_nosof94sustain_tr.csv.gz")
+def test_reproduces_nosof94sustain_on_type_vi() -> None:
+    """catlearn's nosof94sustain(), Type VI's 100 subjects x 256 trials: its 16 cells of the
+    error table to 1e-12. Each subject starts with a reset (ctrl 1), so these rows are the
+    same sub-run as in the whole matrix; ``benchmarks/bench_catlearn.py`` checks all 96
+    cells of the six problems (600 subjects, 153,600 trials) the same way."""
+    _, lines = _read(DATA / "G2_nosof94sustain_tr.csv.gz")
+    tr = np.array([line for line in lines if line[1] == "6"], dtype=np.float64)  # cond 6
+    assert tr.shape == (100 * 256, 12) and (tr[:, 0] == 1).sum() == 100  # one reset each
     st = {**LOVE, "lambda": [1, 1, 1], "dims": [2, 2, 2], "cluster": None, "w": None}
     out = slp_sustain({**st, "colskip": 4}, tr, ties="first")
     p_correct = np.where(tr[:, 10] == 1, out["probs"][:, 0], out["probs"][:, 1])
     table = _matrix(DATA / "G2_nosof94sustain_table.csv")
-    for problem, block, error in table:
+    cells = table[table[:, 0] == 6]
+    assert cells.shape[0] == 16
+    for problem, block, error in cells:
         rows = (tr[:, 1] == problem) & (tr[:, 2] == block)
         assert rows.sum() == 1600  # 100 subjects x 16 trials
         assert abs((1 - p_correct[rows]).mean() - error) < 1e-12

@@ -37,15 +37,33 @@ def test_expected_f1_is_the_average_over_outcomes(p: list[float], bits: int) -> 
     assert expected_f1(arr, report) == pytest.approx(_brute_expected_f1(arr, report), abs=1e-12)
 
 
+def _brute_every_set(p: np.ndarray, past_tp: float = 0.0, past_total: float = 0.0) -> np.ndarray:
+    """The expected (pooled) F1 of every report, entry ``bits`` for the report of the items
+    whose bit is set: the average over all 2**n outcomes of :func:`_brute_expected_f1` and
+    :func:`_brute_pooled`, for all 2**n reports at once (one matrix of reports x outcomes)."""
+    n = p.shape[0]
+    sets = (np.arange(2**n)[:, None] >> np.arange(n)) & 1  # (2**n, n): reports and outcomes
+    weights = np.prod(np.where(sets == 1, p, 1.0 - p), axis=1)  # P(outcome)
+    tp = sets @ sets.T  # [report, outcome]: items both reported and gone
+    size = sets.sum(axis=1)
+    den = past_total + size[:, None] + size[None, :]
+    f1 = np.where(den == 0, 1.0, 2.0 * (past_tp + tp) / np.where(den == 0, 1.0, den))
+    return f1 @ weights
+
+
+def _bits(report: np.ndarray) -> int:
+    return sum(1 << i for i in range(report.shape[0]) if report[i])
+
+
 @settings(max_examples=60)
 @given(p=PROBS)
 def test_the_best_set_beats_every_other_set(p: list[float]) -> None:
     arr = np.array(p)
     best = best_f1_set(arr)
     value = _brute_expected_f1(arr, best)
-    for bits in range(2 ** arr.shape[0]):
-        other = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
-        assert _brute_expected_f1(arr, other) <= value + 1e-12
+    every = _brute_every_set(arr)  # every report set, all 2**n of them
+    assert every[_bits(best)] == pytest.approx(value, abs=1e-12)  # the two brute forces agree
+    assert np.all(every <= value + 1e-12)
 
 
 @settings(max_examples=100)
@@ -130,9 +148,9 @@ def test_the_best_pooled_set_beats_every_other_set(
     arr = np.array(p)
     best = best_f1_set(arr, past_tp=past[0], past_total=past[1])
     value = _brute_pooled(arr, best, *past)
-    for bits in range(2 ** arr.shape[0]):
-        other = np.array([(bits >> i) & 1 == 1 for i in range(arr.shape[0])], dtype=bool)
-        assert _brute_pooled(arr, other, *past) <= value + 1e-12
+    every = _brute_every_set(arr, *past)  # every report set, all 2**n of them
+    assert every[_bits(best)] == pytest.approx(value, abs=1e-12)  # the two brute forces agree
+    assert np.all(every <= value + 1e-12)
 
 
 def test_a_poorer_record_lowers_the_cut() -> None:

@@ -2,14 +2,16 @@
 
 A child process (``_workers.py crash``) goes through a deterministic script of teaching,
 learning, patrol views, ends of day, user lists and resets on one database, printing each
-call's ``seq`` once the call returned. The parent SIGKILLs it after a random delay, 50 times.
-After each kill, reopening the database must find every call the child reported (and at most
-one more, the call that was committing when it died), pass SQLite's integrity check, and give
-the same next report as an in-memory reminder that never crashed and got the same calls.
+call's ``seq`` once the call returned. The parent SIGKILLs it after a random delay, 20 times
+(``CTXMEM_CRASH_KILLS=500`` runs a longer soak of the same test). After each kill, reopening
+the database must find every call the child reported (and at most one more, the call that
+was committing when it died), pass SQLite's integrity check, and give the same next report as
+an in-memory reminder that never crashed and got the same calls.
 """
 
 from __future__ import annotations
 
+import os
 import random
 import select
 import signal
@@ -23,7 +25,7 @@ from ctxmem.runtime import GroceryReminder
 from runtime._workers import PARAMS, apply, call_at
 
 WORKER = Path(__file__).with_name("_workers.py")
-KILLS = 50
+KILLS = int(os.environ.get("CTXMEM_CRASH_KILLS", "20"))
 
 
 def start_worker(db: Path) -> tuple[subprocess.Popen[str], int]:
