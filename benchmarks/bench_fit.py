@@ -99,7 +99,13 @@ def main() -> None:
         capture_output=True,
         text=True,
     ).stdout.strip()
-    engine = ["src/ctxmem/bench.py", "src/ctxmem/sustain.py", "src/ctxmem/fit.py"]
+    engine = [
+        "src/ctxmem/bench.py",
+        "src/ctxmem/sustain.py",
+        "src/ctxmem/_sustain_equations.py",
+        "src/ctxmem/_sustain_sparse.py",
+        "src/ctxmem/fit.py",
+    ]
     dirty = subprocess.run(
         ["git", "-C", str(HERE.parents[1]), "status", "--porcelain", "--", *engine],
         capture_output=True,

@@ -30,8 +30,8 @@ from pathlib import Path
 
 from _machine import machine
 
-from ctxmem.sim.calibration import Calibration, calibration, plot_reliability
 from ctxmem.cli.options import parse_seeds
+from ctxmem.sim.calibration import Calibration, calibration, plot_reliability
 from ctxmem.sim.runner import RunResult, run_seeds
 from ctxmem.sim.scenario import HOUSEHOLD_SCENARIOS
 

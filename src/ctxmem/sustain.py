@@ -14,7 +14,11 @@ The maths sits in small pure functions (:func:`dimension_distances`,
 :func:`response_probabilities`, :func:`humble_targets`, :func:`lambda_step`,
 :func:`position_step`). They broadcast over leading axes, so the per-trial
 :class:`Sustain` learner and the vectorised many-subject engine of
-:mod:`ctxmem.bench` run the very same algebra.
+:mod:`ctxmem.bench` run the very same algebra. This module owns the learner;
+the parameters, the dimension layout, the equations and :class:`LearnResult`
+live in :mod:`ctxmem._sustain_equations`, the sparse trainer of an
+all-continuous model in :mod:`ctxmem._sustain_sparse`, and catlearn's
+:func:`slp_sustain` in :mod:`ctxmem._catlearn`; all are importable from here.
 
 Dimensions are declared with ``dims``: an ``int`` n ≥ 2 is a nominal
 dimension coded by n one-hot units; the string ``"continuous"`` is one
@@ -46,19 +50,36 @@ References
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Final, Literal
 
 import numpy as np
 
 from ctxmem._catlearn import RRandom, slp_sustain
-from ctxmem._typing import BoolArray, FloatArray, IntArray, Label
+from ctxmem._sustain_equations import (
+    CONTINUOUS,
+    LAMBDA_FLOOR,
+    TIE_RTOL,
+    DimensionLayout,
+    DimSpec,
+    LearnResult,
+    SustainParams,
+    cluster_activations,
+    competition_outputs,
+    dimension_distances,
+    humble_targets,
+    lambda_step,
+    position_step,
+    response_probabilities,
+    tied_clusters,
+    winning_cluster,
+)
+from ctxmem._sustain_sparse import ContinuousTrainer
+from ctxmem._typing import BoolArray, FloatArray, Label
 from ctxmem._validation import (
     as_float_array,
     check_bool,
     check_in,
     check_int,
-    check_number,
     must,
 )
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError
@@ -84,391 +105,11 @@ __all__ = [
     "winning_cluster",
 ]
 
-#: The ``dims`` entry that declares a continuous (one real-valued unit) dimension.
-CONTINUOUS: Final = "continuous"
-
-#: One entry of ``dims``: n ≥ 2 one-hot units of a nominal dimension, ``"continuous"``, or 1
-#: (one unit, its distance halved as catlearn halves it).
-DimSpec = int | Literal["continuous"]
-
-#: Smallest tuning a dimension may reach. Eq. 13 can only push λ below zero when
-#: λμ > 1 and μ > 13/η (continuous dimensions with a wide range); λ ≤ 0 has no
-#: meaning in eq. 5, so λ is held at this floor instead (attention ~ λ^r ≈ 0).
-LAMBDA_FLOOR: Final = 1e-6
-
-#: Activations within this relative distance of the largest are tied: eq. 5 sums the same
-#: terms in another order for two clusters equally far from a stimulus on different
-#: dimensions, and floating-point sums in another order may differ by a few ulp. The
-#: earliest tied cluster wins (:func:`winning_cluster`).
-TIE_RTOL: Final = 1e-12
-
 _STATE_FORMAT: Final = "ctxmem.sustain"
 _STATE_VERSION: Final = 1
 
 
-# --------------------------------------------------------------------------- parameters
-
-
-@dataclass(frozen=True)
-class SustainParams:
-    """SUSTAIN's five parameters; the defaults are Love et al.'s (2004) fit to SHJ (1961).
-
-    Parameters
-    ----------
-    r : float, default 9.01245
-        Attentional focus (> 0): the attention a dimension receives is λ^r.
-    beta : float, default 1.252233
-        Cluster competition (> 0): the winner's output is A^β / Σ A^β · A.
-    d : float, default 16.924073
-        Decision consistency (> 0): the softmax gain over the output units.
-    eta : float, default 0.092327
-        Learning rate in (0, 1] shared by positions, tunings and weights.
-    tau : float, default 0.0
-        Recruitment threshold in [0, 1]: a cluster is recruited when the best
-        activation falls below τ (0 switches unsupervised recruitment off).
-
-    Raises
-    ------
-    ValidationError
-        A parameter that is not a finite number inside its range.
-    """
-
-    r: float = 9.01245
-    beta: float = 1.252233
-    d: float = 16.924073
-    eta: float = 0.092327
-    tau: float = 0.0
-
-    def __post_init__(self) -> None:
-        owner = "SustainParams"
-        for name in ("r", "beta", "d"):
-            value = check_number(getattr(self, name), name, owner, low=0.0, low_inclusive=False)
-            object.__setattr__(self, name, value)
-        eta = check_number(self.eta, "eta", owner, low=0.0, high=1.0, low_inclusive=False)
-        object.__setattr__(self, "eta", eta)
-        object.__setattr__(self, "tau", check_number(self.tau, "tau", owner, low=0.0, high=1.0))
-
-    def as_dict(self) -> dict[str, float]:
-        """The parameters as a plain dict (JSON-serialisable)."""
-        return {"r": self.r, "beta": self.beta, "d": self.d, "eta": self.eta, "tau": self.tau}
-
-
-# --------------------------------------------------------------------------- dimension layout
-
-
-@dataclass(frozen=True)
-class DimensionLayout:
-    """How the stimulus units group into dimensions.
-
-    Attributes
-    ----------
-    dims : tuple of DimSpec
-        The declaration, normalised (ints and ``"continuous"``).
-    sizes : IntArray, shape (n_dims,)
-        Units per dimension (1 for a continuous one).
-    unit_dim : IntArray, shape (n_units,)
-        The dimension of each unit.
-    membership : FloatArray, shape (n_units, n_dims)
-        ``membership[u, j]`` is 1/2 when unit u codes nominal (or one-unit, ``1``)
-        dimension j, 1 when it is continuous dimension j, else 0; so
-        μ = |x − h| @ membership (eq. 4).
-    fill : FloatArray, shape (n_units,)
-        The position a new cluster takes on a unit whose dimension is unknown
-        (NaN) in the recruiting stimulus: 1/n for a unit of an n-unit nominal
-        dimension (the centre of the simplex), 0 for a one-unit or continuous one
-        (the conceptual space's "absent").
-    """
-
-    dims: tuple[DimSpec, ...]
-    sizes: IntArray
-    unit_dim: IntArray
-    membership: FloatArray
-    fill: FloatArray
-
-    @property
-    def n_dims(self) -> int:
-        """Number of stimulus dimensions."""
-        return len(self.dims)
-
-    @property
-    def n_units(self) -> int:
-        """Number of stimulus units."""
-        return int(self.unit_dim.shape[0])
-
-    @classmethod
-    def parse(cls, dims: Any, owner: str = "Sustain") -> DimensionLayout:
-        """Check and normalise a ``dims`` declaration.
-
-        Raises
-        ------
-        ValidationError
-            ``dims`` is not a non-empty sequence of ints ≥ 2 and ``"continuous"``.
-        """
-        if isinstance(dims, (str, bytes)) or not isinstance(dims, Sequence) or len(dims) == 0:
-            raise ValidationError(
-                must("dims", owner, "a non-empty sequence of ints >= 1 and 'continuous'", dims)
-            )
-        norm: list[DimSpec] = []
-        for i, spec in enumerate(dims):
-            if isinstance(spec, str) and spec == CONTINUOUS:
-                norm.append(CONTINUOUS)
-            elif isinstance(spec, (int, np.integer)) and not isinstance(spec, bool) and spec >= 1:
-                norm.append(int(spec))
-            else:
-                raise ValidationError(
-                    must(f"dims[{i}]", owner, "an int >= 1 (units) or 'continuous'", spec)
-                )
-        sizes = np.array([1 if s == CONTINUOUS else s for s in norm], dtype=np.int64)
-        unit_dim = np.repeat(np.arange(len(norm), dtype=np.int64), sizes)
-        membership = np.zeros((unit_dim.shape[0], len(norm)), dtype=np.float64)
-        fill = np.zeros(unit_dim.shape[0], dtype=np.float64)
-        for u, j in enumerate(unit_dim):
-            nominal = norm[j] != CONTINUOUS
-            membership[u, j] = 0.5 if nominal else 1.0
-            fill[u] = 1.0 / float(sizes[j]) if sizes[j] >= 2 else 0.0
-        return cls(tuple(norm), sizes, unit_dim, membership, fill)
-
-    def known_dims(self, x: FloatArray, name: str = "x", owner: str = "Sustain") -> BoolArray:
-        """Which dimensions of stimulus ``x`` (shape (..., n_units)) are known.
-
-        A dimension is unknown when its units are NaN; a nominal dimension must
-        then be NaN on all of its units.
-
-        Raises
-        ------
-        ValidationError
-            A nominal dimension with some but not all units NaN.
-        """
-        nan = np.isnan(x).astype(np.float64)
-        # number of NaN units in each dimension (one unit per dimension: the NaN flags)
-        if self.n_units == self.n_dims:
-            count = nan
-        else:
-            count = nan @ (self.membership > 0).astype(np.float64)
-        partial = (count > 0) & (count < self.sizes)
-        if partial.any():
-            j = int(np.argwhere(partial)[0][-1])
-            raise ValidationError(
-                must(
-                    name,
-                    owner,
-                    f"NaN on all {int(self.sizes[j])} units of nominal dimension {j} or on none",
-                    x,
-                )
-            )
-        known: BoolArray = count == 0
-        return known
-
-
-# --------------------------------------------------------------------------- pure algebra
-
-
-def dimension_distances(x: FloatArray, positions: FloatArray, membership: FloatArray) -> FloatArray:
-    """Eq. 4: the distance μ_ij of stimulus x to cluster i on each dimension j.
-
-    μ_ij = ½ Σ_{u∈j} |x_u − h_iu| for a nominal dimension (half the L1 distance of
-    the one-hot codes: 1 between two different values) and |x_u − h_iu| for a
-    continuous one.
-
-    Parameters
-    ----------
-    x : FloatArray, shape (..., n_units)
-        The stimulus, without NaN (fill unknown units with any finite value and
-        leave their dimensions out through ``known`` in the next steps).
-    positions : FloatArray, shape (..., k, n_units)
-        Cluster positions.
-    membership : FloatArray, shape (n_units, n_dims)
-        :attr:`DimensionLayout.membership`.
-
-    Returns
-    -------
-    FloatArray, shape (..., k, n_dims)
-    """
-    diff = np.abs(x[..., None, :] - positions)
-    mu: FloatArray = diff @ membership
-    return mu
-
-
-def cluster_activations(
-    mu: FloatArray, lambdas: FloatArray, r: float, known: BoolArray | None = None
-) -> FloatArray:
-    """Eq. 5: activation A_i = Σ_j λ_j^r e^{−λ_j μ_ij} / Σ_j λ_j^r over the known dimensions.
-
-    The attention weights λ_j^r are divided by (max_j λ_j)^r first: the ratio is
-    unchanged and λ^r cannot overflow.
-
-    Parameters
-    ----------
-    mu : FloatArray, shape (..., k, n_dims)
-    lambdas : FloatArray, shape (..., n_dims)
-        Positive tunings.
-    r : float
-        Attentional focus.
-    known : BoolArray, shape (..., n_dims), optional
-        The dimensions that take part (default: all).
-
-    Returns
-    -------
-    FloatArray, shape (..., k), values in [0, 1].
-    """
-    if known is None:
-        known = np.ones(lambdas.shape, dtype=np.bool_)
-    lam_max = np.max(np.where(known, lambdas, 0.0), axis=-1, keepdims=True)
-    lam_max = np.where(lam_max > 0.0, lam_max, 1.0)
-    attention = np.where(known, (lambdas / lam_max) ** r, 0.0)
-    total = attention.sum(axis=-1, keepdims=True)
-    num = (attention[..., None, :] * np.exp(-lambdas[..., None, :] * mu)).sum(axis=-1)
-    act: FloatArray = num / total
-    return act
-
-
-def winning_cluster(act: FloatArray) -> IntArray:
-    """The winner of eq. 6's competition: the earliest cluster tied for the largest activation.
-
-    Two activations are tied when they differ by at most :data:`TIE_RTOL` of the largest,
-    so that an exact tie left a few ulp apart by the order of a sum still goes to the
-    earliest cluster.
-
-    Parameters
-    ----------
-    act : FloatArray, shape (..., k)
-        Activations (eq. 5), non-negative; k ≥ 1.
-
-    Returns
-    -------
-    IntArray, shape (...)
-
-    Examples
-    --------
-    >>> a = 0.1 + 0.2 + 0.3  # 0.6000000000000001
-    >>> b = 0.3 + 0.2 + 0.1  # 0.6: the same terms, summed in another order
-    >>> int(np.argmax([b, a])), int(winning_cluster(np.array([b, a])))
-    (1, 0)
-    """
-    out: IntArray = np.argmax(_tied(act), axis=-1)
-    return out
-
-
-def _tied(act: FloatArray) -> BoolArray:
-    """Which clusters are tied for the largest activation (within :data:`TIE_RTOL`)."""
-    tied: BoolArray = act >= act.max(axis=-1, keepdims=True) * (1.0 - TIE_RTOL)
-    return tied
-
-
-def competition_outputs(act: FloatArray, beta: float) -> FloatArray:
-    """Eq. 6: each cluster's output if it wins, H_i^out = A_i^β / Σ_k A_k^β · A_i.
-
-    Only the winner's entry is used (the others' output is 0 by eq. 6). Where all
-    activations are 0 the outputs are 0. Give padding clusters activation 0.
-
-    Parameters
-    ----------
-    act : FloatArray, shape (..., k)
-        Activations (eq. 5).
-    beta : float
-        Cluster competition.
-
-    Returns
-    -------
-    FloatArray, shape (..., k)
-    """
-    powered = act**beta
-    total = powered.sum(axis=-1, keepdims=True)
-    out: FloatArray = np.divide(
-        powered * act, total, out=np.zeros_like(act), where=np.broadcast_to(total > 0, act.shape)
-    )
-    return out
-
-
-def response_probabilities(outputs: FloatArray, d: float) -> FloatArray:
-    """Eq. 8: softmax with gain d over the output units C of the queried dimension.
-
-    Parameters
-    ----------
-    outputs : FloatArray, shape (..., n_labels)
-        C_z = H_winner^out · w_winner,z (eq. 7).
-    d : float
-        Decision consistency.
-
-    Returns
-    -------
-    FloatArray, shape (..., n_labels), rows summing to 1.
-    """
-    z = d * outputs
-    z = z - z.max(axis=-1, keepdims=True)
-    e = np.exp(z)
-    p: FloatArray = e / e.sum(axis=-1, keepdims=True)
-    return p
-
-
-def humble_targets(outputs: FloatArray, correct: BoolArray) -> FloatArray:
-    """Eq. 9, Kruschke's humble teacher: max(C, 1) for the correct unit, min(C, 0) for others.
-
-    An output already beyond its target is not pulled back.
-    """
-    t: FloatArray = np.where(correct, np.maximum(outputs, 1.0), np.minimum(outputs, 0.0))
-    return t
-
-
-def lambda_step(
-    lambdas: FloatArray, mu_winner: FloatArray, eta: float, known: BoolArray | None = None
-) -> FloatArray:
-    """Eq. 13: Δλ_j = η e^{−λ_j μ_j} (1 − λ_j μ_j), μ the winner's distance before it moves.
-
-    Unknown dimensions keep their λ; the result is held at :data:`LAMBDA_FLOOR` or above.
-    """
-    lm = lambdas * mu_winner
-    new = np.maximum(lambdas + eta * np.exp(-lm) * (1.0 - lm), LAMBDA_FLOOR)
-    out: FloatArray = new if known is None else np.where(known, new, lambdas)
-    return out
-
-
-def position_step(
-    position: FloatArray, x: FloatArray, eta: float, known_units: BoolArray | None = None
-) -> FloatArray:
-    """Eq. 12: the winner moves toward the stimulus, Δh = η (x − h); unknown units stay."""
-    new = position + eta * (x - position)
-    out: FloatArray = new if known_units is None else np.where(known_units, new, position)
-    return out
-
-
 # --------------------------------------------------------------------------- the learner
-
-
-@dataclass(frozen=True)
-class LearnResult:
-    """What one :meth:`Sustain.learn_one` trial did.
-
-    Attributes
-    ----------
-    proba : dict
-        Label → probability of responding with it, computed *before* the
-        trial's learning (the response the model would have given). Empty for
-        an unsupervised trial of a model that knows no label.
-    winner : int
-        Index of the winning cluster, after recruitment.
-    recruited : bool
-        Whether a new cluster was recruited on this trial (it is then the winner).
-    activation : float
-        The winner's activation A (eq. 5) after recruitment.
-    output : float
-        The winner's output after competition, H_out (eq. 6), after recruitment.
-    recognition : float
-        The recognition score R = Σ_i H_out,i over all clusters (Love & Gureckis
-        2007, eq. A6), after recruitment.
-    """
-
-    proba: dict[Label, float]
-    winner: int
-    recruited: bool
-    activation: float
-    output: float = 0.0
-    recognition: float = 0.0
-
-    def endorsement(self, k: float = 0.19) -> float:
-        """Probability of calling the stimulus old, R / (R + k) (eq. A11; k > 0)."""
-        k = check_number(k, "k", "LearnResult.endorsement", low=0.0, low_inclusive=False)
-        return self.recognition / (self.recognition + k)
 
 
 def _readonly(a: FloatArray) -> FloatArray:
@@ -618,7 +259,7 @@ class Sustain:
             self._set_state(centroids, weights, lambdas, cluster_labels, owner)
         elif cluster_labels is not None:
             self._set_state(None, None, None, cluster_labels, owner)
-        # every dimension continuous: learn through _ContinuousTrainer (sparse eq. 5);
+        # every dimension continuous: learn through ContinuousTrainer (sparse eq. 5);
         # _dense_reference = True keeps the dense trial of _learn (the reference the tests
         # compare the sparse engine with)
         self._continuous = all(spec == CONTINUOUS for spec in self._layout.dims)
@@ -807,11 +448,11 @@ class Sustain:
         trainer.commit()
         return res
 
-    def _trainer(self) -> _ContinuousTrainer | None:
+    def _trainer(self) -> ContinuousTrainer | None:
         """The sparse trainer for a continuous layout (None: learn with :meth:`_learn`)."""
         default = self.rule == "ctxmem" and self.ties == "first" and self.maxcat == 0
         if self._continuous and not self._dense_reference and default:
-            return _ContinuousTrainer(self, sparse=True)
+            return ContinuousTrainer(self, sparse=True)
         return None
 
     def _learn(self, xa: FloatArray, known: BoolArray, y: Label | None) -> LearnResult:
@@ -891,7 +532,7 @@ class Sustain:
         """The winning cluster, by :func:`winning_cluster` or a draw among the tied."""
         if self.ties == "first":
             return int(winning_cluster(act))
-        tied = np.flatnonzero(_tied(act))
+        tied = np.flatnonzero(tied_clusters(act))
         return int(tied[self._rng.integers(tied.shape[0])])
 
     def learn_many(
@@ -1135,218 +776,7 @@ class Sustain:
         )
 
 
-# --------------------------------------------------------------------------- continuous trainer
-
-#: Two activations closer than this may be ordered differently by the sparse sums than by
-#: the dense ones (their difference is a few ulp, far below it): the winner among them is
-#: then decided on activations recomputed exactly as the dense engine computes them.
-_TIE_MARGIN: Final = 1e-9
-
-
-class _ContinuousTrainer:
-    """Working copy of a continuous-dimension SUSTAIN's state while it learns.
-
-    Positions and weights live in buffers that grow by doubling and are updated in
-    place, so a trial costs what its stimulus and the clusters hold, not k × n_units.
-    With ``sparse`` the activations (eq. 5) are computed from the non-zero units alone:
-    where both the stimulus and cluster i are 0, μ_ij = 0 and dimension j adds exactly
-    its attention to the numerator, so A_i = (T + Σ_{j∈S_i} α_j (e^{−λ_j μ_ij} − 1)) / T
-    with T = Σ_j α_j and S_i the union of the two supports. ``sparse=False`` computes
-    eq. 5 densely, as :func:`cluster_activations` does.
-    """
-
-    def __init__(self, model: Sustain, sparse: bool) -> None:
-        self.model = model
-        self.sparse = sparse
-        pos = model._positions
-        k, n = pos.shape
-        self.k, self.n = k, n
-        cap = max(8, 2 * k)
-        self.pos = np.zeros((cap, n), dtype=np.float64)
-        self.pos[:k] = pos
-        self.n_lab = len(model._labels)
-        self.w = np.zeros((cap, max(4, 2 * self.n_lab)), dtype=np.float64)
-        self.w[:k, : self.n_lab] = model._weights
-        self.lam = model._lambdas.copy()
-        self.labels = list(model._labels)
-        self.label_index = dict(model._label_index)
-        self.cluster_labels = list(model._cluster_labels)
-        # every (cluster, unit) whose position may be non-zero, each once
-        self.held = np.zeros((cap, n), dtype=np.bool_)
-        self.held[:k] = pos != 0.0
-        rows, cols = np.nonzero(self.held[:k])
-        self.nz_dim = cols.astype(np.int64)
-        # held units in (cluster, unit) order, the order their sums run in: the same
-        # sums whether the trainer was made once for learn_many or for each learn_one
-        self.nz_flat = rows.astype(np.int64) * n + self.nz_dim  # cluster × n + unit, increasing
-        self.nz_val = pos[self.held[:k]]  # the positions there
-
-    # -- buffers ------------------------------------------------------------------------
-    def _grow_rows(self) -> None:
-        cap = 2 * self.pos.shape[0]
-        for name in ("pos", "w", "held"):
-            old = getattr(self, name)
-            new = np.zeros((cap, old.shape[1]), dtype=old.dtype)
-            new[: self.k] = old[: self.k]
-            setattr(self, name, new)
-
-    def _add_label(self, y: Label) -> None:
-        if self.n_lab == self.w.shape[1]:
-            new = np.zeros((self.w.shape[0], 2 * self.n_lab), dtype=np.float64)
-            new[:, : self.n_lab] = self.w[:, : self.n_lab]
-            self.w = new
-        self.label_index[y] = self.n_lab
-        self.labels.append(y)
-        self.n_lab += 1
-
-    def _hold(self, i: int, units: IntArray) -> None:
-        """Add the units of cluster ``i`` not held yet, keeping the (cluster, unit) order."""
-        fresh = units[~self.held[i, units]]
-        if fresh.shape[0] == 0:
-            return
-        self.held[i, fresh] = True
-        flat = i * self.n + fresh
-        at = np.searchsorted(self.nz_flat, flat)
-        self.nz_flat = np.insert(self.nz_flat, at, flat)
-        self.nz_dim = np.insert(self.nz_dim, at, fresh)
-        self.nz_val = np.insert(self.nz_val, at, self.pos[i, fresh])
-
-    def _segments(self, k: int) -> IntArray:
-        """Where each cluster's held units start in the (cluster, unit) order."""
-        starts: IntArray = np.searchsorted(self.nz_flat, np.arange(k + 1) * self.n)
-        return starts
-
-    def _refresh(self, i: int) -> None:
-        """Copy cluster ``i``'s moved position into its held values."""
-        lo, hi = np.searchsorted(self.nz_flat, [i * self.n, (i + 1) * self.n])
-        self.nz_val[lo:hi] = self.pos[i, self.nz_dim[lo:hi]]
-
-    # -- eq. 5 --------------------------------------------------------------------------
-    def _dense_rows(self, rows: Any, xf: FloatArray, known: BoolArray) -> FloatArray:
-        """Eq. 5 for clusters ``rows`` exactly as the dense engine computes it."""
-        mu = np.abs(xf - self.pos[rows])
-        return cluster_activations(mu, self.lam, self.model.params.r, known)
-
-    def _activations(self, xf: FloatArray, known: BoolArray, sx: IntArray) -> FloatArray:
-        k = self.k
-        if not self.sparse:
-            return self._dense_rows(slice(0, k), xf, known)
-        lam = self.lam
-        lam_max = np.max(np.where(known, lam, 0.0))
-        lam_max = lam_max if lam_max > 0.0 else 1.0
-        att = np.where(known, (lam / lam_max) ** self.model.params.r, 0.0)
-        total = att.sum()
-        # α_j (e^{−λ_j x_j} − 1) on the stimulus's units: every cluster that is 0 there
-        # adds it; a cluster that is not replaces it by its own term below
-        e0 = np.zeros(self.n, dtype=np.float64)
-        e0[sx] = att[sx] * np.expm1(-lam[sx] * xf[sx])
-        base = e0[sx].sum()
-        dm = self.nz_dim
-        vals = np.empty(dm.shape[0] + 1, dtype=np.float64)
-        vals[:-1] = att[dm] * np.expm1(-lam[dm] * np.abs(xf[dm] - self.nz_val))
-        vals[:-1] -= e0[dm]
-        vals[-1] = 0.0  # so that every start indexes vals, an empty last cluster included
-        starts = self._segments(k)
-        part = np.add.reduceat(vals, starts[:-1])
-        part[starts[:-1] == starts[1:]] = 0.0  # clusters that hold no unit
-        act: FloatArray = (total + (base + part)) / total
-        return act
-
-    def _winner(self, act: FloatArray, xf: FloatArray, known: BoolArray) -> int:
-        win = int(winning_cluster(act))  # ties go to the earliest cluster
-        if not self.sparse:
-            return win
-        near = np.flatnonzero(act >= act.max() - _TIE_MARGIN)
-        if near.shape[0] > 1:
-            act[near] = self._dense_rows(near, xf, known)
-            win = int(winning_cluster(act))
-        return win
-
-    # -- one trial ------------------------------------------------------------------------
-    @staticmethod
-    def prepare(xa: FloatArray) -> tuple[FloatArray, IntArray]:
-        """A stimulus with 0 for its NaN units, and its non-zero units."""
-        xf = np.nan_to_num(xa, nan=0.0)
-        return xf, np.flatnonzero(xf)
-
-    def learn(
-        self,
-        xa: FloatArray,
-        known: BoolArray,
-        y: Label | None,
-        proba: bool = True,
-        prepared: tuple[FloatArray, IntArray] | None = None,
-    ) -> LearnResult:
-        """One trial, as :meth:`Sustain._learn` on a continuous layout.
-
-        ``proba=False`` leaves the result's probabilities out (empty), to save their dict;
-        ``prepared`` is :meth:`prepare` of ``xa``, when the caller has it.
-        """
-        model = self.model
-        p = model.params
-        xf, sx = self.prepare(xa) if prepared is None else prepared
-        if y is not None and y not in self.label_index:
-            self._add_label(y)
-        n_lab = self.n_lab
-        k = self.k
-        if k > 0:
-            act = self._activations(xf, known, sx)
-            win = self._winner(act, xf, known)
-            if p.tau > 0.0 and abs(act[win] - p.tau) < _TIE_MARGIN:
-                act[win] = self._dense_rows([win], xf, known)[0]
-            hout = competition_outputs(act, p.beta)
-            outputs = hout[win] * self.w[win, :n_lab]
-        else:
-            outputs = np.zeros(n_lab)
-        probs = model._proba(outputs, self.labels) if proba else {}
-
-        # recruitment (eqs. 10-11)
-        if k == 0:
-            recruit = True
-        else:
-            recruit = bool(act[win] < p.tau) or (y is not None and self.cluster_labels[win] != y)
-        if recruit:
-            if k == self.pos.shape[0]:
-                self._grow_rows()
-            self.pos[k] = xf  # continuous fill is 0, where xf has 0 for unknown units
-            self.w[k, :] = 0.0
-            self.cluster_labels.append(y)
-            self.k = k + 1
-            self._hold(k, sx)
-            act_new = self._dense_rows([k], xf, known)
-            act = act_new if k == 0 else np.append(act, act_new)
-            hout = competition_outputs(act, p.beta)
-            win = k
-            outputs = hout[win] * self.w[win, :n_lab]
-
-        # learning, winner only (eqs. 12-14)
-        row = self.pos[win]
-        mu_win = np.abs(xf - row)
-        self.pos[win] = position_step(row, xf, p.eta, known)
-        self._hold(win, sx)
-        self._refresh(win)
-        self.lam = lambda_step(self.lam, mu_win, p.eta, known)
-        if y is not None:
-            idx = self.label_index[y]
-            if self.labels[idx] == y:
-                correct = np.zeros(n_lab, dtype=np.bool_)
-                correct[idx] = True
-            else:
-                correct = np.array([lab == y for lab in self.labels], dtype=np.bool_)
-            targets = humble_targets(outputs, correct)
-            self.w[win, :n_lab] = self.w[win, :n_lab] + p.eta * (targets - outputs) * hout[win]
-        return LearnResult(probs, win, recruit, float(act[win]))
-
-    def commit(self) -> None:
-        """Write the learned state back into the model."""
-        model = self.model
-        model._positions = self.pos[: self.k].copy()
-        model._weights = self.w[: self.k, : self.n_lab].copy()
-        model._lambdas = self.lam
-        model._cluster_labels = self.cluster_labels
-        if self.n_lab != len(model._labels):
-            model._labels = self.labels
-            model._label_index = self.label_index
+# --------------------------------------------------------------------------- helpers
 
 
 def _catlearn_recruits(outputs: FloatArray, correct: BoolArray) -> bool:

@@ -16,6 +16,8 @@ MODULES = [
     "ctxmem.runtime.grocery",
     "ctxmem.runtime.reminder",
     "ctxmem.sustain",
+    "ctxmem._sustain_equations",
+    "ctxmem._json",
     "ctxmem._catlearn",
     "ctxmem.reasoning.decision",
     "ctxmem.reasoning.patrol",

@@ -20,6 +20,14 @@ path and the value:
   the item, a ``move`` of an item no patrolled context holds, a ``move`` to
   where every copy already is).
 
+This module owns :class:`Scenario`, what its events mean (:class:`Layout`), the
+estimate of its work, the checks of its meaning and the loading of scenarios; the
+limits, the value types (:class:`Perception`, :class:`Event`, :class:`UserList`)
+and the wording of the messages live in :mod:`ctxmem.sim._scenario_parts`, the
+reading of a mapping's keys in :mod:`ctxmem.sim._scenario_parse`, and the strict,
+bounded JSON reading of a file in :mod:`ctxmem._json`; every public name is
+importable from here.
+
 Examples
 --------
 >>> s = builtin_scenario(1)
@@ -45,25 +53,52 @@ ctxmem.exceptions.ScenarioError: The 'visits_perday' key ... did you mean 'visit
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import json
 import math
-import os
-import re
-import reprlib
-import stat
 import unicodedata
 from collections import Counter
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
-from contextvars import ContextVar
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
+from ctxmem._json import parse_strict, read_text
 from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import ScenarioError, ValidationError
+from ctxmem.sim._scenario_parse import scenario_fields
+from ctxmem.sim._scenario_parts import (
+    EVENT_KINDS,
+    LIMITS,
+    MAX_CONTEXTS,
+    MAX_DAYS_PER_WEEK,
+    MAX_DESCRIPTION_LENGTH,
+    MAX_EVENTS,
+    MAX_FILE_BYTES,
+    MAX_JSON_DEPTH,
+    MAX_NAME_LENGTH,
+    MAX_NUMBER_DIGITS,
+    MAX_OBJECTS,
+    MAX_SPURIOUS_PER_VISIT,
+    MAX_USER_LIST_ITEMS,
+    MAX_VIEWS_PER_CONTEXT,
+    MAX_VISITS_PER_DAY,
+    MAX_WEEKS,
+    MAX_WORK_PER_RUN,
+    NOISE_PRESETS,
+    SCENARIO_KEYS,
+    SUSTAIN_EPOCHS,
+    Event,
+    Perception,
+    UserList,
+    fail,
+    fail_text,
+    in_file,
+    name_problem,
+    nearest,
+    show,
+    source_file,
+    who,
+)
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -102,10 +137,6 @@ __all__ = [
     "scenario_to_dict",
 ]
 
-EventKind = Literal["remove", "move", "restock"]
-#: The event kinds a scenario may hold.
-EVENT_KINDS: tuple[str, ...] = ("remove", "move", "restock")
-
 #: Experiment number -> the scenario file shipped in ``ctxmem/sim/scenarios``.
 BUILTIN_SCENARIOS: dict[int, str] = {1: "paper-exp1", 2: "paper-exp2", 3: "paper-exp3"}
 
@@ -125,290 +156,12 @@ HOUSEHOLD_SCENARIOS: dict[str, str] = {
 #: storage cupboard and a few events); ``load_scenario(EXAMPLE_SCENARIO)`` reads it.
 EXAMPLE_SCENARIO: Path = Path(__file__).parent / "scenarios" / "example-house.json"
 
-# -- limits ------------------------------------------------------------------------
-# Generous for a real household, small enough that one run stays bounded (seconds
-# to a couple of minutes on one core). docs/simulator.md lists the same values;
-# a test holds the two together.
-
-#: Largest scenario file read, in bytes (1 MiB; the paper's files are about 2 KB).
-MAX_FILE_BYTES = 1_048_576
-#: Deepest JSON nesting read (a valid scenario nests 3 levels).
-MAX_JSON_DEPTH = 20
-#: Most digits in one JSON integer (every count of a valid scenario has far fewer).
-MAX_NUMBER_DIGITS = 20
-#: Most weeks in one run (ten years).
-MAX_WEEKS = 520
-#: Most days in a week (the time between two shopping trips).
-MAX_DAYS_PER_WEEK = 31
-#: Most patrol visits a day.
-MAX_VISITS_PER_DAY = 200
-#: Most teaching views per context.
-MAX_VIEWS_PER_CONTEXT = 200
-#: Most contexts, patrolled and storage together.
-MAX_CONTEXTS = 100
-#: Most objects (copies) in the initial layout, all contexts together.
-MAX_OBJECTS = 2_000
-#: Most events in one scenario.
-MAX_EVENTS = 10_000
-#: Most items on the user's list.
-MAX_USER_LIST_ITEMS = 1_000
-#: Longest name (scenario, context, object, patrol, reasoner), in characters.
-MAX_NAME_LENGTH = 100
-#: Longest ``description``, in characters.
-MAX_DESCRIPTION_LENGTH = 10_000
-#: Largest mean number of clutter detections per view.
-MAX_SPURIOUS_PER_VISIT = 50.0
-#: Largest :func:`estimate_work` of one run (one seed) a scenario may need (about 100 s).
-MAX_WORK_PER_RUN = 1_000_000
-#: SUSTAIN epochs over the taught views in one run (``GroceryReminder``'s default,
-#: which the runner uses); :func:`estimate_work` counts them.
-SUSTAIN_EPOCHS = 10
-
-#: Every limit by name, as documented in ``docs/simulator.md``.
-LIMITS: dict[str, float] = {
-    "MAX_FILE_BYTES": MAX_FILE_BYTES,
-    "MAX_JSON_DEPTH": MAX_JSON_DEPTH,
-    "MAX_NUMBER_DIGITS": MAX_NUMBER_DIGITS,
-    "MAX_WEEKS": MAX_WEEKS,
-    "MAX_DAYS_PER_WEEK": MAX_DAYS_PER_WEEK,
-    "MAX_VISITS_PER_DAY": MAX_VISITS_PER_DAY,
-    "MAX_VIEWS_PER_CONTEXT": MAX_VIEWS_PER_CONTEXT,
-    "MAX_CONTEXTS": MAX_CONTEXTS,
-    "MAX_OBJECTS": MAX_OBJECTS,
-    "MAX_EVENTS": MAX_EVENTS,
-    "MAX_USER_LIST_ITEMS": MAX_USER_LIST_ITEMS,
-    "MAX_NAME_LENGTH": MAX_NAME_LENGTH,
-    "MAX_DESCRIPTION_LENGTH": MAX_DESCRIPTION_LENGTH,
-    "MAX_SPURIOUS_PER_VISIT": MAX_SPURIOUS_PER_VISIT,
-    "MAX_WORK_PER_RUN": MAX_WORK_PER_RUN,
-}
-
-#: The keys a scenario object may hold, in documentation order.
-SCENARIO_KEYS: tuple[str, ...] = (
-    "name",
-    "description",
-    "contexts",
-    "storage",
-    "weeks",
-    "days_per_week",
-    "visits_per_day",
-    "stcm_days",
-    "views_per_context",
-    "perception",
-    "events",
-    "user_list",
-    "patrol",
-    "reasoner",
-    "window",
-)
-_EVENT_KEYS = ("week", "day", "remove", "move", "restock", "to", "from")
-_PERCEPTION_KEYS = ("miss", "confuse", "spurious_per_visit")
-_USER_LIST_KEYS = ("week", "items")
-_COUNTS = ("weeks", "days_per_week", "visits_per_day", "stcm_days", "views_per_context")
 _WINDOWS = ("tumbling", "sliding")
-
-_OWNER = "Perception"
-
-# The file being loaded, named in every message raised while it is checked.
-_SOURCE: ContextVar[str | None] = ContextVar("ctxmem_scenario_source", default=None)
-
-
-@contextmanager
-def _source(name: str) -> Iterator[None]:
-    token = _SOURCE.set(name)
-    try:
-        yield
-    finally:
-        _SOURCE.reset(token)
-
-
-# -- messages ----------------------------------------------------------------------
-
-_REPR = reprlib.Repr()
-_REPR.maxlevel = 3
-_REPR.maxstring = 60
-_REPR.maxother = 60
-_REPR.maxlist = 6
-_REPR.maxtuple = 6
-_REPR.maxdict = 6
-_REPR.maxlong = 40
-
-
-def _show(value: Any) -> str:
-    """A short description of ``value``, safe for huge ints and deep nesting."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
-        digits = math.floor(value.bit_length() * math.log10(2)) + 1
-        return f"an integer of about {digits} digits"
-    try:
-        return _REPR.repr(value)
-    except Exception:  # a value whose repr fails (a huge int in a list, a broken __repr__)
-        return f"a value of type {type(value).__name__}"
-
-
-def _who(name: str) -> str:
-    src = _SOURCE.get()
-    return f"scenario {name!r}" + ("" if src is None else f" (file {src!r})")
-
-
-def _fail(key: str, scenario: str, constraint: str, value: Any) -> ScenarioError:
-    return _fail_text(key, scenario, constraint, _show(value))
-
-
-def _fail_text(key: str, scenario: str, constraint: str, got: str) -> ScenarioError:
-    return ScenarioError(
-        f"The {key!r} key of {_who(scenario)} must be {constraint}. Got {got} instead."
-    )
-
-
-def _nearest(word: Any, options: tuple[str, ...] | list[str]) -> str:
-    """``"; did you mean 'x'?"`` for the closest of ``options``, or ``""``."""
-    if not isinstance(word, str):
-        return ""
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    if not close:  # a case slip ("Milk" for "milk") is below difflib's cutoff
-        folded = {o.casefold(): o for o in options}
-        close = [folded[word.casefold()]] if word.casefold() in folded else []
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
-def _check_keys(
-    name: str, where: str, value: Mapping[Any, Any], known: tuple[str, ...], what: str
-) -> None:
-    """Refuse a key of ``value`` (at key path ``where``) not in ``known``, naming the nearest."""
-    for k in value:
-        if k not in known:
-            path = f"{where}.{k}" if where else str(k)
-            msg = (
-                f"The {path!r} key of {_who(name)} must be {what} "
-                f"({', '.join(known)}). Got {_show(k)} instead"
-            )
-            raise ScenarioError(msg + (_nearest(k, known) or "."))
 
 
 def _fold(name: str) -> str:
     """The form two names must not share: the one the runtime compares names by."""
     return normalize_name(name)
-
-
-@dataclass(frozen=True, slots=True)
-class Perception:
-    """The perception noise of a scenario (see :mod:`ctxmem.sim.noise`).
-
-    Parameters
-    ----------
-    miss : float, default 0.40
-        Probability that an object in view is not detected at all.
-    confuse : float, default 0.04
-        Probability that an object in view is detected with a wrong known
-        label (drawn uniformly among the other labels). ``miss + confuse``
-        must not exceed 1: the two are exclusive outcomes.
-    spurious_per_visit : float, default 0.2
-        Mean of the Poisson number of clutter detections per view, in
-        ``[0, MAX_SPURIOUS_PER_VISIT]``; each gets a known label drawn uniformly.
-
-    Raises
-    ------
-    ScenarioError
-        A rate outside its range, or of the wrong type.
-
-    Notes
-    -----
-    The defaults are the preset calibrated to the paper's results;
-    :data:`NOISE_PRESETS` holds it and the paper's raw counted rates.
-    """
-
-    miss: float = 0.40
-    confuse: float = 0.04
-    spurious_per_visit: float = 0.2
-
-    def __post_init__(self) -> None:
-        for name in ("miss", "confuse"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
-                raise ScenarioError(
-                    f"The {name!r} parameter of {_OWNER} must be a probability in [0, 1]. "
-                    f"Got {_show(v)} instead."
-                )
-            object.__setattr__(self, name, float(v))
-        if self.miss + self.confuse > 1.0 + 1e-12:
-            raise ScenarioError(
-                f"The 'miss' and 'confuse' parameters of {_OWNER} must sum to at most 1. "
-                f"Got {self.miss:g} + {self.confuse:g} instead."
-            )
-        s = self.spurious_per_visit
-        if (
-            isinstance(s, bool)
-            or not isinstance(s, (int, float))
-            or not 0 <= s <= MAX_SPURIOUS_PER_VISIT
-        ):
-            raise ScenarioError(
-                f"The 'spurious_per_visit' parameter of {_OWNER} must be a number in "
-                f"[0, {MAX_SPURIOUS_PER_VISIT:g}]. Got {_show(s)} instead."
-            )
-        object.__setattr__(self, "spurious_per_visit", float(s))
-
-    def to_dict(self) -> dict[str, float]:
-        """The JSON form (the scenario file's ``perception`` object)."""
-        return {
-            "miss": self.miss,
-            "confuse": self.confuse,
-            "spurious_per_visit": self.spurious_per_visit,
-        }
-
-
-#: The two noise presets: ``default`` (calibrated so that the paper's rule lands
-#: near the paper's results) and ``counted`` (the paper's raw error rates, every
-#: error a random known label).
-NOISE_PRESETS: dict[str, Perception] = {
-    "default": Perception(miss=0.40, confuse=0.04, spurious_per_visit=0.2),
-    "counted": Perception(miss=0.25, confuse=0.19, spurious_per_visit=0.65),
-}
-
-
-@dataclass(frozen=True, slots=True)
-class Event:
-    """One change to the household, applied at the start of ``day`` of ``week``.
-
-    Parameters
-    ----------
-    week, day : int
-        1-based week and day of the week.
-    kind : {"remove", "move", "restock"}
-        ``remove``: every copy of ``item`` leaves the patrolled contexts (or
-        only ``source`` when given); ``move``: the patrolled copies of
-        ``item`` go to ``to``; ``restock``: one copy of ``item`` is put into
-        ``to``.
-    item : str
-        An object of the household's initial layout.
-    to : str or None
-        Destination context (``move``, ``restock``).
-    source : str or None
-        The ``from`` key of a ``remove``: the only context to empty of ``item``.
-    """
-
-    week: int
-    day: int
-    kind: EventKind
-    item: str
-    to: str | None = None
-    source: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form of the event."""
-        d: dict[str, Any] = {"week": self.week, "day": self.day, self.kind: self.item}
-        if self.to is not None:
-            d["to"] = self.to
-        if self.source is not None:
-            d["from"] = self.source
-        return d
-
-
-@dataclass(frozen=True, slots=True)
-class UserList:
-    """The user's own grocery list, uploaded at the end of ``week``."""
-
-    week: int
-    items: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -521,9 +274,9 @@ class Scenario:
         unknown = [k for k in changes if k not in _FIELDS]
         if unknown:
             raise ScenarioError(
-                f"The {unknown[0]!r} field of {_who(self.name)} must be one of "
+                f"The {unknown[0]!r} field of {who(self.name)} must be one of "
                 f"{', '.join(_FIELDS)}. Got {unknown[0]!r} instead"
-                + (_nearest(unknown[0], _FIELDS) or ".")
+                + (nearest(unknown[0], _FIELDS) or ".")
             )
         return dataclasses.replace(self, **changes)
 
@@ -663,12 +416,12 @@ def estimate_work(scenario: Scenario, seeds: int = 1) -> int:
     if not isinstance(scenario, Scenario):
         raise ValidationError(
             f"The 'scenario' parameter of estimate_work must be a Scenario. "
-            f"Got {_show(scenario)} instead."
+            f"Got {show(scenario)} instead."
         )
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 0:
         raise ValidationError(
             f"The 'seeds' parameter of estimate_work must be an integer >= 0. "
-            f"Got {_show(seeds)} instead."
+            f"Got {show(seeds)} instead."
         )
     return _work(scenario) * seeds
 
@@ -706,26 +459,13 @@ def _work(s: Scenario) -> int:
 def _check_int(s: Scenario, key: str, value: Any, low: int, high: int, why: str = "") -> None:
     ok = isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
     if not ok:
-        raise _fail(key, s.name, f"an integer in [{low}, {high}]{why}", value)
-
-
-def _name_problem(value: Any, max_length: int = MAX_NAME_LENGTH) -> str | None:
-    """What is wrong with ``value`` as a name, or None."""
-    if not isinstance(value, str) or not value:
-        return "a non-empty string"
-    if len(value) > max_length:
-        return f"a string of at most {max_length} characters (got {len(value)})"
-    if value != value.strip():
-        return "a string without leading or trailing spaces"
-    if any(unicodedata.category(ch) in ("Cc", "Cs") for ch in value):
-        return "a string without control characters or unpaired surrogates"
-    return None
+        raise fail(key, s.name, f"an integer in [{low}, {high}]{why}", value)
 
 
 def _check_name(s: Scenario, key: str, value: Any) -> None:
-    problem = _name_problem(value)
+    problem = name_problem(value)
     if problem is not None:
-        raise _fail(key, s.name, problem, value)
+        raise fail(key, s.name, problem, value)
 
 
 def _check_layout(s: Scenario) -> None:
@@ -734,12 +474,12 @@ def _check_layout(s: Scenario) -> None:
         if not isinstance(pairs, tuple) or not all(
             isinstance(p, tuple) and len(p) == 2 and isinstance(p[1], tuple) for p in pairs
         ):
-            raise _fail(group, s.name, "a tuple of (context, tuple of objects) pairs", pairs)
+            raise fail(group, s.name, "a tuple of (context, tuple of objects) pairs", pairs)
     if not s.contexts:
-        raise _fail("contexts", s.name, "a non-empty object of patrolled contexts", {})
+        raise fail("contexts", s.name, "a non-empty object of patrolled contexts", {})
     n_contexts = len(s.contexts) + len(s.storage)
     if n_contexts > MAX_CONTEXTS:
-        raise _fail_text(
+        raise fail_text(
             "contexts",
             s.name,
             f"at most {MAX_CONTEXTS} contexts, patrolled and storage together",
@@ -747,7 +487,7 @@ def _check_layout(s: Scenario) -> None:
         )
     n_objects = sum(len(o) for _, o in s.contexts + s.storage)
     if n_objects > MAX_OBJECTS:
-        raise _fail_text(
+        raise fail_text(
             "contexts",
             s.name,
             f"at most {MAX_OBJECTS} objects, every context together",
@@ -765,13 +505,13 @@ def _check_layout(s: Scenario) -> None:
                     if first == ctx
                     else f" (it differs from {first!r} only by case, spacing or Unicode form)"
                 )
-                raise _fail(f"{group}.{ctx}", s.name, what, ctx)
+                raise fail(f"{group}.{ctx}", s.name, what, ctx)
             seen[_fold(ctx)] = ctx
             for i, o in enumerate(objs):
                 _check_name(s, f"{group}.{ctx}[{i}]", o)
                 other = labels.setdefault(_fold(o), o)
                 if other != o:
-                    raise _fail(
+                    raise fail(
                         f"{group}.{ctx}[{i}]",
                         s.name,
                         f"spelt like {other!r} elsewhere (names that differ only by case, "
@@ -779,7 +519,7 @@ def _check_layout(s: Scenario) -> None:
                         o,
                     )
     if not any(objs for _, objs in s.contexts):
-        raise _fail(
+        raise fail(
             "contexts",
             s.name,
             "a layout where the patrolled contexts hold at least one object "
@@ -793,49 +533,49 @@ def _check_event(
 ) -> None:
     key = f"events[{i}]"
     if not isinstance(e, Event):
-        raise _fail(key, s.name, "an Event", e)
+        raise fail(key, s.name, "an Event", e)
     _check_int(s, f"{key}.week", e.week, 1, s.weeks, " (a week of the run)")
     _check_int(s, f"{key}.day", e.day, 1, s.days_per_week, " (a day of the week)")
     if e.kind not in EVENT_KINDS:
-        raise _fail(key, s.name, "an event with one of 'remove', 'move', 'restock'", e.kind)
+        raise fail(key, s.name, "an event with one of 'remove', 'move', 'restock'", e.kind)
     _check_name(s, f"{key}.{e.kind}", e.item)
     if e.item not in household:
         raise ScenarioError(
-            f"The '{key}.{e.kind}' key of {_who(s.name)} must be an item of the household "
-            f"({', '.join(sorted(household))}). Got {_show(e.item)} instead"
-            + (_nearest(e.item, sorted(household)) or ".")
+            f"The '{key}.{e.kind}' key of {who(s.name)} must be an item of the household "
+            f"({', '.join(sorted(household))}). Got {show(e.item)} instead"
+            + (nearest(e.item, sorted(household)) or ".")
         )
     if e.kind == "move" and e.to is None:
-        raise _fail(f"{key}.to", s.name, "the context the item is moved to", None)
+        raise fail(f"{key}.to", s.name, "the context the item is moved to", None)
     if e.kind == "remove" and e.to is not None:
-        raise _fail(f"{key}.to", s.name, "absent from a 'remove' (use 'from')", e.to)
+        raise fail(f"{key}.to", s.name, "absent from a 'remove' (use 'from')", e.to)
     if e.kind != "remove" and e.source is not None:
-        raise _fail(f"{key}.from", s.name, "absent from a '" + e.kind + "'", e.source)
+        raise fail(f"{key}.from", s.name, "absent from a '" + e.kind + "'", e.source)
     for sub, target in (("to", e.to), ("from", e.source)):
         if target is not None and target not in contexts:
             raise ScenarioError(
-                f"The '{key}.{sub}' key of {_who(s.name)} must be a context of the household "
-                f"({', '.join(s.all_contexts)}). Got {_show(target)} instead"
-                + (_nearest(target, s.all_contexts) or ".")
+                f"The '{key}.{sub}' key of {who(s.name)} must be a context of the household "
+                f"({', '.join(s.all_contexts)}). Got {show(target)} instead"
+                + (nearest(target, s.all_contexts) or ".")
             )
     if e.kind == "restock" and e.to is None and e.item not in items:
-        raise _fail(f"{key}.to", s.name, "given: the item has no patrolled home to restock", None)
+        raise fail(f"{key}.to", s.name, "given: the item has no patrolled home to restock", None)
 
 
 def _check(s: Scenario) -> None:
-    problem = _name_problem(s.name)
+    problem = name_problem(s.name)
     if problem is not None:
         raise ScenarioError(
-            f"The 'name' key of a scenario{_in_file()} must be {problem}. "
-            f"Got {_show(s.name)} instead."
+            f"The 'name' key of a scenario{in_file()} must be {problem}. "
+            f"Got {show(s.name)} instead."
         )
     desc = s.description
     if not isinstance(desc, str) or len(desc) > MAX_DESCRIPTION_LENGTH:
-        raise _fail(
+        raise fail(
             "description", s.name, f"a string of at most {MAX_DESCRIPTION_LENGTH} characters", desc
         )
     if any(unicodedata.category(ch) == "Cs" for ch in desc):
-        raise _fail("description", s.name, "text without lone surrogates", desc)
+        raise fail("description", s.name, "text without lone surrogates", desc)
     _check_int(s, "weeks", s.weeks, 1, MAX_WEEKS)
     _check_int(s, "days_per_week", s.days_per_week, 1, MAX_DAYS_PER_WEEK)
     _check_int(s, "visits_per_day", s.visits_per_day, 1, MAX_VISITS_PER_DAY)
@@ -843,40 +583,40 @@ def _check(s: Scenario) -> None:
     _check_int(s, "views_per_context", s.views_per_context, 1, MAX_VIEWS_PER_CONTEXT)
     _check_layout(s)
     if not isinstance(s.perception, Perception):
-        raise _fail("perception", s.name, "a Perception", s.perception)
+        raise fail("perception", s.name, "a Perception", s.perception)
     for key in ("patrol", "reasoner"):
         _check_name(s, key, getattr(s, key))
     if s.window not in _WINDOWS:
-        raise _fail("window", s.name, "one of 'tumbling', 'sliding'", s.window)
+        raise fail("window", s.name, "one of 'tumbling', 'sliding'", s.window)
     work = _work(s)
     if work > MAX_WORK_PER_RUN:
         views, trials, labels = _work_parts(s)
         raise ScenarioError(
-            f"The {_who(s.name)} must need at most {MAX_WORK_PER_RUN:,} units of work per run "
+            f"The {who(s.name)} must need at most {MAX_WORK_PER_RUN:,} units of work per run "
             f"(about {MAX_WORK_PER_RUN // 10_000} s). Got {work:,} instead: {views:,} views "
             f"and {trials:,} SUSTAIN learning trials over {labels} object labels. Lower weeks, "
             "days_per_week, visits_per_day or views_per_context, or use fewer contexts or objects."
         )
     if not isinstance(s.events, tuple):
-        raise _fail("events", s.name, "a tuple of Event", s.events)
+        raise fail("events", s.name, "a tuple of Event", s.events)
     if len(s.events) > MAX_EVENTS:
-        raise _fail_text("events", s.name, f"at most {MAX_EVENTS} events", f"{len(s.events)}")
+        raise fail_text("events", s.name, f"at most {MAX_EVENTS} events", f"{len(s.events)}")
     household, items, contexts = set(s.labels), set(s.items), set(s.all_contexts)
     for i, e in enumerate(s.events):
         _check_event(s, i, e, household, items, contexts)
     order = [(e.week, e.day) for e in s.events]
     if order != sorted(order):
         bad = next(i for i in range(1, len(order)) if order[i] < order[i - 1])
-        raise _fail(
+        raise fail(
             f"events[{bad}]", s.name, "in calendar order (week, day never going back)", order[bad]
         )
     ul = s.user_list
     if ul is not None:
         if not isinstance(ul, UserList) or not isinstance(ul.items, tuple):
-            raise _fail("user_list", s.name, "a UserList", ul)
+            raise fail("user_list", s.name, "a UserList", ul)
         _check_int(s, "user_list.week", ul.week, 1, s.weeks, " (a week of the run)")
         if len(ul.items) > MAX_USER_LIST_ITEMS:
-            raise _fail_text(
+            raise fail_text(
                 "user_list.items",
                 s.name,
                 f"at most {MAX_USER_LIST_ITEMS} items",
@@ -900,7 +640,7 @@ def _check_events_apply(s: Scenario) -> None:
         held = ", ".join(holding) if holding else "none"
         if e.kind == "remove" and e.source is not None:
             if world.state[e.source][e.item] == 0:
-                raise _fail(
+                raise fail(
                     f"events[{i}].from",
                     s.name,
                     f"a context holding {e.item!r} {when} (the contexts holding it then: {held})",
@@ -909,7 +649,7 @@ def _check_events_apply(s: Scenario) -> None:
         elif e.kind in ("remove", "move"):
             patrolled = world.where(e.item, patrolled_only=True)
             if not patrolled:
-                raise _fail(
+                raise fail(
                     f"events[{i}].{e.kind}",
                     s.name,
                     f"an item some patrolled context holds {when} (the contexts holding it "
@@ -917,7 +657,7 @@ def _check_events_apply(s: Scenario) -> None:
                     e.item,
                 )
             if e.kind == "move" and patrolled == (e.to,):
-                raise _fail(
+                raise fail(
                     f"events[{i}].to",
                     s.name,
                     f"a context other than the only one holding {e.item!r} {when} "
@@ -927,106 +667,7 @@ def _check_events_apply(s: Scenario) -> None:
         world.apply(e)
 
 
-# -- parsing -----------------------------------------------------------------------
-
-
-def _layout(name: str, key: str, value: Any) -> tuple[tuple[str, tuple[str, ...]], ...]:
-    if not isinstance(value, Mapping):
-        raise _fail(key, name, "an object mapping each context to a list of objects", value)
-    if len(value) > MAX_CONTEXTS:
-        raise _fail_text(key, name, f"at most {MAX_CONTEXTS} contexts", f"{len(value)}")
-    out: list[tuple[str, tuple[str, ...]]] = []
-    for ctx, objs in value.items():
-        if not isinstance(ctx, str):
-            raise _fail(key, name, "an object whose keys are context names", ctx)
-        if not isinstance(objs, list):
-            raise _fail(f"{key}.{ctx}", name, "a list of object names", objs)
-        if len(objs) > MAX_OBJECTS:
-            raise _fail_text(
-                f"{key}.{ctx}", name, f"a list of at most {MAX_OBJECTS} objects", f"{len(objs)}"
-            )
-        for i, o in enumerate(objs):
-            if not isinstance(o, str):
-                raise _fail(f"{key}.{ctx}[{i}]", name, "an object name (a string)", o)
-        out.append((ctx, tuple(objs)))
-    return tuple(out)
-
-
-def _event(name: str, i: int, value: Any) -> Event:
-    key = f"events[{i}]"
-    if not isinstance(value, Mapping):
-        raise _fail(key, name, "an object", value)
-    _check_keys(name, key, value, _EVENT_KEYS, "a key of an event")
-    kinds = [k for k in EVENT_KINDS if k in value]
-    if len(kinds) != 1:
-        raise _fail(
-            key, name, "an object with exactly one of 'remove', 'move', 'restock'", dict(value)
-        )
-    kind = kinds[0]
-    for k in ("week", "day"):
-        if k not in value:
-            raise _fail_text(f"{key}.{k}", name, "given", "no such key")
-    for k in ("to", "from"):
-        if k in value and not isinstance(value[k], str):
-            raise _fail(f"{key}.{k}", name, "a context name", value[k])
-    item = value[kind]
-    if not isinstance(item, str) or not item:
-        raise _fail(f"{key}.{kind}", name, "an item name", item)
-    return Event(
-        week=value["week"],
-        day=value["day"],
-        kind=kind,  # type: ignore[arg-type]  # narrowed by EVENT_KINDS above
-        item=item,
-        to=value.get("to"),
-        source=value.get("from"),
-    )
-
-
-def _perception(name: str, p: Any) -> Perception:
-    if isinstance(p, str):
-        if p not in NOISE_PRESETS:
-            raise ScenarioError(
-                f"The 'perception' key of {_who(name)} must be a preset "
-                f"({', '.join(NOISE_PRESETS)}) or an object. Got {_show(p)} instead"
-                + (_nearest(p, tuple(NOISE_PRESETS)) or ".")
-            )
-        return NOISE_PRESETS[p]
-    if not isinstance(p, Mapping):
-        raise _fail("perception", name, "an object or a preset name", p)
-    _check_keys(name, "perception", p, _PERCEPTION_KEYS, "a noise rate")
-    vals = {**NOISE_PRESETS["default"].to_dict(), **p}
-    limits = {"miss": 1.0, "confuse": 1.0, "spurious_per_visit": MAX_SPURIOUS_PER_VISIT}
-    for k, v in vals.items():
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= limits[k]:
-            raise _fail(f"perception.{k}", name, f"a number in [0, {limits[k]:g}]", v)
-    if vals["miss"] + vals["confuse"] > 1.0 + 1e-12:
-        raise _fail(
-            "perception",
-            name,
-            "rates whose 'miss' and 'confuse' sum to at most 1 (they are exclusive outcomes)",
-            {"miss": vals["miss"], "confuse": vals["confuse"]},
-        )
-    return Perception(**vals)
-
-
-def _user_list(name: str, ul: Any) -> UserList:
-    if not isinstance(ul, Mapping):
-        raise _fail("user_list", name, "an object with 'week' and 'items'", ul)
-    _check_keys(name, "user_list", ul, _USER_LIST_KEYS, "a key of a user list")
-    for k in _USER_LIST_KEYS:
-        if k not in ul:
-            raise _fail_text(f"user_list.{k}", name, "given", "no such key")
-    items = ul["items"]
-    if not isinstance(items, list):
-        raise _fail("user_list.items", name, "a list of item names", items)
-    if len(items) > MAX_USER_LIST_ITEMS:
-        raise _fail_text(
-            "user_list.items",
-            name,
-            f"a list of at most {MAX_USER_LIST_ITEMS} items",
-            f"{len(items)}",
-        )
-    return UserList(week=ul["week"], items=tuple(items))
+# -- from and to dicts ------------------------------------------------------------
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
@@ -1050,39 +691,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     ScenarioError
         Naming the key path and the value at fault.
     """
-    if not isinstance(data, Mapping):
-        raise ScenarioError(
-            f"A scenario must be a JSON object{_in_file()}. Got {_show(data)} instead."
-        )
-    name = data.get("name", "<unnamed>")
-    problem = _name_problem(name)
-    if problem is not None:
-        raise ScenarioError(
-            f"The 'name' key of a scenario{_in_file()} must be {problem}. "
-            f"Got {_show(name)} instead."
-        )
-    _check_keys(name, "", data, SCENARIO_KEYS, "a key of a scenario")
-    if "contexts" not in data:
-        raise _fail_text("contexts", name, "given", "no such key")
-    kw: dict[str, Any] = {"name": name}
-    if "description" in data:
-        kw["description"] = data["description"]
-    kw["contexts"] = _layout(name, "contexts", data["contexts"])
-    kw["storage"] = _layout(name, "storage", data.get("storage", {}))
-    for key in (*_COUNTS, "patrol", "reasoner", "window"):
-        if key in data:
-            kw[key] = data[key]
-    if "perception" in data:
-        kw["perception"] = _perception(name, data["perception"])
-    events = data.get("events", [])
-    if not isinstance(events, list):
-        raise _fail("events", name, "a list of events", events)
-    if len(events) > MAX_EVENTS:
-        raise _fail_text("events", name, f"a list of at most {MAX_EVENTS} events", f"{len(events)}")
-    kw["events"] = tuple(_event(name, i, e) for i, e in enumerate(events))
-    if data.get("user_list") is not None:
-        kw["user_list"] = _user_list(name, data["user_list"])
-    return Scenario(**kw)
+    return Scenario(**scenario_fields(data))
 
 
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
@@ -1096,157 +705,23 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     if not isinstance(scenario, Scenario):
         raise ValidationError(
             f"The 'scenario' parameter of scenario_to_dict must be a Scenario. "
-            f"Got {_show(scenario)} instead."
+            f"Got {show(scenario)} instead."
         )
     return scenario.to_dict()
 
 
 # -- reading files -----------------------------------------------------------------
 
-# A JSON string literal (unrolled: no backtracking on long strings).
-_JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
-_BRACKET = re.compile(r"[\[\]{}]")
 
-
-def _in_file() -> str:
-    src = _SOURCE.get()
-    return "" if src is None else f" (file {src!r})"
-
-
-def _file_error(src: str, constraint: str, got: str, hint: str = "") -> ScenarioError:
-    """ "The scenario file 'src' must <constraint>. Got <got> instead<hint>."."""
-    return ScenarioError(f"The scenario file {src!r} must {constraint}. Got {got} instead{hint}.")
-
-
-def _nesting(text: str) -> int:
-    """How deep ``text`` nests JSON arrays and objects (brackets in strings skipped)."""
-    depth = deepest = 0
-    for m in _BRACKET.finditer(_JSON_STRING.sub("", text)):
-        if m.group() in "[{":
-            depth += 1
-            if depth > deepest:
-                deepest = depth
-                if deepest > MAX_JSON_DEPTH:
-                    break
-        else:
-            depth -= 1
-    return deepest
-
-
-def _parse(text: str, src: str) -> Any:
-    """Strict JSON: no NaN/Infinity, no overlong numbers, no key twice in one object."""
-    if not text.strip():
-        raise _file_error(src, "hold a JSON object", "an empty file")
-    depth = _nesting(text)
-    if depth > MAX_JSON_DEPTH:
-        raise _file_error(
-            src,
-            f"nest JSON at most {MAX_JSON_DEPTH} levels deep",
-            f"more than {MAX_JSON_DEPTH} levels",
-        )
-
-    def parse_int(s: str) -> int:
-        digits = len(s.lstrip("-"))
-        if digits > MAX_NUMBER_DIGITS:
-            raise _file_error(
-                src,
-                f"hold only integers of at most {MAX_NUMBER_DIGITS} digits",
-                f"an integer of {digits:,} digits",
-            )
-        return int(s)
-
-    def parse_float(s: str) -> float:
-        f = float(s)
-        if not math.isfinite(f):
-            raise _file_error(src, "hold only finite numbers", f"{s}, too large for a number")
-        return f
-
-    def parse_constant(s: str) -> Any:
-        raise _file_error(src, "be standard JSON, whose numbers are finite", s)
-
-    repeated: dict[int, str] = {}
-
-    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in items:
-            if k in out and id(out) not in repeated:
-                repeated[id(out)] = k
-            out[k] = v
-        return out  # every object stays in the parsed tree, so its id stays unique
-
-    try:
-        data = json.loads(
-            text,
-            parse_int=parse_int,
-            parse_float=parse_float,
-            parse_constant=parse_constant,
-            object_pairs_hook=pairs,
-        )
-    except json.JSONDecodeError as e:
-        raise ScenarioError(
-            f"The scenario file {src!r} is not valid JSON: {e.msg} "
-            f"(line {e.lineno}, column {e.colno})."
-        ) from e
-    except RecursionError as e:  # only if the interpreter's limit is below MAX_JSON_DEPTH
-        raise _file_error(
-            src, f"nest JSON at most {MAX_JSON_DEPTH} levels deep", "deeper nesting"
-        ) from e
-    if repeated:
-        where, key = _first_repeat(data, "", repeated)
-        at = f"the {where!r} object" if where else "the top-level object"
-        raise _file_error(src, f"name each key once in {at}", f"{key!r} twice")
-    return data
-
-
-def _first_repeat(node: Any, path: str, repeated: dict[int, str]) -> tuple[str, str]:
-    """The path and key of the first object of the tree that repeated a key."""
-    if isinstance(node, dict):
-        if id(node) in repeated:
-            return path, repeated[id(node)]
-        children = [(f"{path}.{k}" if path else k, v) for k, v in node.items()]
-    elif isinstance(node, list):
-        children = [(f"{path}[{i}]", v) for i, v in enumerate(node)]
-    else:
-        return "", ""
-    for child_path, child in children:
-        found = _first_repeat(child, child_path, repeated)
-        if found[1]:
-            return found
-    return "", ""
-
-
-def _read_text(path: Path, src: str) -> str:
-    try:
-        st = os.stat(path)
-    except FileNotFoundError as e:
-        raise _file_error(src, "be an existing file", "a path where there is no file") from e
-    except (OSError, ValueError) as e:  # ValueError: a NUL byte in the path
-        reason = getattr(e, "strerror", None) or str(e)
-        raise _file_error(src, "be a readable file", f"the error {reason!r}") from e
-    if stat.S_ISDIR(st.st_mode):
-        raise _file_error(src, "be a file", "a directory")
-    if not stat.S_ISREG(st.st_mode):
-        raise _file_error(src, "be a regular file", "a device, pipe or socket")
-    if st.st_size > MAX_FILE_BYTES:
-        raise _file_error(
-            src, f"be at most {MAX_FILE_BYTES:,} bytes (1 MiB)", f"{st.st_size:,} bytes"
-        )
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except OSError as e:
-        raise _file_error(src, "be a readable file", f"the error {e.strerror or str(e)!r}") from e
-    if len(raw) > MAX_FILE_BYTES:
-        raise _file_error(src, f"be at most {MAX_FILE_BYTES:,} bytes (1 MiB)", "a larger file")
-    try:
-        return raw.decode("utf-8-sig")  # a leading byte-order mark is fine
-    except UnicodeDecodeError as e:
-        raise _file_error(
-            src,
-            "be UTF-8 text",
-            f"byte 0x{raw[e.start]:02x} at offset {e.start}",
-            " (is it a binary file, or text saved as Latin-1 or another encoding?)",
-        ) from e
+def _read_json(text: str, src: str) -> Any:
+    """The strict JSON of scenario file ``src`` (see :func:`ctxmem._json.parse_strict`)."""
+    return parse_strict(
+        text,
+        f"scenario file {src!r}",
+        ScenarioError,
+        max_depth=MAX_JSON_DEPTH,
+        max_digits=MAX_NUMBER_DIGITS,
+    )
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -1271,12 +746,12 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     if not isinstance(path, (str, Path)) or (isinstance(path, str) and not path):
         raise ScenarioError(
-            f"The scenario file must be a path (a string or a Path). Got {_show(path)} instead."
+            f"The scenario file must be a path (a string or a Path). Got {show(path)} instead."
         )
     src = str(path)
-    text = _read_text(Path(path), src)
-    with _source(src):
-        return scenario_from_dict(_parse(text, src))
+    text = read_text(Path(path), f"scenario file {src!r}", ScenarioError, max_bytes=MAX_FILE_BYTES)
+    with source_file(src):
+        return scenario_from_dict(_read_json(text, src))
 
 
 def builtin_scenario(experiment: int | str) -> Scenario:
@@ -1311,12 +786,12 @@ def builtin_scenario(experiment: int | str) -> Scenario:
         names = ", ".join(repr(n) for n in (*BUILTIN_SCENARIOS.values(), *HOUSEHOLD_SCENARIOS))
         raise ScenarioError(
             "The 'experiment' parameter of builtin_scenario must be one of 1, 2, 3 "
-            f"(or one of {names}). Got {_show(experiment)} instead."
+            f"(or one of {names}). Got {show(experiment)} instead."
         )
     text = resources.files("ctxmem.sim").joinpath("scenarios", f"{stem}.json").read_text("utf-8")
     src = f"{stem}.json"
-    with _source(src):
-        return scenario_from_dict(_parse(text, src))
+    with source_file(src):
+        return scenario_from_dict(_read_json(text, src))
 
 
 def resolve_scenario(experiment: int | str | Path | Scenario | Mapping[str, Any]) -> Scenario:
@@ -1343,5 +818,5 @@ def resolve_scenario(experiment: int | str | Path | Scenario | Mapping[str, Any]
         return load_scenario(experiment)
     raise ScenarioError(
         "The 'experiment' parameter must be 1, 2, 3, a scenario name, a path or a Scenario. "
-        f"Got {_show(experiment)} instead."
+        f"Got {show(experiment)} instead."
     )
