@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from tests.strategies import sustain_params
 
@@ -86,12 +86,26 @@ def assert_same_run(
     return a, b
 
 
+#: A run where the sparse sums once gave a far cluster an activation of -1.5e-16 (the dense
+#: sum: 2e-17), whose power β is NaN: near 0 the dense sum decides.
+_FAR_CLUSTER = np.zeros((21, 6))
+_FAR_CLUSTER[10, 4:] = 1.0
+_FAR_CLUSTER[11, :4] = 1.0
+_FAR_CLUSTER_LABELS = [f"c{c}" for c, n in enumerate([3, 3, 3, 2, 3, 2, 2, 3]) for _ in range(n)]
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     sparse_households(),
     sustain_params(tau=0.0),
     st.integers(1, 4),
     st.integers(0, 2**16),
+)
+@example(
+    (_FAR_CLUSTER, _FAR_CLUSTER_LABELS),
+    SustainParams(r=2.0, beta=1.5, d=1.0, eta=1.0, tau=0.0),
+    2,
+    1004,
 )
 def test_sparse_runs_are_the_dense_runs(
     data: tuple[np.ndarray, list[Any]], params: SustainParams, epochs: int, seed: int
