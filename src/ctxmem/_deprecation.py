@@ -25,7 +25,7 @@ import warnings
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["REMOVED_IN", "deprecated_alias", "moved_names"]
+__all__ = ["REMOVED_IN", "deprecated_alias", "moved_module", "moved_names"]
 
 #: The release that drops the old paths.
 REMOVED_IN = "0.3"
@@ -67,5 +67,23 @@ def moved_names(old_module: str, moved: Mapping[str, str]) -> tuple[Any, Any]:
 
     def __dir__() -> list[str]:
         return sorted(moved)
+
+    return __getattr__, __dir__
+
+
+def moved_module(old_module: str, new_module: str) -> tuple[Any, Any]:
+    """A module's ``__getattr__`` and ``__dir__`` for a module that moved whole.
+
+    Every public name of ``new_module`` is found on the old one, with a
+    :class:`DeprecationWarning`; ``new_module`` is imported at the first such lookup.
+    """
+
+    def __getattr__(name: str) -> Any:
+        if not name.startswith("_") and hasattr(importlib.import_module(new_module), name):
+            return deprecated_alias(old_module, name, new_module)
+        raise AttributeError(f"module {old_module!r} has no attribute {name!r}")
+
+    def __dir__() -> list[str]:
+        return sorted(n for n in dir(importlib.import_module(new_module)) if not n.startswith("_"))
 
     return __getattr__, __dir__

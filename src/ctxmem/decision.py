@@ -7,12 +7,7 @@ Each name is still found here, with a :class:`DeprecationWarning`; import it fro
 from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
+from ctxmem.reasoning import decision as _new
 
-_MOVED = {
-    "best_f1_set": "ctxmem.reasoning.decision",
-    "cost_set": "ctxmem.reasoning.decision",
-    "expected_f1": "ctxmem.reasoning.decision",
-    "expected_f1_by_size": "ctxmem.reasoning.decision",
-}
-__all__ = sorted(_MOVED)
-__getattr__, __dir__ = moved_names(__name__, _MOVED)
+__all__ = list(_new.__all__)
+__getattr__, __dir__ = moved_names(__name__, dict.fromkeys(__all__, "ctxmem.reasoning.decision"))

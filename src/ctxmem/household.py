@@ -7,11 +7,7 @@ Each name is still found here, with a :class:`DeprecationWarning`; import it fro
 from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
+from ctxmem.runtime import reminder as _new
 
-_MOVED = {
-    "MAX_EPOCHS": "ctxmem.runtime",
-    "GroceryReminder": "ctxmem.runtime",
-    "Look": "ctxmem.runtime",
-}
-__all__ = sorted(_MOVED)
-__getattr__, __dir__ = moved_names(__name__, _MOVED)
+__all__ = list(_new.__all__)
+__getattr__, __dir__ = moved_names(__name__, dict.fromkeys(__all__, "ctxmem.runtime"))

@@ -7,16 +7,7 @@ Each name is still found here, with a :class:`DeprecationWarning`; import it fro
 from __future__ import annotations
 
 from ctxmem._deprecation import moved_names
+from ctxmem.reasoning import patrol as _new
 
-_MOVED = {
-    "PATROL_POLICIES": "ctxmem.reasoning.patrol",
-    "ActivePatrol": "ctxmem.reasoning.patrol",
-    "CyclicPatrol": "ctxmem.reasoning.patrol",
-    "PatrolPolicy": "ctxmem.reasoning.patrol",
-    "RandomPatrol": "ctxmem.reasoning.patrol",
-    "ScheduledPatrol": "ctxmem.reasoning.patrol",
-    "make_patrol": "ctxmem.reasoning.patrol",
-    "register_patrol": "ctxmem.reasoning.patrol",
-}
-__all__ = sorted(_MOVED)
-__getattr__, __dir__ = moved_names(__name__, _MOVED)
+__all__ = list(_new.__all__)
+__getattr__, __dir__ = moved_names(__name__, dict.fromkeys(__all__, "ctxmem.reasoning.patrol"))

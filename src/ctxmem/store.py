@@ -14,22 +14,14 @@ from typing import Any
 
 from ctxmem._deprecation import REMOVED_IN, deprecated_alias
 from ctxmem.runtime import GroceryReminder
+from ctxmem.runtime import check as _check
+from ctxmem.runtime import log as _log
 
+#: What moved: the database file and its events to :mod:`ctxmem.runtime.log`, its check to
+#: :mod:`ctxmem.runtime.check` (both also importable from :mod:`ctxmem.runtime`).
 _MOVED = {
-    name: "ctxmem.runtime"
-    for name in (
-        "APPLICATION_ID",
-        "KINDS",
-        "MEMORY",
-        "SCHEMA_VERSION",
-        "SNAPSHOT_EVERY",
-        "SNAPSHOT_KEY_ENV",
-        "DatabaseCheck",
-        "Event",
-        "check_database",
-        "code_version",
-        "snapshot_key_path",
-    )
+    **dict.fromkeys(_log.__all__, "ctxmem.runtime.log"),
+    **dict.fromkeys(_check.__all__, "ctxmem.runtime.check"),
 }
 
 

@@ -13,64 +13,53 @@ import pytest
 
 import ctxmem.cli.options
 import ctxmem.cli.sim
+import ctxmem.predict
 import ctxmem.reasoning
 import ctxmem.reasoning.decision
 import ctxmem.reasoning.patrol
 import ctxmem.runtime
+import ctxmem.runtime.check
+import ctxmem.runtime.grocery
+import ctxmem.runtime.log
+import ctxmem.runtime.reminder
 from ctxmem.encoding import Detection as D
 
+#: The modules that only forward names, and where each forwards them.
+SHIMS = {
+    "ctxmem.household": ctxmem.runtime.reminder,
+    "ctxmem.grocery": ctxmem.runtime.grocery,
+    "ctxmem.decision": ctxmem.reasoning.decision,
+    "ctxmem.patrol": ctxmem.reasoning.patrol,
+}
 MOVED = [
-    *(("ctxmem.household", n, ctxmem.runtime) for n in ("GroceryReminder", "Look", "MAX_EPOCHS")),
-    ("ctxmem.grocery", "GroceryList", ctxmem.runtime),
-    *(
-        ("ctxmem.predict", n, ctxmem.reasoning)
-        for n in (
-            "ProbabilisticReasoner",
-            "ProductReasoner",
-            "BeliefParams",
-            "DECISIONS",
-            "REASONERS",
-            "make_reasoner",
-            "day_transition",
-            "observation_log_likelihood",
-        )
-    ),
-    *(
-        ("ctxmem.store", n, ctxmem.runtime)
-        for n in (
-            "APPLICATION_ID",
-            "KINDS",
-            "MEMORY",
-            "SCHEMA_VERSION",
-            "SNAPSHOT_EVERY",
-            "SNAPSHOT_KEY_ENV",
-            "DatabaseCheck",
-            "Event",
-            "check_database",
-            "code_version",
-            "snapshot_key_path",
-        )
-    ),
-    *(
-        ("ctxmem.decision", n, ctxmem.reasoning.decision)
-        for n in ("best_f1_set", "cost_set", "expected_f1", "expected_f1_by_size")
-    ),
-    *(
-        ("ctxmem.patrol", n, ctxmem.reasoning.patrol)
-        for n in (
-            "PATROL_POLICIES",
-            "ActivePatrol",
-            "CyclicPatrol",
-            "PatrolPolicy",
-            "RandomPatrol",
-            "ScheduledPatrol",
-            "make_patrol",
-            "register_patrol",
-        )
-    ),
+    *((old, name, new) for old, new in SHIMS.items() for name in new.__all__),
+    *(("ctxmem.store", name, ctxmem.runtime.log) for name in ctxmem.runtime.log.__all__),
+    *(("ctxmem.store", name, ctxmem.runtime.check) for name in ctxmem.runtime.check.__all__),
+    *(("ctxmem.predict", name, ctxmem.reasoning) for name in ctxmem.predict._MOVED),
     *(("ctxmem.sim.cli", n, ctxmem.cli.options) for n in ("MAX_SEED", "MAX_SEEDS", "parse_seeds")),
     *(("ctxmem.sim.cli", n, ctxmem.cli.sim) for n in ("MAX_WORK", "check_work", "parse_int_list")),
 ]
+#: What the docs of the last release imported from the old paths: each must still be there.
+DOCUMENTED = {
+    ("ctxmem.household", "GroceryReminder"),
+    ("ctxmem.predict", "ProbabilisticReasoner"),
+    ("ctxmem.predict", "ProductReasoner"),
+    ("ctxmem.predict", "BeliefParams"),
+    ("ctxmem.predict", "REASONERS"),
+    ("ctxmem.store", "check_database"),
+    ("ctxmem.store", "code_version"),
+    ("ctxmem.store", "snapshot_key_path"),
+    ("ctxmem.patrol", "register_patrol"),
+    ("ctxmem.patrol", "ActivePatrol"),
+    ("ctxmem.patrol", "ScheduledPatrol"),
+    ("ctxmem.decision", "best_f1_set"),
+    ("ctxmem.decision", "cost_set"),
+    ("ctxmem.sim.cli", "parse_seeds"),
+}
+
+
+def test_every_documented_old_path_is_forwarded() -> None:
+    assert {(old, name) for old, name, _ in MOVED} >= DOCUMENTED
 
 
 @pytest.mark.parametrize(("old", "name", "new"), MOVED, ids=lambda v: getattr(v, "__name__", v))

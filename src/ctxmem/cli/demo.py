@@ -14,6 +14,7 @@ import sys
 from typing import Any
 
 from ctxmem.cli.options import (
+    add_command,
     add_int,
 )
 
@@ -29,12 +30,7 @@ def register(subparsers: Any) -> None:
     """Add ``demo`` to the ``ctxmem`` command."""
     from ctxmem.cli.sim import MAX_SEED, MAX_SEEDS, MAX_WORKERS
 
-    p = subparsers.add_parser(
-        "demo",
-        help="run the paper's three experiments and compare with the paper's figures",
-        description="Teach the simulated household, patrol it for the paper's three "
-        "experiments, print the paper's tables for one seed and a summary over many seeds.",
-    )
+    p = add_command(subparsers, "demo", demo_command)
     add_int(
         p, "--seed", 0, MAX_SEED, default=0, metavar="N", help="the seed of the tables (default 0)"
     )
@@ -57,11 +53,14 @@ def register(subparsers: Any) -> None:
         metavar="N",
         help=f"worker processes, 1 to {MAX_WORKERS} (default: all cores)",
     )
-    p.set_defaults(func=demo_command)
 
 
 def demo_command(args: argparse.Namespace) -> int:
-    """``ctxmem demo``."""
+    """Run the paper's three experiments and compare with the paper's figures.
+
+    Teach the simulated household, patrol it for the paper's three experiments, print the paper's
+    tables for one seed and a summary over many seeds.
+    """
     from ctxmem.sim import run_experiment
     from ctxmem.sim.compare import compare
     from ctxmem.sim.report import PAPER_RESULTS, ProgressBar, format_run, use_color

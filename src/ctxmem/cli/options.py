@@ -264,12 +264,37 @@ def add_choice(
 
 
 def add_command(
-    subparsers: Any, name: str, func: Callable[[argparse.Namespace], int], *, help: str, **kw: Any
+    subparsers: Any, name: str, func: Callable[[argparse.Namespace], int], **kw: Any
 ) -> Any:
-    """A sub-command ``name`` that runs ``func(args)``; ``kw`` go to ``add_parser``."""
-    parser = subparsers.add_parser(name, help=help, **kw)
+    """A sub-command ``name`` that runs ``func(args)``.
+
+    Its help is ``func``'s docstring: the summary line is the line ``ctxmem --help`` shows
+    (its first letter lowered unless the word is an acronym, its period dropped), and the
+    paragraphs up to the first section (``Raises``) are the description ``ctxmem NAME --help``
+    shows. ``kw`` go to ``add_parser`` and win over the docstring.
+    """
+    summary, description = _command_texts(inspect.getdoc(func) or "")
+    kw.setdefault("help", summary)
+    if description:
+        kw.setdefault("description", description)
+    parser = subparsers.add_parser(name, **kw)
     parser.set_defaults(func=func)
     return parser
+
+
+def _command_texts(doc: str) -> tuple[str, str]:
+    """(summary, description) of a command function's docstring, as ``--help`` shows them."""
+    paragraphs = doc.split("\n\n")
+    summary = " ".join(paragraphs[0].split()).removesuffix(".")
+    if summary[1:2].islower():
+        summary = summary[:1].lower() + summary[1:]
+    description = []
+    for paragraph in paragraphs[1:]:
+        lines = paragraph.splitlines()
+        if len(lines) > 1 and set(lines[1].strip()) == {"-"}:  # a numpydoc section
+            break
+        description.append(" ".join(paragraph.split()))
+    return summary, " ".join(description)
 
 
 # -- seeds ------------------------------------------------------------------------------------

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ctxmem._validation import must
+from ctxmem.cli.options import add_command
 from ctxmem.exceptions import (
     ValidationError,
 )
@@ -32,12 +33,7 @@ _DEFAULT_METRIC, _DEFAULT_REJECTION = "cosine", "distance"
 
 def register(subparsers: Any) -> None:
     """Add ``teach-objects`` to the ``ctxmem`` command."""
-    p = subparsers.add_parser(
-        "teach-objects",
-        help="learn object categories from a folder of images per category",
-        description="Learn the household's object categories (nearest class means of backbone "
-        "features) from DIR/<category>/**/*.jpg and save them.",
-    )
+    p = add_command(subparsers, "teach-objects", run_teach_objects)
     p.add_argument(
         "dir",
         metavar="DIR",
@@ -71,7 +67,6 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="add to the categories already in --out (a new file if it does not exist)",
     )
-    p.set_defaults(func=run_teach_objects)
 
 
 def _check_out(out: Path) -> None:
@@ -86,7 +81,10 @@ def _check_out(out: Path) -> None:
 
 
 def run_teach_objects(args: argparse.Namespace) -> int:
-    """Run ``teach-objects``; returns the exit status.
+    """Learn object categories from a folder of images per category.
+
+    Learn the household's object categories (nearest class means of backbone features) from
+    DIR/<category>/**/*.jpg and save them.
 
     Raises
     ------

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 from ctxmem.cli.options import (
     CAMERA_TOPIC,
     add_clock,
+    add_command,
     add_database,
     add_int,
     add_output,
@@ -56,13 +57,7 @@ DEFAULT_TIMES = "09:00,13:00,18:00"
 def register(subparsers: Any) -> None:
     """Add ``ctxmem teach``, ``patrol``, ``run`` and ``replay`` to the ``ctxmem`` parser."""
 
-    teach = subparsers.add_parser(
-        "teach",
-        help="record views of the context the robot stands in",
-        description="Take --views frames from the robot's camera, perceive them and teach "
-        "them as views of --context in the database (created if absent). Teach every "
-        "context, then run 'ctxmem learn --db FILE'.",
-    )
+    teach = add_command(subparsers, "teach", _cmd_teach)
     add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
     add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)")
@@ -82,15 +77,8 @@ def register(subparsers: Any) -> None:
     add_robot(teach, navigation=False)
     add_perceiver(teach)
     add_output(teach, json_help="print what was taught as JSON")
-    teach.set_defaults(func=_cmd_teach)
 
-    patrol = subparsers.add_parser(
-        "patrol",
-        help="one patrol round now, then exit",
-        description="Close the days the clock has passed (looking into storage when a "
-        "report is due), make --visits visits today, print what happened, and exit. What "
-        "to run first on a real robot.",
-    )
+    patrol = add_command(subparsers, "patrol", _cmd_patrol)
     add_database(patrol, "the database of a taught, learned reminder")
     add_robot(patrol, navigation=True)
     add_int(patrol, "--visits", 1, 200, default=3, help="visits (default: 3)")
@@ -104,15 +92,8 @@ def register(subparsers: Any) -> None:
         "trials and tests)",
     )
     add_output(patrol, json_help="print the round and the days closed as JSON")
-    patrol.set_defaults(func=_cmd_patrol)
 
-    run = subparsers.add_parser(
-        "run",
-        help="the patrol as a long-running service",
-        description="Patrol at the --times of each day and close each day when the clock "
-        "passes its end (after a restart, every day skipped, in order). Prints a line per "
-        "round and per day closed; stops cleanly on SIGINT or SIGTERM (exit status 0).",
-    )
+    run = add_command(subparsers, "run", _cmd_run)
     add_database(run, "the database of a taught, learned reminder")
     add_robot(run, navigation=True)
     run.add_argument(
@@ -126,16 +107,8 @@ def register(subparsers: Any) -> None:
     add_perceiver(run)
     add_clock(run)
     add_output(run, json_help="print one JSON object per line (JSON Lines)")
-    run.set_defaults(func=_cmd_run)
 
-    replay = subparsers.add_parser(
-        "replay",
-        help="replay a recorded ROS 1 or ROS 2 bag into a ctxmem database",
-        description="Read the camera frames of a bag, find the context of each (from a "
-        "std_msgs/String topic or a JSON file of time ranges), perceive them and observe them "
-        "in the database's reminder, closing days as the bag's time passes. Everything is "
-        "checked before the first write. Needs rosbags (pip install 'ctxmem[replay]').",
-    )
+    replay = add_command(subparsers, "replay", _cmd_replay)
     replay.add_argument("bag", metavar="BAG", help="a ROS 1 .bag file or a ROS 2 bag folder")
     add_database(replay, "the database of a taught, learned reminder")
     where = replay.add_mutually_exclusive_group(required=True)
@@ -156,7 +129,6 @@ def register(subparsers: Any) -> None:
     add_clock(replay)
     replay.add_argument("--quiet", action="store_true", help="no progress bar")
     replay.add_argument("--json", action="store_true", help="print the summary as JSON")
-    replay.set_defaults(func=_cmd_replay)
 
 
 # -- checking what was given -----------------------------------------------------------------
@@ -386,6 +358,11 @@ def _emit(record: Any, as_json: bool, stream: TextIO | None = None) -> None:
 
 # -- teach -------------------------------------------------------------------------------------
 def _cmd_teach(args: Any) -> int:
+    """Record views of the context the robot stands in.
+
+    Take --views frames from the robot's camera, perceive them and teach them as views of --context
+    in the database (created if absent). Teach every context, then run 'ctxmem learn --db FILE'.
+    """
     from ctxmem.encoding import Detection
     from ctxmem.robot.fetch_adapter import teach_context
     from ctxmem.runtime import MEMORY, GroceryReminder
@@ -528,6 +505,11 @@ def _loop(
 
 
 def _cmd_patrol(args: Any) -> int:
+    """One patrol round now, then exit.
+
+    Close the days the clock has passed (looking into storage when a report is due), make --visits
+    visits today, print what happened, and exit. What to run first on a real robot.
+    """
     from ctxmem.robot.fetch_adapter import install_stop_handlers
     from ctxmem.robot.runtime import keep_clock, patrol_now
 
@@ -562,6 +544,12 @@ def _cmd_patrol(args: Any) -> int:
 
 
 def _cmd_run(args: Any) -> int:
+    """The patrol as a long-running service.
+
+    Patrol at the --times of each day and close each day when the clock passes its end (after a
+    restart, every day skipped, in order). Prints a line per round and per day closed; stops cleanly
+    on SIGINT or SIGTERM (exit status 0).
+    """
     from ctxmem.robot.fetch_adapter import install_stop_handlers
     from ctxmem.robot.runtime import PatrolSchedule, PatrolService, keep_clock
 
@@ -631,6 +619,13 @@ class _ProgressBar:
 
 
 def _cmd_replay(args: Any) -> int:
+    """Replay a recorded ROS 1 or ROS 2 bag into a ctxmem database.
+
+    Read the camera frames of a bag, find the context of each (from a std_msgs/String topic or a
+    JSON file of time ranges), perceive them and observe them in the database's reminder, closing
+    days as the bag's time passes. Everything is checked before the first write. Needs rosbags (pip
+    install 'ctxmem[replay]').
+    """
     from ctxmem.robot.replay import replay_bag
     from ctxmem.robot.runtime import CLOCK_SETTING, keep_clock
 

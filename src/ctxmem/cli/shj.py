@@ -13,7 +13,7 @@ import math
 from typing import Any
 
 from ctxmem.bench import MAX_SUBJECTS, run_shj
-from ctxmem.cli.options import BadValue, add_choice, add_int
+from ctxmem.cli.options import BadValue, add_choice, add_command, add_int
 from ctxmem.fit import (
     DEFAULT_BOUNDS,
     DEFAULT_MAXITER,
@@ -39,6 +39,11 @@ def register(subparsers: Any) -> None:
 
 
 def _cmd_shj(args: argparse.Namespace) -> int:
+    """SUSTAIN on the six Shepard, Hovland & Jenkins (1961) problems.
+
+    Simulate SUSTAIN subjects on the six SHJ problems (Nosofsky et al. 1994 procedure) and compare
+    their error curves with the human data.
+    """
     report = run_shj(args.subjects, args.seed, engine=args.engine)
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
@@ -47,23 +52,29 @@ def _cmd_shj(args: argparse.Namespace) -> int:
     return 0
 
 
-def _register_bench(subparsers: Any) -> None:
-    """Add ``ctxmem bench`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    bench: argparse.ArgumentParser = subparsers.add_parser(
-        "bench", help="model benchmarks", description="Benchmarks of ctxmem's models."
+def _benchmarks(subparsers: Any, name: str, help_text: str, description: str, what: str) -> Any:
+    """The parser of ``ctxmem NAME``, whose sub-commands are benchmarks; returns their group.
+
+    Their ``dest`` is ``bench_command``: the benchmark (run, or whose data is fitted) by which
+    :mod:`ctxmem.cli.command` names the command in its error lines ("ctxmem fit shj: error:").
+    """
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        name, help=help_text, description=description
     )
-    sub = bench.add_subparsers(dest="bench_command", metavar="BENCHMARK")
 
     def no_benchmark(_args: argparse.Namespace) -> int:
-        bench.error("give a benchmark (ctxmem bench --help lists them)")
+        parser.error(f"give {what} (ctxmem {name} --help lists them)")
 
-    bench.set_defaults(func=no_benchmark)
-    shj = sub.add_parser(
-        "shj",
-        help="SUSTAIN on the six Shepard, Hovland & Jenkins (1961) problems",
-        description="Simulate SUSTAIN subjects on the six SHJ problems (Nosofsky et al. 1994 "
-        "procedure) and compare their error curves with the human data.",
+    parser.set_defaults(func=no_benchmark)
+    return parser.add_subparsers(dest="bench_command", metavar="BENCHMARK")
+
+
+def _register_bench(subparsers: Any) -> None:
+    """Add ``ctxmem bench`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
+    sub = _benchmarks(
+        subparsers, "bench", "model benchmarks", "Benchmarks of ctxmem's models.", "a benchmark"
     )
+    shj = add_command(sub, "shj", _cmd_shj)
     add_int(
         shj,
         "--subjects",
@@ -83,7 +94,6 @@ def _register_bench(subparsers: Any) -> None:
         help="vectorised batch (default) or the per-trial Sustain loop",
     )
     shj.add_argument("--json", action="store_true", help="print the report as JSON")
-    shj.set_defaults(func=_cmd_shj)
 
 
 def _start_option(text: str) -> SustainParams:
@@ -129,6 +139,12 @@ def _address(text: str) -> str:
 
 
 def _cmd_fit_shj(args: argparse.Namespace) -> int:
+    """SUSTAIN's r, beta, d, eta to the Nosofsky et al. (1994) SHJ learning curves.
+
+    Search SUSTAIN's r, beta, d and eta for the SHJ error curves closest (RMSE over 6 types x 16
+    blocks) to Nosofsky et al.'s (1994) human data, every candidate on the same simulated subjects;
+    then score the winner and Love et al.'s (2004) parameters on fresh subjects (seed + 1).
+    """
     method = args.method
     fit = fit_shj(
         method=method,
@@ -151,27 +167,14 @@ def _cmd_fit_shj(args: argparse.Namespace) -> int:
 
 def _register_fit(subparsers: Any) -> None:
     """Add ``ctxmem fit`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    fit: argparse.ArgumentParser = subparsers.add_parser(
+    sub = _benchmarks(
+        subparsers,
         "fit",
-        help="fit model parameters to human data",
-        description="Fit a model's parameters to human data.",
+        "fit model parameters to human data",
+        "Fit a model's parameters to human data.",
+        "a benchmark to fit",
     )
-    # dest bench_command: the benchmark whose data is fitted; ctxmem.cli names the command
-    # in its error lines from it ("ctxmem fit shj: error: ...")
-    sub = fit.add_subparsers(dest="bench_command", metavar="BENCHMARK")
-
-    def no_benchmark(_args: argparse.Namespace) -> int:
-        fit.error("give a benchmark to fit (ctxmem fit --help lists them)")
-
-    fit.set_defaults(func=no_benchmark)
-    shj = sub.add_parser(
-        "shj",
-        help="SUSTAIN's r, beta, d, eta to the Nosofsky et al. (1994) SHJ learning curves",
-        description="Search SUSTAIN's r, beta, d and eta for the SHJ error curves closest "
-        "(RMSE over 6 types x 16 blocks) to Nosofsky et al.'s (1994) human data, every "
-        "candidate on the same simulated subjects; then score the winner and Love et al.'s "
-        "(2004) parameters on fresh subjects (seed + 1).",
-    )
+    shj = add_command(sub, "shj", _cmd_fit_shj)
     add_int(
         shj,
         "--subjects",
@@ -243,4 +246,3 @@ def _register_fit(subparsers: Any) -> None:
         + ")",
     )
     shj.add_argument("--json", action="store_true", help="print the fit as JSON")
-    shj.set_defaults(func=_cmd_fit_shj)

@@ -34,6 +34,7 @@ from ctxmem.cli.options import (
     MAX_SEEDS,
     BadValue,
     add_choice,
+    add_command,
     add_int,
     add_seeds,
     int_option,
@@ -234,12 +235,7 @@ def _workers_and_ceiling(p: argparse.ArgumentParser) -> None:
 
 def register(subparsers: Any) -> None:
     """Add ``simulate``, ``sweep``, ``compare`` and ``calibration`` to the ``ctxmem`` command."""
-    sim = subparsers.add_parser(
-        "simulate",
-        help="run the paper's experiments (or a scenario file) in the simulated household",
-        description="Run a scenario in the simulated household: one seed gives the paper's "
-        "tables, many seeds the mean and spread of the figures.",
-    )
+    sim = add_command(subparsers, "simulate", simulate_command)
     _common(sim)
     g = sim.add_mutually_exclusive_group()
     g.add_argument("--seed", type=_SEED, metavar="N", help="one seed (default 0)")
@@ -262,14 +258,8 @@ def register(subparsers: Any) -> None:
         metavar="{auto,always,never}",
         help="colour the tables (default: on a terminal)",
     )
-    sim.set_defaults(func=simulate_command)
 
-    sw = subparsers.add_parser(
-        "sweep",
-        help="STCM size x visits per day over many seeds: heat maps (PNG) and CSV",
-        description="Run a grid of STCM sizes and visits per day over many seeds and write "
-        "heat maps of F1 and false alarms per week (PNG) and the numbers (CSV).",
-    )
+    sw = add_command(subparsers, "sweep", sweep_command)
     _common(sw)
     add_seeds(sw, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
     sw.add_argument(
@@ -302,15 +292,8 @@ def register(subparsers: Any) -> None:
     )
     sw.add_argument("--no-plot", action="store_true", help="write the CSV and JSON only")
     sw.add_argument("--json", action="store_true", help="print the JSON document too")
-    sw.set_defaults(func=sweep_command)
 
-    cmp = subparsers.add_parser(
-        "compare",
-        help="reasoners and patrol policies side by side on the same seeds",
-        description="Run every reasoner x patrol combination on the same seeds (same noise; "
-        "same visits where the policy ignores beliefs) and print them side by side with "
-        "paired differences from the first.",
-    )
+    cmp = add_command(subparsers, "compare", compare_command)
     _scenario_arguments(
         cmp, "a scenario file or the name of a shipped household", "a paper experiment"
     )
@@ -334,7 +317,6 @@ def register(subparsers: Any) -> None:
     add_int(cmp, "--visits-per-day", 1, MAX_VISITS_PER_DAY, metavar="N", help="visits per day")
     _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
-    cmp.set_defaults(func=compare_command)
 
     _register_calibration(subparsers)
 
@@ -342,14 +324,7 @@ def register(subparsers: Any) -> None:
 def _register_calibration(subparsers: Any) -> None:
     from ctxmem.sim.calibration import CALIBRATION_SOURCES, MAX_BINS
 
-    cal = subparsers.add_parser(
-        "calibration",
-        help="how well P(gone) matches how often items are gone: reliability table and ECE",
-        description="Run a scenario over many seeds with a reasoner that keeps P(gone) and "
-        "compare, bin by bin, the predicted probability with the fraction of items truly "
-        "gone (95% Wilson intervals); print the expected calibration error (ECE), the "
-        "largest bin's gap (MCE) and the Brier score.",
-    )
+    cal = add_command(subparsers, "calibration", calibration_command)
     _scenario_arguments(
         cal,
         "a scenario file or the name of a shipped household; or use --experiment",
@@ -395,7 +370,6 @@ def _register_calibration(subparsers: Any) -> None:
     )
     _workers_and_ceiling(cal)
     cal.add_argument("--json", action="store_true", help="print one JSON document")
-    cal.set_defaults(func=calibration_command)
 
 
 def _scenario_arg(args: argparse.Namespace) -> int | str | Path:
@@ -435,7 +409,11 @@ def _color(args: argparse.Namespace) -> bool:
 
 
 def simulate_command(args: argparse.Namespace) -> int:
-    """``ctxmem simulate``."""
+    """Run the paper's experiments (or a scenario file) in the simulated household.
+
+    Run a scenario in the simulated household: one seed gives the paper's tables, many seeds the
+    mean and spread of the figures.
+    """
     from ctxmem.sim.report import ProgressBar, format_run, format_summary
     from ctxmem.sim.runner import run_scenario, run_seeds, summarise
 
@@ -520,7 +498,11 @@ def check_out_folder(out: Path) -> None:
 
 
 def sweep_command(args: argparse.Namespace) -> int:
-    """``ctxmem sweep``: every check (scenario, grid, --out, --dask, work) comes first."""
+    """STCM size x visits per day over many seeds: heat maps (PNG) and CSV.
+
+    Run a grid of STCM sizes and visits per day over many seeds and write heat maps of F1 and false
+    alarms per week (PNG) and the numbers (CSV).
+    """
     from ctxmem._optional import require
     from ctxmem.sim.report import ProgressBar
     from ctxmem.sim.sweep import connect_dask, plot_sweep, sweep
@@ -574,7 +556,11 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 
 def compare_command(args: argparse.Namespace) -> int:
-    """``ctxmem compare``."""
+    """Reasoners and patrol policies side by side on the same seeds.
+
+    Run every reasoner x patrol combination on the same seeds (same noise; same visits where the
+    policy ignores beliefs) and print them side by side with paired differences from the first.
+    """
     from ctxmem.sim.compare import compare, format_comparison
     from ctxmem.sim.report import ProgressBar
     from ctxmem.sim.runner import apply_overrides
@@ -626,7 +612,13 @@ def _check_plot_path(path: Path) -> None:
 
 
 def calibration_command(args: argparse.Namespace) -> int:
-    """``ctxmem calibration``: the scenario, reasoner, --plot and work are checked first."""
+    """How well P(gone) matches how often items are gone: reliability table and ECE.
+
+    Run a scenario over many seeds with a reasoner that keeps P(gone) and compare, bin by bin, the
+    predicted probability with the fraction of items truly gone (95% Wilson intervals); print the
+    expected calibration error (ECE), the largest bin's gap (MCE) and the Brier score.
+    """
+    # the scenario, the reasoner, --plot and the work are checked before the first run
     from ctxmem._optional import require
     from ctxmem.reasoning import make_reasoner
     from ctxmem.sim.calibration import calibration, plot_reliability

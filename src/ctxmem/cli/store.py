@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from ctxmem.cli.options import (
     add_choice,
+    add_command,
     add_int,
 )
 from ctxmem.exceptions import (
@@ -37,35 +38,14 @@ HISTORY_FORMAT = "ctxmem.history/1"
 def register(subparsers: Any) -> None:
     """Add ``ctxmem check``, ``status``, ``history`` and ``learn`` to the ``ctxmem`` parser."""
 
-    check = subparsers.add_parser(
-        "check",
-        help="check a ctxmem database",
-        description="Check a ctxmem database without changing it: that it is one, SQLite's "
-        "integrity check, and that replaying its log reproduces every recorded report. "
-        "Prints OK and what it holds, or one line naming the problem (exit status 2).",
-    )
+    check = add_command(subparsers, "check", _cmd_check)
     check.add_argument("--db", required=True, metavar="FILE", help="the database file")
-    check.set_defaults(func=_cmd_check)
 
-    status = subparsers.add_parser(
-        "status",
-        help="the current list of a ctxmem database, and why",
-        description="Show the current grocery list of a ctxmem database and, for each item, "
-        "why: its P(gone) or strength, where and when it was last seen, where it is expected, "
-        "a spare in storage; then the contexts and whether they are learned. Read-only.",
-    )
+    status = add_command(subparsers, "status", _cmd_status)
     status.add_argument("--db", required=True, metavar="FILE", help="the database file")
     status.add_argument("--json", action="store_true", help=f"print a {STATUS_FORMAT} document")
-    status.set_defaults(func=_cmd_status)
 
-    history = subparsers.add_parser(
-        "history",
-        help="what a ctxmem database saw, day by day",
-        description="List the recorded events of a ctxmem database in order: each patrol "
-        "view (day, context, detections) and each end of day (its report). --item keeps the "
-        "views that saw the item or should have (of contexts where it is expected) and the "
-        "reports naming it. Read-only.",
-    )
+    history = add_command(subparsers, "history", _cmd_history)
     history.add_argument("--db", required=True, metavar="FILE", help="the database file")
     history.add_argument("--item", metavar="NAME", help="only what concerns this item")
     add_choice(
@@ -73,16 +53,9 @@ def register(subparsers: Any) -> None:
     )
     add_int(history, "--day", 0, None, metavar="N", help="only day N")
     history.add_argument("--json", action="store_true", help=f"print a {HISTORY_FORMAT} document")
-    history.set_defaults(func=_cmd_history)
 
-    learn = subparsers.add_parser(
-        "learn",
-        help="learn the taught contexts of a ctxmem database",
-        description="Learn the contexts taught into a ctxmem database (SUSTAIN) and record "
-        "it; prints the contexts and the clusters learned.",
-    )
+    learn = add_command(subparsers, "learn", _cmd_learn)
     learn.add_argument("--db", required=True, metavar="FILE", help="the database file")
-    learn.set_defaults(func=_cmd_learn)
 
 
 # -- shared ---------------------------------------------------------------------------------
@@ -132,6 +105,12 @@ def _names(items: Sequence[str]) -> str:
 
 
 def _cmd_check(args: Any) -> int:
+    """Check a ctxmem database.
+
+    Check a ctxmem database without changing it: that it is one, SQLite's integrity check, and that
+    replaying its log reproduces every recorded report. Prints OK and what it holds, or one line
+    naming the problem (exit status 2).
+    """
     from ctxmem.runtime import MEMORY, check_database  # late: numpy and the reminder load here
 
     if not args.db.strip() or args.db == MEMORY:
@@ -185,6 +164,12 @@ def _status_lines(doc: Mapping[str, Any]) -> list[str]:
 
 
 def _cmd_status(args: Any) -> int:
+    """The current list of a ctxmem database, and why.
+
+    Show the current grocery list of a ctxmem database and, for each item, why: its P(gone) or
+    strength, where and when it was last seen, where it is expected, a spare in storage; then the
+    contexts and whether they are learned. Read-only.
+    """
     from ctxmem.runtime import status_document
 
     with _open_read_only(args.db) as reminder:
@@ -246,6 +231,12 @@ def _history_lines(doc: Mapping[str, Any]) -> list[str]:
 
 
 def _cmd_history(args: Any) -> int:
+    """What a ctxmem database saw, day by day.
+
+    List the recorded events of a ctxmem database in order: each patrol view (day, context,
+    detections) and each end of day (its report). --item keeps the views that saw the item or should
+    have (of contexts where it is expected) and the reports naming it. Read-only.
+    """
     from ctxmem.runtime import history_document
 
     with _open_read_only(args.db) as reminder:
@@ -261,6 +252,11 @@ def _cmd_history(args: Any) -> int:
 
 
 def _cmd_learn(args: Any) -> int:
+    """Learn the taught contexts of a ctxmem database.
+
+    Learn the contexts taught into a ctxmem database (SUSTAIN) and record it; prints the contexts
+    and the clusters learned.
+    """
     from collections import Counter
 
     from ctxmem.runtime import GroceryReminder
