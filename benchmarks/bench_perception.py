@@ -39,7 +39,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import torch
 
 from ctxmem.perception.backbone import TorchBackbone, load_backbone
-from ctxmem.perception.darknet import DarknetDetector, DarknetModel, _MaxPool, packaged_yolov3_tiny
+from ctxmem.perception.darknet import (
+    DarknetDetector,
+    DarknetModel,
+    _with_padded_pools,
+    packaged_yolov3_tiny,
+)
 from ctxmem.perception.detector import DetectorParams
 from ctxmem.perception.pipeline import PerceptionPipeline
 from ctxmem.perception.preprocess import IMAGENET_NORMALIZATION, Preprocess
@@ -117,22 +122,13 @@ def bench_backbone(name: str, backbone: TorchBackbone, repeats: int) -> None:
                 )
 
 
-def with_padded_pools(model: DarknetModel) -> DarknetModel:
-    """A copy whose max pools pad with −∞ explicitly, as ctxmem did before."""
-    plain = copy.deepcopy(model)
-    for m in plain.layers:
-        if isinstance(m, _MaxPool):
-            m.forward = m.padded  # type: ignore[method-assign]
-    return plain
-
-
 def bench_darknet_formats(repeats: int) -> None:
     """yolov3-tiny forward: NCHW vs channels-last, padded pools vs ceil_mode, 1 vs default."""
     cfg, weights, _ = packaged_yolov3_tiny()
     new_cl = DarknetModel.from_files(cfg, weights)  # channels-last by default
     new_nchw = copy.deepcopy(new_cl).use_channels_last(False)
-    old_nchw = with_padded_pools(new_nchw)  # what ctxmem ran before
-    old_cl = with_padded_pools(new_cl)
+    old_nchw = _with_padded_pools(new_nchw)  # what ctxmem ran before
+    old_cl = _with_padded_pools(new_cl)
     x = torch.rand(1, 3, 416, 416)
     default = torch.get_num_threads()
     print("| yolov3-tiny 416×416 forward | threads | median ms | × old NCHW |\n|---|---|---|---|")

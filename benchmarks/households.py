@@ -17,14 +17,18 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from _machine import machine
 
-from ctxmem.sim.compare import compare
+from ctxmem.sim.compare import Comparison, compare
 from ctxmem.sim.scenario import BUILTIN_SCENARIOS, HOUSEHOLD_SCENARIOS
 
 ARMS = [("product", "random"), ("probabilistic", "random"), ("probabilistic", "active")]
+HEADER = (
+    "paper: product + random | probabilistic + random | probabilistic + active "
+    "| paired F1 difference, 95 % CI (better/same/worse) | paired false alarms/week"
+)
 
 
 def scenario_args(
@@ -52,28 +56,40 @@ def scenario_args(
 
 
 def main() -> None:
-    seeds, workers, scenarios, _ = scenario_args(__doc__.splitlines()[0])
-    print(
-        "| scenario | paper: product + random | probabilistic + random | probabilistic + active "
-        "| paired F1 difference, 95 % CI (better/same/worse) | paired false alarms/week |"
-    )
-    print("|---|---|---|---|---|---|")
+    print_table(__doc__.splitlines()[0], HEADER, ARMS, _row)
+
+
+def _row(c: Comparison) -> list[str]:
+    cells = []
+    for arm in c.arms:
+        f1 = arm.per_seed("f1")
+        fa = arm.per_seed("false_alarms_per_week")
+        cells.append(f"F1 {mean_of(f1):.3f} ± {_sd(f1):.2f}, {mean_of(fa):.2f} FA/wk")
+    d_f1, d_fa = c.difference(2, "f1"), c.difference(2, "false_alarms_per_week")
+    w_f1, w_fa = c.wins(2, "f1"), c.wins(2, "false_alarms_per_week")
+    return [
+        *cells,
+        f"{d_f1.mean:+.3f} ± {ci95(d_f1.sd, d_f1.n):.3f} ({'/'.join(map(str, w_f1))})",
+        f"{d_fa.mean:+.2f} ± {ci95(d_fa.sd, d_fa.n):.2f} ({'/'.join(map(str, w_fa))})",
+    ]
+
+
+def print_table(
+    description: str,
+    header: str,
+    arms: Sequence[tuple[str, str]],
+    row: Callable[[Comparison], list[str]],
+) -> None:
+    """The arguments parsed (:func:`scenario_args`), ``arms`` compared on each scenario, and a
+    markdown table printed: after the scenario, the columns of ``header`` ("a | b | ..."),
+    the cells ``row`` makes of the comparison; last, the seconds it took."""
+    seeds, workers, scenarios, _ = scenario_args(description)
+    print(f"| scenario | {header} |")
+    print("|---" * (header.count("|") + 2) + "|")
     start = time.perf_counter()
     for name in scenarios:
-        c = compare(name, seeds, ARMS, workers=workers)
-        cells = []
-        for arm in c.arms:
-            f1 = arm.per_seed("f1")
-            fa = arm.per_seed("false_alarms_per_week")
-            cells.append(f"F1 {mean_of(f1):.3f} ± {_sd(f1):.2f}, {mean_of(fa):.2f} FA/wk")
-        d_f1, d_fa = c.difference(2, "f1"), c.difference(2, "false_alarms_per_week")
-        w_f1, w_fa = c.wins(2, "f1"), c.wins(2, "false_alarms_per_week")
-        print(
-            f"| {name} | {' | '.join(cells)} | {d_f1.mean:+.3f} ± {ci95(d_f1.sd, d_f1.n):.3f} "
-            f"({'/'.join(map(str, w_f1))}) | {d_fa.mean:+.2f} ± {ci95(d_fa.sd, d_fa.n):.2f} "
-            f"({'/'.join(map(str, w_fa))}) |",
-            flush=True,
-        )
+        cells = row(compare(name, seeds, arms, workers=workers))
+        print(f"| {name} | {' | '.join(cells)} |", flush=True)
     print(f"\n{time.perf_counter() - start:.0f} s")
 
 

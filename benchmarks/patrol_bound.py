@@ -19,20 +19,22 @@ repository root::
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
-from households import ci95, mean_of, scenario_args
+from households import ci95, mean_of, print_table
 
 import ctxmem.sim.runner as runner
 from ctxmem.reasoning import ProbabilisticReasoner
 from ctxmem.reasoning.patrol import register_patrol
 from ctxmem.runtime import GroceryReminder
-from ctxmem.sim.compare import compare
+from ctxmem.sim.compare import Comparison
 from ctxmem.sim.scenario import Scenario
 from ctxmem.sim.world import World
 
 ARMS = [("product", "random"), ("probabilistic", "active"), ("probabilistic", "clairvoyant")]
+HEADER = (
+    "paper: product + random | ctxmem: probabilistic + active | probabilistic + clairvoyant "
+    "| ΔF1 active, 95 % CI | ΔF1 clairvoyant, 95 % CI"
+)
 
 
 class _SeenWorld(World):
@@ -84,24 +86,16 @@ register_patrol("clairvoyant", ClairvoyantPatrol)
 
 
 def main() -> None:
-    seeds, workers, scenarios, _ = scenario_args(__doc__.splitlines()[0])
-    print(
-        "| scenario | paper: product + random | ctxmem: probabilistic + active "
-        "| probabilistic + clairvoyant | ΔF1 active, 95 % CI | ΔF1 clairvoyant, 95 % CI |"
-    )
-    print("|---|---|---|---|---|---|")
-    start = time.perf_counter()
-    for name in scenarios:
-        c = compare(name, seeds, ARMS, workers=workers)
-        figures = [
-            (mean_of(a.per_seed("f1")), mean_of(a.per_seed("false_alarms_per_week")))
-            for a in c.arms
-        ]
-        cells = [f"{f1:.3f}, {fa:.2f} FA/wk" for f1, fa in figures]
-        diffs = [c.difference(i, "f1") for i in (1, 2)]
-        shown = [f"{d.mean:+.3f} ± {ci95(d.sd, d.n):.3f}" for d in diffs]
-        print(f"| {name} | {' | '.join(cells)} | {' | '.join(shown)} |", flush=True)
-    print(f"\n{time.perf_counter() - start:.0f} s")
+    print_table(__doc__.splitlines()[0], HEADER, ARMS, _row)
+
+
+def _row(c: Comparison) -> list[str]:
+    figures = [
+        (mean_of(a.per_seed("f1")), mean_of(a.per_seed("false_alarms_per_week"))) for a in c.arms
+    ]
+    cells = [f"{f1:.3f}, {fa:.2f} FA/wk" for f1, fa in figures]
+    diffs = [c.difference(i, "f1") for i in (1, 2)]
+    return [*cells, *(f"{d.mean:+.3f} ± {ci95(d.sd, d.n):.3f}" for d in diffs)]
 
 
 if __name__ == "__main__":

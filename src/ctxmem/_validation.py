@@ -22,6 +22,7 @@ __all__ = [
     "check_int",
     "check_number",
     "check_probability",
+    "check_rgb_array",
     "describe",
     "must",
 ]
@@ -45,6 +46,21 @@ def describe(value: Any) -> str:
 def must(name: str, owner: str, constraint: str, value: Any) -> str:
     """The standard message: "The 'name' parameter of owner must be constraint. Got value."""
     return f"The {name!r} parameter of {owner} must be {constraint}. Got {describe(value)} instead."
+
+
+def check_rgb_array(image: Any, owner: str) -> np.ndarray[Any, np.dtype[np.uint8]]:
+    """Return the parameter ``image`` of ``owner`` if it is an RGB ``uint8`` array (H, W, 3)
+    with H, W ≥ 1, else raise :class:`ShapeError`."""
+    if (
+        not isinstance(image, np.ndarray)
+        or image.dtype != np.uint8
+        or image.ndim != 3
+        or image.shape[2] != 3
+        or image.shape[0] < 1
+        or image.shape[1] < 1
+    ):
+        raise ShapeError(must("image", owner, "an RGB array of shape (H, W, 3), uint8", image))
+    return image
 
 
 def check_number(

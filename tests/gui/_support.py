@@ -12,6 +12,8 @@ from typing import Any
 from ctxmem.encoding import Detection as D
 from ctxmem.robot.fetch_adapter import Frame
 
+#: Why a GUI test module is skipped.
+NEEDS_GUI = "the GUI needs pip install 'ctxmem[gui]'"
 ROBOT_CODE = "robot-code-123"
 USER_CODE = "user-code-456"
 

@@ -8,12 +8,8 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-
-pytest.importorskip("fastapi", reason="the GUI needs pip install 'ctxmem[gui]'")
-pytest.importorskip("PIL", reason="the GUI needs pip install 'ctxmem[gui]'")
-
-from fastapi.testclient import TestClient
 from tests.gui._support import (
+    NEEDS_GUI,
     ROBOT_CODE,
     USER_CODE,
     history,
@@ -22,21 +18,30 @@ from tests.gui._support import (
     taught_database,
 )
 
+pytest.importorskip("fastapi", reason=NEEDS_GUI)
+pytest.importorskip("PIL", reason=NEEDS_GUI)
+
+from fastapi.testclient import TestClient
+
 from ctxmem.gui.app import MAX_IMAGE_BYTES, MAX_LIST_BYTES, create_app
-from ctxmem.gui.backend import DatabaseBackend, DemoBackend
+from ctxmem.gui.backend import Backend, DatabaseBackend, DemoBackend
 from ctxmem.runtime import status_document
 
 ROBOT = {"Authorization": f"Bearer {ROBOT_CODE}"}
 USER = {"Authorization": f"Bearer {USER_CODE}"}
 
 
-@pytest.fixture
-def demo() -> Iterator[TestClient]:
-    backend = DemoBackend(seed=0)
+def _served(backend: Backend, **codes: str) -> Iterator[TestClient]:
+    """A client of the app on ``backend``, which is closed after the test."""
     try:
-        yield TestClient(create_app(backend, robot_token=ROBOT_CODE))
+        yield TestClient(create_app(backend, **codes))
     finally:
         backend.close()
+
+
+@pytest.fixture
+def demo() -> Iterator[TestClient]:
+    yield from _served(DemoBackend(seed=0), robot_token=ROBOT_CODE)
 
 
 @pytest.fixture
@@ -47,21 +52,13 @@ def db(tmp_path: Path) -> Path:
 @pytest.fixture
 def client(db: Path) -> Iterator[TestClient]:
     """A database, no robot, a perceiver for photos, no user code."""
-    backend = DatabaseBackend(db, perceiver=perceive)
-    try:
-        yield TestClient(create_app(backend, robot_token=ROBOT_CODE))
-    finally:
-        backend.close()
+    yield from _served(DatabaseBackend(db, perceiver=perceive), robot_token=ROBOT_CODE)
 
 
 @pytest.fixture
 def guarded(db: Path) -> Iterator[TestClient]:
     """A database with the user's access code set."""
-    backend = DatabaseBackend(db, perceiver=perceive)
-    try:
-        yield TestClient(create_app(backend, token=USER_CODE))
-    finally:
-        backend.close()
+    yield from _served(DatabaseBackend(db, perceiver=perceive), token=USER_CODE)
 
 
 def _error(response: Any, status: int, code: str) -> str:
@@ -70,6 +67,17 @@ def _error(response: Any, status: int, code: str) -> str:
     assert set(body) == {"error", "detail"} and body["error"] == code, body
     assert body["detail"].strip()
     return str(body["detail"])
+
+
+def _refused_changing_nothing(
+    client: TestClient, db: Path, path: str, send: dict[str, Any], status: int, code: str
+) -> str:
+    """POST ``send`` to ``path``: refused with ``status`` and ``code``, ``db`` unchanged; the
+    detail."""
+    before = history(db)
+    detail = _error(client.post(path, **send), status, code)
+    assert history(db) == before
+    return detail
 
 
 # -- reading ---------------------------------------------------------------------------------
@@ -271,58 +279,43 @@ def _bomb() -> bytes:
     )
 
 
+# a refusal's status and error code
+BAD_REQUEST = (400, "bad_request")
+TOO_LARGE = (413, "too_large")
+UNSUPPORTED = (415, "unsupported_media_type")
+INVALID = (422, "invalid")
+
+
+def _file(field: str, name: str, data: bytes, kind: str) -> dict[str, Any]:
+    """Request arguments: a form whose ``field`` is an uploaded file."""
+    return {"files": {field: (name, data, kind)}}
+
+
+def _typed(content: Any, kind: str) -> dict[str, Any]:
+    """Request arguments: a body of content type ``kind``."""
+    return {"content": content, "headers": {"content-type": kind}}
+
+
+def _png(data: bytes) -> dict[str, Any]:
+    return _file("image", "p.png", data, "image/png")
+
+
 def _bad_photo_cases() -> list[tuple[str, dict[str, Any], int, str]]:
     return [
-        ("a bomb", {"files": {"image": ("p.png", _bomb(), "image/png")}}, 413, "too_large"),
-        (
-            "not a picture",
-            {"files": {"image": ("p.png", b"not a picture", "image/png")}},
-            400,
-            "bad_request",
-        ),
-        (
-            "cut short",
-            {"files": {"image": ("p.png", picture()[:60], "image/png")}},
-            400,
-            "bad_request",
-        ),
-        ("empty", {"files": {"image": ("p.png", b"", "image/png")}}, 400, "bad_request"),
-        (
-            "no image field",
-            {"files": {"photo": ("p.png", picture(), "image/png")}},
-            400,
-            "bad_request",
-        ),
+        ("a bomb", _png(_bomb()), *TOO_LARGE),
+        ("not a picture", _png(b"not a picture"), *BAD_REQUEST),
+        ("cut short", _png(picture()[:60]), *BAD_REQUEST),
+        ("empty", _png(b""), *BAD_REQUEST),
+        ("no image field", _file("photo", "p.png", picture(), "image/png"), *BAD_REQUEST),
         (
             "a GIF",
-            {"files": {"image": ("p.gif", picture(fmt="GIF"), "application/octet-stream")}},
-            415,
-            "unsupported_media_type",
+            _file("image", "p.gif", picture(fmt="GIF"), "application/octet-stream"),
+            *UNSUPPORTED,
         ),
-        (
-            "a text part",
-            {"files": {"image": ("p.txt", b"hello", "text/plain")}},
-            415,
-            "unsupported_media_type",
-        ),
-        (
-            "a text body",
-            {"content": b"hello", "headers": {"content-type": "text/plain"}},
-            415,
-            "unsupported_media_type",
-        ),
-        (
-            "too wide",
-            {"files": {"image": ("p.png", picture(8001, 1), "image/png")}},
-            413,
-            "too_large",
-        ),
-        (
-            "over 10 MiB",
-            {"files": {"image": ("p.png", b"\x89PNG" + b"0" * MAX_IMAGE_BYTES, "image/png")}},
-            413,
-            "too_large",
-        ),
+        ("a text part", _file("image", "p.txt", b"hello", "text/plain"), *UNSUPPORTED),
+        ("a text body", _typed(b"hello", "text/plain"), *UNSUPPORTED),
+        ("too wide", _png(picture(8001, 1)), *TOO_LARGE),
+        ("over 10 MiB", _png(b"\x89PNG" + b"0" * MAX_IMAGE_BYTES), *TOO_LARGE),
     ]
 
 
@@ -334,15 +327,14 @@ def _bad_photo_cases() -> list[tuple[str, dict[str, Any], int, str]]:
 def test_a_bad_photo_is_refused_and_changes_nothing(
     client: TestClient, db: Path, case: str, request_args: dict[str, Any], status: int, code: str
 ) -> None:
-    before = history(db)
-    _error(client.post("/api/contexts/pantry/views", **request_args), status, code)
-    assert history(db) == before
+    _refused_changing_nothing(client, db, "/api/contexts/pantry/views", request_args, status, code)
 
 
 def test_teaching_from_the_camera_without_a_robot_is_503(client: TestClient, db: Path) -> None:
-    before = history(db)
-    assert "upload a photo" in _error(client.post("/api/contexts/kitchen/views"), 503, "no_robot")
-    assert history(db) == before
+    detail = _refused_changing_nothing(
+        client, db, "/api/contexts/kitchen/views", {}, 503, "no_robot"
+    )
+    assert "upload a photo" in detail
 
 
 def test_a_blank_place_name_is_422(client: TestClient) -> None:
@@ -427,78 +419,27 @@ def test_the_users_list_is_recorded_and_crosses_off_what_it_holds(
 def _bad_list_cases() -> list[tuple[str, dict[str, Any], int, str]]:
     big = "milk\n" * (MAX_LIST_BYTES // 5 + 1)
     return [
-        (
-            "malformed json",
-            {"content": b'{"items": [', "headers": {"content-type": "application/json"}},
-            400,
-            "bad_request",
-        ),
-        (
-            "json not utf-8",
-            {"content": b'["\xff"]', "headers": {"content-type": "application/json"}},
-            400,
-            "bad_request",
-        ),
-        ("json of numbers", {"json": {"items": [1, 2]}}, 422, "invalid"),
-        ("json of another shape", {"json": {"list": ["milk"]}}, 422, "invalid"),
-        ("a json string", {"json": "milk"}, 422, "invalid"),
-        (
-            "text not utf-8",
-            {"content": b"caf\xe9\n", "headers": {"content-type": "text/plain"}},
-            400,
-            "bad_request",
-        ),
-        (
-            "text in latin-1",
-            {"content": b"milk", "headers": {"content-type": "text/plain; charset=latin-1"}},
-            415,
-            "unsupported_media_type",
-        ),
-        (
-            "file not utf-8",
-            {"files": {"file": ("l.txt", b"caf\xe9", "text/plain")}},
-            400,
-            "bad_request",
-        ),
-        (
-            "file of a picture",
-            {"files": {"file": ("l.png", picture(), "image/png")}},
-            415,
-            "unsupported_media_type",
-        ),
-        (
-            "no file field",
-            {"files": {"list": ("l.txt", b"milk", "text/plain")}},
-            400,
-            "bad_request",
-        ),
-        (
-            "xml",
-            {"content": b"<list/>", "headers": {"content-type": "application/xml"}},
-            415,
-            "unsupported_media_type",
-        ),
-        ("no type", {"content": b"milk"}, 415, "unsupported_media_type"),
-        (
-            "text over 64 KiB",
-            {"content": big, "headers": {"content-type": "text/plain"}},
-            413,
-            "too_large",
-        ),
-        ("json over 64 KiB", {"json": big.split()}, 413, "too_large"),
-        (
-            "file over 64 KiB",
-            {"files": {"file": ("l.txt", big.encode(), "text/plain")}},
-            413,
-            "too_large",
-        ),
+        ("malformed json", _typed(b'{"items": [', "application/json"), *BAD_REQUEST),
+        ("json not utf-8", _typed(b'["\xff"]', "application/json"), *BAD_REQUEST),
+        ("json of numbers", {"json": {"items": [1, 2]}}, *INVALID),
+        ("json of another shape", {"json": {"list": ["milk"]}}, *INVALID),
+        ("a json string", {"json": "milk"}, *INVALID),
+        ("text not utf-8", _typed(b"caf\xe9\n", "text/plain"), *BAD_REQUEST),
+        ("text in latin-1", _typed(b"milk", "text/plain; charset=latin-1"), *UNSUPPORTED),
+        ("file not utf-8", _file("file", "l.txt", b"caf\xe9", "text/plain"), *BAD_REQUEST),
+        ("file of a picture", _file("file", "l.png", picture(), "image/png"), *UNSUPPORTED),
+        ("no file field", _file("list", "l.txt", b"milk", "text/plain"), *BAD_REQUEST),
+        ("xml", _typed(b"<list/>", "application/xml"), *UNSUPPORTED),
+        ("no type", {"content": b"milk"}, *UNSUPPORTED),
+        ("text over 64 KiB", _typed(big, "text/plain"), *TOO_LARGE),
+        ("json over 64 KiB", {"json": big.split()}, *TOO_LARGE),
+        ("file over 64 KiB", _file("file", "l.txt", big.encode(), "text/plain"), *TOO_LARGE),
         (
             "streamed over the limit",
-            {"content": iter([b"milk\n" * 20_000] * 3), "headers": {"content-type": "text/plain"}},
-            413,
-            "too_large",
+            _typed(iter([b"milk\n" * 20_000] * 3), "text/plain"),
+            *TOO_LARGE,
         ),
-        ("a name too long", {"json": ["x" * 201]}, 422, "invalid"),
+        ("a name too long", {"json": ["x" * 201]}, *INVALID),
     ]
 
 
@@ -508,9 +449,7 @@ def _bad_list_cases() -> list[tuple[str, dict[str, Any], int, str]]:
 def test_a_bad_list_is_refused_and_changes_nothing(
     client: TestClient, db: Path, case: str, send: dict[str, Any], status: int, code: str
 ) -> None:
-    before = history(db)
-    _error(client.post("/api/user-list", **send), status, code)
-    assert history(db) == before
+    _refused_changing_nothing(client, db, "/api/user-list", send, status, code)
 
 
 # -- the robot -------------------------------------------------------------------------------
@@ -560,27 +499,12 @@ def test_the_demos_robot_moves_and_drives(demo: TestClient) -> None:
         ("/api/robot/goto", {"json": {"context": "attic"}}, 422),
         ("/api/robot/goto", {"json": {"place": "kitchen"}}, 422),
         ("/api/robot/goto", {"json": ["kitchen"]}, 422),
-        (
-            "/api/robot/goto",
-            {"content": b"{", "headers": {"content-type": "application/json"}},
-            400,
-        ),
-        (
-            "/api/robot/goto",
-            {"content": b"kitchen", "headers": {"content-type": "text/plain"}},
-            415,
-        ),
+        ("/api/robot/goto", _typed(b"{", "application/json"), 400),
+        ("/api/robot/goto", _typed(b"kitchen", "text/plain"), 415),
         ("/api/robot/drive", {"json": {"linear": 1.5, "angular": 0.0}}, 422),
         ("/api/robot/drive", {"json": {"linear": 0.0, "angular": -2.5}}, 422),
         ("/api/robot/drive", {"json": {"linear": "fast", "angular": 0.0}}, 422),
-        (
-            "/api/robot/drive",
-            {
-                "content": b'{"linear": NaN, "angular": 0}',
-                "headers": {"content-type": "application/json"},
-            },
-            422,
-        ),
+        ("/api/robot/drive", _typed(b'{"linear": NaN, "angular": 0}', "application/json"), 422),
         ("/api/robot/drive", {"json": {"linear": 0.1}}, 422),
     ],
 )
@@ -596,7 +520,7 @@ def test_bad_robot_commands_are_refused(
 
 # -- the user's access code ------------------------------------------------------------------
 _CHANGES: list[tuple[str, dict[str, Any]]] = [
-    ("/api/contexts/kitchen/views", {"files": {"image": ("p.png", picture(), "image/png")}}),
+    ("/api/contexts/kitchen/views", _png(picture())),
     ("/api/learn", {}),
     ("/api/reset", {}),
     ("/api/user-list", {"json": ["milk"]}),

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.gui._support import NEEDS_GUI, perceive, taught_database
 
-pytest.importorskip("PIL", reason="the GUI needs pip install 'ctxmem[gui]'")
-
-from tests.gui._support import perceive, taught_database
+pytest.importorskip("PIL", reason=NEEDS_GUI)
 
 from ctxmem.encoding import Detection as D
 from ctxmem.exceptions import RobotError, ShapeError, UnknownContextError, ValidationError

@@ -14,12 +14,8 @@ from typing import Any
 from urllib.parse import parse_qs, urlparse
 
 import pytest
-
-pytest.importorskip("fastapi", reason="the GUI needs pip install 'ctxmem[gui]'")
-pytest.importorskip("uvicorn", reason="the GUI needs pip install 'ctxmem[gui]'")
-
-import httpx
 from tests.gui._support import (
+    NEEDS_GUI,
     ROBOT_CODE,
     history,
     live_server,
@@ -28,6 +24,11 @@ from tests.gui._support import (
     read_events,
     taught_database,
 )
+
+pytest.importorskip("fastapi", reason=NEEDS_GUI)
+pytest.importorskip("uvicorn", reason=NEEDS_GUI)
+
+import httpx
 
 from ctxmem.cli import main
 from ctxmem.encoding import Detection as D

@@ -13,17 +13,24 @@ from ctxmem.perception.preprocess import Preprocess  # noqa: E402
 from ctxmem.perception.resnet import ResNet18  # noqa: E402
 
 
+def _backbone(
+    module: torch.nn.Module, device: str, name: str = "resnet18", identity: str = "resnet18:random"
+) -> TorchBackbone:
+    """A ResNet-18 backbone on 32-pixel crops."""
+    return TorchBackbone(
+        module,
+        name=name,
+        identity=identity,
+        feature_dim=512,
+        preprocess=Preprocess(64, 32),
+        device=device,
+    )
+
+
 @pytest.fixture(scope="module")
 def tiny() -> TorchBackbone:
     torch.manual_seed(0)
-    return TorchBackbone(
-        ResNet18(),
-        name="resnet18",
-        identity="resnet18:random",
-        feature_dim=512,
-        preprocess=Preprocess(64, 32),
-        device="cpu",
-    )
+    return _backbone(ResNet18(), "cpu")
 
 
 def test_cpu_and_the_default_device_resolve() -> None:
@@ -57,23 +64,9 @@ def test_cuda_is_refused_without_cuda_and_matches_the_cpu_with_it(tiny: TorchBac
         with pytest.raises(ValidationError, match="use 'cpu'"):
             resolve_device("cuda")
         with pytest.raises(ValidationError, match="TorchBackbone"):
-            TorchBackbone(
-                ResNet18(),
-                name="r",
-                identity="r:0",
-                feature_dim=512,
-                preprocess=Preprocess(64, 32),
-                device="cuda",
-            )
+            _backbone(ResNet18(), "cuda", name="r", identity="r:0")
         return
-    gpu = TorchBackbone(
-        tiny.module,
-        name="resnet18",
-        identity="resnet18:random",
-        feature_dim=512,
-        preprocess=Preprocess(64, 32),
-        device="cuda",
-    )
+    gpu = _backbone(tiny.module, "cuda")
     images = [np.random.default_rng(s).integers(0, 256, (50, 40, 3), np.uint8) for s in range(3)]
     np.testing.assert_allclose(gpu.embed(images), tiny.embed(images), rtol=1e-3, atol=1e-3)
     assert resolve_device("cuda:0").type == "cuda"

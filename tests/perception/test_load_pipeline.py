@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -156,11 +157,18 @@ def test_the_name_is_exported_lazily_and_the_choices_are_the_documented_ones() -
 
 
 # -- refusals ------------------------------------------------------------------------------
+def _refused(error: type[Exception], parameter: str, path: Path, **kwargs: Any) -> str:
+    """The message of the ``error`` naming ``parameter`` that ``load_pipeline(path,
+    detector="none", **kwargs)`` raises."""
+    with pytest.raises(error, match=f"'{parameter}' parameter of load_pipeline") as e:
+        load_pipeline(path, detector="none", **kwargs)
+    return str(e.value)
+
+
 def test_a_missing_objects_file_is_refused_naming_it(tmp_path: Path) -> None:
     missing = tmp_path / "nowhere" / "objects.npz"
-    with pytest.raises(ValidationError, match="'objects' parameter of load_pipeline") as e:
-        load_pipeline(missing, detector="none")
-    assert str(missing) in str(e.value) and "missing" in str(e.value)
+    message = _refused(ValidationError, "objects", missing)
+    assert str(missing) in message and "missing" in message
     with pytest.raises(ValidationError, match="which is a folder"):
         load_pipeline(tmp_path, detector="none")
     with pytest.raises(ValidationError, match="'objects'"):
@@ -173,16 +181,13 @@ def test_a_missing_objects_file_is_refused_naming_it(tmp_path: Path) -> None:
 def test_a_file_that_is_not_a_classifier_file_is_refused(tmp_path: Path, content: bytes) -> None:
     path = tmp_path / "objects.npz"
     path.write_bytes(content)
-    with pytest.raises(WeightsError, match="'objects' parameter of load_pipeline") as e:
-        load_pipeline(path, detector="none")
-    assert str(path) in str(e.value) and "classifier file" in str(e.value)
+    message = _refused(WeightsError, "objects", path)
+    assert str(path) in message and "classifier file" in message
 
 
 def test_objects_of_other_weights_name_the_weights_they_need(tmp_path: Path) -> None:
     path = _objects_of("efficientnet-lite0:0123456789abcdef", tmp_path / "other.npz")
-    with pytest.raises(WeightsError, match="'weights' parameter of load_pipeline") as e:
-        load_pipeline(path, detector="none", device="cpu")
-    message = str(e.value)
+    message = _refused(WeightsError, "weights", path, device="cpu")
     assert str(path) in message and "0123456789abcdef" in message
     assert "the weights its package ships" in message and "teach the objects again" in message
 
@@ -200,16 +205,13 @@ def test_resnet18_objects_with_other_weights_name_torchvisions_file(
 
 def test_resnet18_objects_without_weights_ask_for_them(tmp_path: Path) -> None:
     path = _objects_of("resnet18:f37072fd00000000", tmp_path / "r.npz")
-    with pytest.raises(WeightsError, match="'weights' parameter of load_pipeline") as e:
-        load_pipeline(path, detector="none")
-    assert str(path) in str(e.value) and "resnet18-f37072fd.pth" in str(e.value)
+    message = _refused(WeightsError, "weights", path)
+    assert str(path) in message and "resnet18-f37072fd.pth" in message
 
 
 def test_objects_of_an_unregistered_backbone_are_refused(tmp_path: Path) -> None:
     path = _objects_of("mobilenet-v9:0123456789abcdef", tmp_path / "m.npz")
-    with pytest.raises(UnknownLabelError, match="'objects' parameter of load_pipeline") as e:
-        load_pipeline(path, detector="none")
-    message = str(e.value)
+    message = _refused(UnknownLabelError, "objects", path)
     assert str(path) in message and "'mobilenet-v9:0123456789abcdef'" in message
     assert "'efficientnet-lite0'" in message and "'resnet18'" in message
 

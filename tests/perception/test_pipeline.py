@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.fresh_python import imported
 
 from ctxmem.encoding import Detection, Encoder, Vocabulary
 from ctxmem.exceptions import NotFittedError, ShapeError, ValidationError, WeightsError
@@ -372,13 +371,8 @@ def test_a_truncated_image_is_named_and_nothing_is_learned(tmp_path: Path) -> No
 
 
 def test_registering_the_cli_imports_no_torch() -> None:
-    code = (
-        "import sys, ctxmem.cli, ctxmem.perception\n"
-        "ctxmem.cli.build_parser()\n"
-        "print(sorted(m for m in ('torch', 'cv2', 'onnxruntime') if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    code = "import ctxmem.cli, ctxmem.perception\nctxmem.cli.build_parser()"
+    assert imported(code, ("torch", "cv2", "onnxruntime")) == []
 
 
 # -- with the real default backbone -----------------------------------------------------

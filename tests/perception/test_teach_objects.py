@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import importlib.util
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.fresh_python import run_python
 
 from ctxmem.cli import main
 
@@ -187,12 +187,10 @@ def test_a_truncated_image_is_named_and_the_old_file_kept(
 def _without(module: str, tmp_path: Path) -> subprocess.CompletedProcess[str]:
     root = _folder(tmp_path / "objects", {"red": RED})
     code = (
-        "import sys\n"
-        f"sys.modules[{module!r}] = None  # as if it were not installed\n"
         "from ctxmem.cli import main\n"
         f"sys.exit(main(['teach-objects', {str(root)!r}, '-o', {str(tmp_path / 'o.npz')!r}]))\n"
     )
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    return run_python(code, blocked=[module])
 
 
 @pytest.mark.parametrize("module", ["torch", "cv2"])
@@ -202,25 +200,3 @@ def test_a_core_only_install_is_told_what_to_install(tmp_path: Path, module: str
     assert f"{module!r} is needed" in done.stderr
     assert "pip install 'ctxmem[perception]'" in done.stderr
     assert "Traceback" not in done.stderr
-
-
-def test_perception_modules_without_torch_raise_missing_dependency() -> None:
-    code = (
-        "import sys\n"
-        "sys.modules['torch'] = None\n"
-        "from ctxmem.exceptions import MissingDependencyError\n"
-        "import ctxmem.perception as perception\n"
-        "for name in ('pipeline', 'backbone', 'preprocess', 'efficientnet', 'resnet'):\n"
-        "    try:\n"
-        "        __import__('ctxmem.perception.' + name)\n"
-        "    except MissingDependencyError:\n"
-        "        pass\n"
-        "    else:\n"
-        "        raise SystemExit(name + ' imported without torch')\n"
-        "try:\n"
-        "    perception.PerceptionPipeline\n"
-        "except MissingDependencyError:\n"
-        "    print('ok')\n"
-    )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert done.stdout.strip() == "ok", done.stderr

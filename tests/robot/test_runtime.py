@@ -24,20 +24,22 @@ from tests.strategies import CLOCK_ZONES, clocks, day_change_times
 
 from ctxmem.exceptions import StoreError, UnknownLabelError, ValidationError
 from ctxmem.reasoning.patrol import ScheduledPatrol
-from ctxmem.robot import Clock, PatrolLoop, catch_up
-from ctxmem.robot.clock import parse_time_of_day
-from ctxmem.robot.runtime import (
+from ctxmem.robot import (
+    Clock,
+    PatrolLoop,
     PatrolSchedule,
     PatrolService,
     RobotConnection,
     RoundRecord,
     available_robots,
+    catch_up,
     connect_robot,
     database_clock,
     keep_clock,
     patrol_now,
     register_robot,
 )
+from ctxmem.robot.clock import parse_time_of_day
 from ctxmem.runtime import GroceryReminder
 
 START = date(2026, 3, 1)

@@ -375,6 +375,14 @@ def test_two_reminders_on_one_file_see_each_others_calls(db: Path) -> None:
 # -- refusing files ------------------------------------------------------------------------
 
 
+def tamper(path: Path, sql: str, params: tuple[Any, ...] = ()) -> None:
+    """Change the database at ``path`` behind ctxmem's back: one statement, committed."""
+    conn = sqlite3.connect(path)
+    conn.execute(sql, params)
+    conn.commit()
+    conn.close()
+
+
 def sqlite_file(path: Path, app_id: int = 0, user_version: int = 0) -> Path:
     conn = sqlite3.connect(path)
     conn.execute(f"PRAGMA application_id = {app_id}")
@@ -403,10 +411,7 @@ def short_file(path: Path) -> Path:
 
 
 def newer_file(path: Path) -> Path:
-    conn = sqlite3.connect(ctxmem_file(path))
-    conn.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
-    conn.commit()
-    conn.close()
+    tamper(ctxmem_file(path), f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
     return path
 
 
@@ -489,12 +494,12 @@ def test_a_recorded_report_that_replay_does_not_reproduce_is_refused(db: Path) -
     seq, payload = conn.execute(
         "SELECT seq, payload FROM events WHERE kind = 'end_day' ORDER BY seq DESC"
     ).fetchone()
-    conn.execute(
+    conn.close()
+    tamper(
+        db,
         "UPDATE events SET payload = ? WHERE seq = ?",
         (payload.replace('"reasoner":"product"', '"reasoner":"other"'), seq),
     )
-    conn.commit()
-    conn.close()
     with pytest.raises(
         StoreError, match=f"replaying event {seq} \\(end_day, day 2\\) gave another"
     ):
@@ -506,23 +511,18 @@ def test_a_recorded_report_that_replay_does_not_reproduce_is_refused(db: Path) -
 
 def test_a_gap_in_the_log_is_refused(db: Path) -> None:
     ctxmem_file(db)
-    conn = sqlite3.connect(db)
-    conn.execute("DELETE FROM events WHERE seq = 5")
-    conn.commit()
-    conn.close()
+    tamper(db, "DELETE FROM events WHERE seq = 5")
     with pytest.raises(StoreError, match="jumps from 4 to 6"):
         GroceryReminder.open(db)
 
 
 def test_a_replay_that_raises_is_reported_as_a_divergence(db: Path) -> None:
     ctxmem_file(db)
-    conn = sqlite3.connect(db)
-    conn.execute(
+    tamper(
+        db,
         'UPDATE events SET payload = \'{"context":"garage","detections":[]}\' '
-        "WHERE kind = 'observe'"
+        "WHERE kind = 'observe'",
     )
-    conn.commit()
-    conn.close()
     with pytest.raises(StoreError, match="raised UnknownContextError"):
         GroceryReminder.open(db)
 
@@ -616,10 +616,7 @@ def test_a_snapshot_of_other_code_or_a_damaged_one_is_ignored(
     db: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     want = long_life(db, monkeypatch)
-    conn = sqlite3.connect(db)
-    conn.execute("UPDATE snapshots SET state = x'00ff00'")
-    conn.commit()
-    conn.close()
+    tamper(db, "UPDATE snapshots SET state = x'00ff00'")
     replayed = count_replays(monkeypatch)
     with GroceryReminder.open(db) as r:
         assert fingerprint(r) == want
@@ -650,10 +647,7 @@ def test_a_planted_snapshot_is_never_unpickled(
     planted = pickle.dumps(_Planted(proof))
     (seq,) = sqlite3.connect(db).execute("SELECT seq FROM snapshots").fetchone()
     for blob in (planted, log._SNAPSHOT_MAGIC + bytes(32) + planted):
-        conn = sqlite3.connect(db)
-        conn.execute("UPDATE snapshots SET state = ?, seq = ?", (blob, seq))
-        conn.commit()
-        conn.close()
+        tamper(db, "UPDATE snapshots SET state = ?, seq = ?", (blob, seq))
         replayed = count_replays(monkeypatch)
         with GroceryReminder.open(db, read_only=True) as r:
             assert fingerprint(r) == want
@@ -738,10 +732,7 @@ def test_integrity_check_of_a_sound_database_finds_nothing(db: Path) -> None:
 
 def test_stored_parameters_this_ctxmem_refuses_are_a_store_error(db: Path) -> None:
     GroceryReminder.open(db).close()
-    conn = sqlite3.connect(db)
-    conn.execute("UPDATE meta SET value = '{\"stcm_days\": 0}' WHERE key = 'params'")
-    conn.commit()
-    conn.close()
+    tamper(db, "UPDATE meta SET value = '{\"stcm_days\": 0}' WHERE key = 'params'")
     with pytest.raises(StoreError, match="refuses the parameters the database was created with"):
         GroceryReminder.open(db)
 

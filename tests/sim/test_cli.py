@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from tests.fresh_python import imported
 
 from ctxmem.cli import main
 
@@ -80,22 +81,8 @@ def test_simulate_tables_piped_use_markers(capsys: pytest.CaptureFixture[str]) -
 
 
 def test_simulate_summary_table(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(
-        capsys,
-        "simulate",
-        "-e",
-        "2",
-        "--seeds",
-        "0:4",
-        "--workers",
-        "1",
-        "--stcm-days",
-        "3",
-        "--visits-per-day",
-        "4",
-        "--noise",
-        "counted",
-    )
+    line = "simulate -e 2 --seeds 0:4 --workers 1 --stcm-days 3 --visits-per-day 4 --noise counted"
+    code, out, _ = run(capsys, *line.split())
     assert code == 0
     assert "4 seeds" in out and "STCM 3 days" in out and "4 visits/day" in out
     assert "miss 0.25" in out and "± " in out and "\nall " in out
@@ -236,13 +223,5 @@ def test_sweep_on_a_dask_cluster_by_address(
 
 
 def test_importing_the_simulator_stays_light() -> None:
-    import subprocess
-    import sys
-
-    code = (
-        "import sys, ctxmem.sim, ctxmem.cli.sim, ctxmem.reasoning.patrol; "
-        "print(sorted(m for m in ('matplotlib', 'dask', 'distributed', 'torch', 'cv2') "
-        "if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    code = "import ctxmem.sim, ctxmem.cli.sim, ctxmem.reasoning.patrol"
+    assert imported(code, ("matplotlib", "dask", "distributed", "torch", "cv2")) == []

@@ -44,15 +44,16 @@ def house(**changes: Any) -> dict[str, Any]:
     return d
 
 
-@pytest.mark.parametrize(
-    ("key", "limit"),
-    [
-        ("weeks", MAX_WEEKS),
-        ("days_per_week", MAX_DAYS_PER_WEEK),
-        ("visits_per_day", MAX_VISITS_PER_DAY),
-        ("views_per_context", MAX_VIEWS_PER_CONTEXT),
-    ],
-)
+# the counts of a scenario, each with its upper limit
+COUNTS = [
+    ("weeks", MAX_WEEKS),
+    ("days_per_week", MAX_DAYS_PER_WEEK),
+    ("visits_per_day", MAX_VISITS_PER_DAY),
+    ("views_per_context", MAX_VIEWS_PER_CONTEXT),
+]
+
+
+@pytest.mark.parametrize(("key", "limit"), COUNTS)
 @pytest.mark.parametrize("value", [10**12, 100_000], ids=["1e12", "100000"])
 def test_huge_counts_are_refused_with_the_limit(key: str, limit: int, value: int) -> None:
     with pytest.raises(ScenarioError) as e:
@@ -62,15 +63,7 @@ def test_huge_counts_are_refused_with_the_limit(key: str, limit: int, value: int
     assert f"Got {value} instead" in msg
 
 
-@pytest.mark.parametrize(
-    ("key", "limit"),
-    [
-        ("weeks", MAX_WEEKS),
-        ("days_per_week", MAX_DAYS_PER_WEEK),
-        ("visits_per_day", MAX_VISITS_PER_DAY),
-        ("views_per_context", MAX_VIEWS_PER_CONTEXT),
-    ],
-)
+@pytest.mark.parametrize(("key", "limit"), COUNTS)
 def test_each_count_at_its_limit_is_accepted_alone(key: str, limit: int) -> None:
     assert getattr(scenario_from_dict(house(**{key: limit})), key) == limit
 

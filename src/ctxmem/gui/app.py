@@ -28,7 +28,7 @@ from __future__ import annotations
 import json
 import secrets
 import time
-from collections.abc import AsyncIterator, Iterable
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,8 @@ from fastapi import Depends, FastAPI, Request  # noqa: E402  # after the install
 from fastapi.exceptions import RequestValidationError  # noqa: E402
 from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse  # noqa: E402
 from fastapi.staticfiles import StaticFiles  # noqa: E402
+from fastapi.types import DecoratedCallable  # noqa: E402
+from pydantic import BaseModel  # noqa: E402
 from starlette.concurrency import run_in_threadpool  # noqa: E402
 from starlette.datastructures import UploadFile  # noqa: E402
 from starlette.exceptions import HTTPException as StarletteHTTPException  # noqa: E402
@@ -212,6 +214,31 @@ def create_app(
     async def robot_access(request: Request) -> None:
         check_access(request, moving_token)
 
+    def post(
+        path: str,
+        summary: str,
+        model: type[BaseModel],
+        access: Callable[[Request], Awaitable[None]],
+        statuses: tuple[int, ...],
+        **extra: Any,
+    ) -> Callable[[DecoratedCallable], DecoratedCallable]:
+        """A state-changing endpoint: answers ``model``, needs ``access``, refuses with the
+        errors of ``statuses``."""
+        return app.post(
+            path,
+            summary=summary,
+            response_model=model,
+            dependencies=[Depends(access)],
+            responses=error_responses(*statuses),
+            **extra,
+        )
+
+    def demo(
+        path: str, summary: str, model: type[BaseModel]
+    ) -> Callable[[DecoratedCallable], DecoratedCallable]:
+        """An endpoint of the demo only (404 outside it)."""
+        return post(path, summary, model, user_access, (401, 403, 404))
+
     def _demo_only() -> DemoBackend:
         if not isinstance(backend, DemoBackend):
             raise ApiError(404, "not_found", "This is only in the demo ('ctxmem serve --demo').")
@@ -321,12 +348,12 @@ def create_app(
         )
 
     # -- teaching and the list ------------------------------------------------------------
-    @app.post(
+    @post(
         "/api/contexts/{name}/views",
-        summary="Teach one view of a place",
-        response_model=TeachModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(400, 401, 403, 404, 409, 413, 415, 422, 503),
+        "Teach one view of a place",
+        TeachModel,
+        user_access,
+        (400, 401, 403, 404, 409, 413, 415, 422, 503),
         openapi_extra={
             "requestBody": {
                 "required": False,
@@ -374,36 +401,24 @@ def create_app(
         result: dict[str, Any] = await run_in_threadpool(backend.teach, name, image)
         return result
 
-    @app.post(
-        "/api/learn",
-        summary="Learn the taught places",
-        response_model=LearnModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(401, 403, 409),
-    )
+    @post("/api/learn", "Learn the taught places", LearnModel, user_access, (401, 403, 409))
     def learn() -> dict[str, Any]:
         """Learn the places from their views (SUSTAIN); 409 when nothing was taught."""
         return backend.learn()
 
-    @app.post(
-        "/api/reset",
-        summary="Reset after shopping",
-        response_model=ResetModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(401, 403, 409),
-    )
+    @post("/api/reset", "Reset after shopping", ResetModel, user_access, (401, 403, 409))
     def reset() -> dict[str, Any]:
         """Empty the list and the short-term memory (the list's history is kept)."""
         out = backend.reset()
         out["status"] = _status()
         return out
 
-    @app.post(
+    @post(
         "/api/user-list",
-        summary="Compare the user's own list with the robot's",
-        response_model=UserListModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(400, 401, 403, 413, 415, 422),
+        "Compare the user's own list with the robot's",
+        UserListModel,
+        user_access,
+        (400, 401, 403, 413, 415, 422),
         openapi_extra={
             "requestBody": {
                 "required": True,
@@ -486,12 +501,12 @@ def create_app(
             raise ApiError(422, "invalid", "The body must be a JSON object.")
         return value
 
-    @app.post(
+    @post(
         "/api/robot/goto",
-        summary="Drive to a place",
-        response_model=GotoModel,
-        dependencies=[Depends(robot_access)],
-        responses=error_responses(400, 401, 403, 409, 415, 422, 503),
+        "Drive to a place",
+        GotoModel,
+        robot_access,
+        (400, 401, 403, 409, 415, 422, 503),
         openapi_extra=json_body(GotoBody),
     )
     async def goto(request: Request) -> dict[str, Any]:
@@ -503,12 +518,12 @@ def create_app(
         result: dict[str, Any] = await run_in_threadpool(backend.goto, value["context"])
         return result
 
-    @app.post(
+    @post(
         "/api/robot/drive",
-        summary="Drive by hand",
-        response_model=OkModel,
-        dependencies=[Depends(robot_access)],
-        responses=error_responses(400, 401, 403, 415, 422, 503),
+        "Drive by hand",
+        OkModel,
+        robot_access,
+        (400, 401, 403, 415, 422, 503),
         openapi_extra=json_body(DriveBody),
     )
     async def drive(request: Request) -> dict[str, Any]:
@@ -522,37 +537,19 @@ def create_app(
         )
         return result
 
-    @app.post(
-        "/api/robot/stop",
-        summary="Stop at once",
-        response_model=OkModel,
-        dependencies=[Depends(robot_access)],
-        responses=error_responses(401, 403, 503),
-    )
+    @post("/api/robot/stop", "Stop at once", OkModel, robot_access, (401, 403, 503))
     def stop() -> dict[str, Any]:
         """Stop the robot; always needs the access code."""
         return backend.stop()
 
     # -- the demo ------------------------------------------------------------------------------
-    @app.post(
-        "/api/demo/next-visit",
-        summary="Demo: the simulated robot's next patrol visit",
-        response_model=VisitModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(401, 403, 404),
-    )
+    @demo("/api/demo/next-visit", "Demo: the simulated robot's next patrol visit", VisitModel)
     def next_visit() -> dict[str, Any]:
         """One patrol visit; when the day's visits are done, the day is closed first
         (``closed``: its report) and the next day begins. 404 outside the demo."""
         return _demo_only().next_visit()
 
-    @app.post(
-        "/api/demo/next-day",
-        summary="Demo: the rest of the day and its end",
-        response_model=DayModel,
-        dependencies=[Depends(user_access)],
-        responses=error_responses(401, 403, 404),
-    )
+    @demo("/api/demo/next-day", "Demo: the rest of the day and its end", DayModel)
     def next_day() -> dict[str, Any]:
         """The day's remaining visits and the end of the day (``report`` when the
         short-term memory was processed). 404 outside the demo."""

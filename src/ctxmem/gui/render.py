@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ctxmem._optional import require
-from ctxmem._validation import must
+from ctxmem._validation import check_rgb_array, must
 from ctxmem.encoding import Detection
-from ctxmem.exceptions import ShapeError, ValidationError
+from ctxmem.exceptions import ValidationError
 
 if TYPE_CHECKING:
     from PIL import ImageDraw, ImageFont
@@ -223,19 +223,6 @@ def render_view(
     return np.asarray(img, dtype=np.uint8)
 
 
-def _checked_image(image: Any, owner: str) -> np.ndarray[Any, np.dtype[np.uint8]]:
-    if (
-        not isinstance(image, np.ndarray)
-        or image.dtype != np.uint8
-        or image.ndim != 3
-        or image.shape[2] != 3
-        or image.shape[0] < 1
-        or image.shape[1] < 1
-    ):
-        raise ShapeError(must("image", owner, "an RGB array of shape (H, W, 3), uint8", image))
-    return image
-
-
 def draw_detections(
     image: np.ndarray[Any, Any], detections: Sequence[Detection]
 ) -> np.ndarray[Any, np.dtype[np.uint8]]:
@@ -271,7 +258,7 @@ def draw_detections(
     ((60, 80, 3), True)
     """
     owner = "draw_detections"
-    img_array = _checked_image(image, owner)
+    img_array = check_rgb_array(image, owner)
     dets = _checked_detections(detections, owner)
     image_mod = _pil()
     from PIL import ImageDraw
@@ -306,7 +293,7 @@ def encode_jpeg(image: np.ndarray[Any, Any], quality: int = 85) -> bytes:
     >>> encode_jpeg(np.zeros((8, 8, 3), np.uint8))[:2]
     b'\\xff\\xd8'
     """
-    img_array = _checked_image(image, "encode_jpeg")
+    img_array = check_rgb_array(image, "encode_jpeg")
     image_mod = _pil()
     out = BytesIO()
     image_mod.fromarray(np.ascontiguousarray(img_array), "RGB").save(

@@ -50,6 +50,7 @@ from ctxmem.perception.preprocess import (
     IMAGENET_NORMALIZATION,
     INCEPTION_NORMALIZATION,
     Image,
+    Normalization,
     Preprocess,
     check_images,
 )
@@ -391,6 +392,29 @@ def load_backbone(
     return _REGISTRY[name](None if weights is None else Path(weights), device)
 
 
+def _with_weights(
+    module: nn.Module,
+    name: str,
+    weights: Path,
+    feature_dim: int,
+    normalization: Normalization,
+    device: str | torch.device | None,
+    max_batch: int | None = None,
+) -> TorchBackbone:
+    """``module`` with the state dict of ``weights``, on 224-pixel centre crops of 256-pixel
+    resizes, known as ``name:`` and the file's digest."""
+    model = load_weights(module, weights)
+    return TorchBackbone(
+        model,
+        name=name,
+        identity=f"{name}:{file_digest(weights)}",
+        feature_dim=feature_dim,
+        preprocess=Preprocess(256, 224, "center", normalization),
+        device=device,
+        max_batch=max_batch,
+    )
+
+
 def _resnet18(weights: Path | None, device: str | torch.device | None) -> Backbone:
     from ctxmem.perception.resnet import ResNet18
 
@@ -400,14 +424,8 @@ def _resnet18(weights: Path | None, device: str | torch.device | None) -> Backbo
             "(torchvision's file, or any state dict with its layout); none can be downloaded "
             "here. Without weights, use the default backbone 'efficientnet-lite0'."
         )
-    model = load_weights(ResNet18(), weights)
-    return TorchBackbone(
-        model,
-        name="resnet18",
-        identity=f"resnet18:{file_digest(weights)}",
-        feature_dim=ResNet18.feature_dim,
-        preprocess=Preprocess(256, 224, "center", IMAGENET_NORMALIZATION),
-        device=device,
+    return _with_weights(
+        ResNet18(), "resnet18", weights, ResNet18.feature_dim, IMAGENET_NORMALIZATION, device
     )
 
 
@@ -415,14 +433,13 @@ def _efficientnet_lite0(weights: Path | None, device: str | torch.device | None)
     from ctxmem.perception.efficientnet import EfficientNetLite0, packaged_weights_path
 
     path = packaged_weights_path() if weights is None else weights
-    model = load_weights(EfficientNetLite0(), path)
-    return TorchBackbone(
-        model,
-        name="efficientnet-lite0",
-        identity=f"efficientnet-lite0:{file_digest(path)}",
-        feature_dim=EfficientNetLite0.feature_dim,
-        preprocess=Preprocess(256, 224, "center", INCEPTION_NORMALIZATION),
-        device=device,
+    return _with_weights(
+        EfficientNetLite0(),
+        "efficientnet-lite0",
+        path,
+        EfficientNetLite0.feature_dim,
+        INCEPTION_NORMALIZATION,
+        device,
         # Its wide depthwise activations outgrow the CPU cache in big batches: passes of 8
         # ran twice as fast per crop as one pass of 32 (docs/perception.md, Speed).
         max_batch=8,

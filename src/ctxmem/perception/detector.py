@@ -377,3 +377,42 @@ def postprocess(
         class_ids[keep],
         tuple(class_names),
     )
+
+
+class _LetterboxYolo:
+    """What the YOLO detectors share: :meth:`detect` letterboxes the image into the network's
+    input (:meth:`_network_input`) and post-processes the rows the network gives for it
+    (:meth:`_rows`), each detector's own."""
+
+    params: DetectorParams
+    _class_names: tuple[str, ...]
+    _keep: IntArray | None
+    _owner: str  # who checks the image: "DarknetDetector.detect", ...
+
+    @property
+    def class_names(self) -> tuple[str, ...]:
+        """The detector's class names, one for each class of the network."""
+        return self._class_names
+
+    def detect(self, image: Image) -> Detections:
+        """Objects in an RGB ``uint8`` image (H, W, 3), boxes in its pixels.
+
+        Raises
+        ------
+        ShapeError, ValidationError
+            If ``image`` is not (H, W, 3) ``uint8``, or (ONNX) the output fits no layout.
+        """
+        check_image(image, "image", self._owner)
+        h, w, device = self._network_input()
+        x, geometry = letterbox(image, h, w, keep_aspect=self.params.letterbox, device=device)
+        return postprocess(
+            self._rows(x), geometry, image.shape[:2], self.params, self._class_names, self._keep
+        )
+
+    def _network_input(self) -> tuple[int, int, torch.device | None]:
+        """The height and width of the network's input, and its device."""
+        raise NotImplementedError
+
+    def _rows(self, x: torch.Tensor) -> FloatArray:
+        """The network's rows (M, 5 + C) for the letterboxed input ``x``."""
+        raise NotImplementedError

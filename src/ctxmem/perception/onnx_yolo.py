@@ -18,22 +18,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ctxmem._optional import require
+from ctxmem._typing import FloatArray
 from ctxmem._validation import check_in, check_int, must
 from ctxmem.exceptions import ShapeError, ValidationError, WeightsError
 from ctxmem.perception.detector import (
-    Detections,
     DetectorParams,
-    letterbox,
-    postprocess,
+    _LetterboxYolo,
     read_class_names,
     resolve_classes,
 )
-from ctxmem.perception.preprocess import Image, check_image
+
+if TYPE_CHECKING:
+    import torch
 
 __all__ = ["OnnxYoloDetector", "rows_from_output"]
 
@@ -76,7 +77,7 @@ def rows_from_output(out: Any, num_classes: int, layout: str = "auto") -> np.nda
     return np.concatenate([t[:, :4], np.ones((t.shape[0], 1)), t[:, 4:]], axis=1)
 
 
-class OnnxYoloDetector:
+class OnnxYoloDetector(_LetterboxYolo):
     """A :class:`~ctxmem.perception.detector.Detector` for a YOLO ``.onnx`` file.
 
     Parameters
@@ -99,6 +100,8 @@ class OnnxYoloDetector:
     MissingDependencyError
         If onnxruntime is not installed.
     """
+
+    _owner = "OnnxYoloDetector.detect"
 
     def __init__(
         self,
@@ -146,24 +149,10 @@ class OnnxYoloDetector:
                 check_int(size[1], "input_size", "OnnxYoloDetector", low=1),
             )
 
-    @property
-    def class_names(self) -> tuple[str, ...]:
-        """The model's class names."""
-        return self._class_names
-
-    def detect(self, image: Image) -> Detections:
-        """Objects in an RGB ``uint8`` image (H, W, 3), boxes in its pixels.
-
-        Raises
-        ------
-        ShapeError, ValidationError
-            If ``image`` is not (H, W, 3) ``uint8``, or the output fits no layout.
-        """
-        check_image(image, "image", "OnnxYoloDetector.detect")
+    def _network_input(self) -> tuple[int, int, None]:
         h, w = self.input_size
-        x, geometry = letterbox(image, h, w, keep_aspect=self.params.letterbox)
+        return h, w, None
+
+    def _rows(self, x: torch.Tensor) -> FloatArray:
         out = self.session.run(None, {self.input_name: x.numpy().astype(np.float32)})[0]
-        rows = rows_from_output(out, len(self._class_names), self.layout)
-        return postprocess(
-            rows, geometry, image.shape[:2], self.params, self._class_names, self._keep
-        )
+        return rows_from_output(out, len(self._class_names), self.layout)

@@ -38,9 +38,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ctxmem._validation import check_int, check_number, describe, must
+from ctxmem._validation import check_int, check_number, check_rgb_array, describe, must
 from ctxmem.encoding import Detection
-from ctxmem.exceptions import ShapeError, UnknownContextError, ValidationError
+from ctxmem.exceptions import UnknownContextError, ValidationError
 from ctxmem.predict import MissingReport
 from ctxmem.reasoning.patrol import PatrolPolicy, make_patrol
 from ctxmem.robot.clock import Clock, days_to_close
@@ -111,16 +111,7 @@ class Frame:
     data: Any = None
 
     def __post_init__(self) -> None:
-        img = self.image
-        if (
-            not isinstance(img, np.ndarray)
-            or img.dtype != np.uint8
-            or img.ndim != 3
-            or img.shape[2] != 3
-            or img.shape[0] < 1
-            or img.shape[1] < 1
-        ):
-            raise ShapeError(must("image", "Frame", "an RGB array of shape (H, W, 3), uint8", img))
+        check_rgb_array(self.image, "Frame")
         ts = self.timestamp
         if not isinstance(ts, datetime) or ts.tzinfo is None or ts.utcoffset() is None:
             raise ValidationError(must("timestamp", "Frame", "a timezone-aware datetime", ts))

@@ -144,26 +144,9 @@ def _user_list(name: str, ul: Any) -> UserList:
 
 
 def scenario_fields(data: Mapping[str, Any]) -> dict[str, Any]:
-    """The fields of the scenario that the mapping ``data`` describes, by name.
-
-    Every key is checked: an unknown or misspelt one is refused (with the nearest
-    valid key suggested), so a typo never changes what a scenario means.
-
-    Parameters
-    ----------
-    data : mapping
-        The scenario object, as :func:`json.load` gives it.
-
-    Returns
-    -------
-    dict
-        Keyword arguments of :class:`~ctxmem.sim.scenario.Scenario`.
-
-    Raises
-    ------
-    ScenarioError
-        Naming the key path and the value at fault.
-    """
+    """The keyword arguments of :class:`~ctxmem.sim.scenario.Scenario` for the mapping
+    ``data``, every key checked as :func:`~ctxmem.sim.scenario.scenario_from_dict` says (a
+    :class:`ScenarioError` names the key path and the value at fault)."""
     if not isinstance(data, Mapping):
         raise ScenarioError(
             f"A scenario must be a JSON object{in_file()}. Got {show(data)} instead."

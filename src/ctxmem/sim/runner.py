@@ -98,10 +98,13 @@ def _scored(
         "in_storage": list(in_storage),
         "truth_missing": list(truth_missing),
         "truth_in_storage": list(truth_in_storage),
-        "tp": list(score.tp),
-        "fp": list(score.fp),
-        "fn": list(score.fn),
+        **_lists(score),
     }
+
+
+def _lists(score: Score) -> dict[str, list[str]]:
+    """The items of ``score``: true and false positives, false negatives."""
+    return {"tp": list(score.tp), "fp": list(score.fp), "fn": list(score.fn)}
 
 
 @dataclass(frozen=True, slots=True)
@@ -204,11 +207,7 @@ class WeekRecord:
             **_scored(
                 self.missing, self.in_storage, self.truth_missing, self.truth_in_storage, self.score
             ),
-            "storage": {
-                "tp": list(self.storage_score.tp),
-                "fp": list(self.storage_score.fp),
-                "fn": list(self.storage_score.fn),
-            },
+            "storage": _lists(self.storage_score),
             "figures": self.totals.to_dict(),
             "user_list": None if self.user_list is None else list(self.user_list),
             "suggestions": None if self.suggestions is None else list(self.suggestions),

@@ -521,19 +521,19 @@ def service(env: dict[str, str], robot: Path) -> Iterator[Any]:
         proc.wait(TIMEOUT)
 
 
-def day_change_far_from(t: datetime) -> tuple[str, str]:
-    """A day change 12 hours from ``t`` (HH:MM, UTC), and the date of ``t``'s logical day."""
+def now_far_from_the_day_change() -> tuple[datetime, str, str]:
+    """Now, a day change 12 hours from now (HH:MM, UTC), and the date of now's logical day."""
+    t = datetime.now(UTC)
     change = (t + timedelta(hours=12)).replace(second=0, microsecond=0)
     today = (t - timedelta(hours=change.hour, minutes=change.minute)).date()
-    return change.strftime("%H:%M"), today.isoformat()
+    return t, change.strftime("%H:%M"), today.isoformat()
 
 
 def test_the_service_closes_yesterday_patrols_at_its_times_and_stops_on_sigterm(
     env: dict[str, str], robot: Path, home: Path, service: Any
 ) -> None:
     set_world(env, HOUSE)
-    t = datetime.now(UTC)
-    change, today = day_change_far_from(t)
+    t, change, today = now_far_from_the_day_change()
     yesterday = (datetime.fromisoformat(today) - timedelta(days=1)).date().isoformat()
     clock = ["--start", yesterday, "--timezone", "UTC", "--day-change", change]
     patrol(env, home, robot, (t - timedelta(days=1)).isoformat(), *clock)  # day 1: yesterday
@@ -577,8 +577,7 @@ def test_sigint_in_the_middle_of_a_round_stops_the_service_cleanly(
     env: dict[str, str], robot: Path, home: Path, service: Any
 ) -> None:
     set_world(env, HOUSE)
-    t = datetime.now(UTC)
-    change, today = day_change_far_from(t)
+    t, change, today = now_far_from_the_day_change()
     at = (t + timedelta(seconds=4)).strftime("%H:%M:%S")
     # A long settle: the stop comes while the robot waits to look at the kitchen.
     run = service(

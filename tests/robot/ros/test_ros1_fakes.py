@@ -16,7 +16,7 @@ import pytest
 
 import ctxmem.robot.ros1 as ros1
 from ctxmem.exceptions import ShapeError, UnknownContextError, ValidationError
-from ctxmem.robot import Camera, ManualControl, Navigator, Pose
+from ctxmem.robot import Camera, Frame, ManualControl, Navigator, Pose
 from ctxmem.robot.ros1 import MoveBaseNavigator, RosCamera
 
 
@@ -122,10 +122,12 @@ def image(secs: int, red: int = 255, encoding: str = "rgb8") -> Any:
     )
 
 
-def deliver_while_waiting(
-    camera: RosCamera, callback: Any, messages: list[Any]
-) -> threading.Thread:
-    """Hand ``messages`` to the subscriber's callback once ``frame`` is waiting for them."""
+def frame_while_delivering(
+    fake_ros: FakeRospy, camera: RosCamera, messages: list[Any], timeout: float = 10.0
+) -> Frame | None:
+    """``camera.frame(timeout)``, with ``messages`` handed to the subscriber's callback once
+    ``frame`` is waiting for them."""
+    callback = fake_ros.subscribers[0]["callback"]
 
     def run() -> None:
         while True:
@@ -137,7 +139,10 @@ def deliver_while_waiting(
 
     t = threading.Thread(target=run, daemon=True)
     t.start()
-    return t
+    try:
+        return camera.frame(timeout)
+    finally:
+        t.join()
 
 
 # -- the camera ----------------------------------------------------------------------------
@@ -158,34 +163,27 @@ def test_no_image_within_the_timeout_is_none(fake_ros: FakeRospy) -> None:
     assert camera.frame(0.05) is None
 
 
-def test_an_image_taken_before_the_call_is_skipped_for_the_next(fake_ros: FakeRospy) -> None:
-    camera = RosCamera()
-    callback = fake_ros.subscribers[0]["callback"]
-    t = deliver_while_waiting(camera, callback, [image(999, red=10), image(1001, red=20)])
-    frame = camera.frame(10.0)
-    t.join()
+@pytest.mark.parametrize(
+    ("messages", "timeout", "red", "secs"),
+    [
+        # an image taken before the call is skipped for the next
+        pytest.param([image(999, red=10), image(1001, red=20)], 10.0, 20, 1001, id="skips-old"),
+        # when only old images come, the newest is returned (the loop sees it is old)
+        pytest.param([image(998, red=1), image(999, red=2)], 0.5, 2, 999, id="only-old"),
+    ],
+)
+def test_the_frame_is_the_first_image_after_the_call_or_else_the_newest(
+    fake_ros: FakeRospy, messages: list[Any], timeout: float, red: int, secs: int
+) -> None:
+    frame = frame_while_delivering(fake_ros, RosCamera(), messages, timeout)
     assert frame is not None
-    assert frame.image.tolist() == [[[20, 0, 0]]]
-    assert frame.timestamp == datetime.fromtimestamp(1001, UTC)
-
-
-def test_when_only_old_images_come_the_newest_is_returned(fake_ros: FakeRospy) -> None:
-    camera = RosCamera()
-    callback = fake_ros.subscribers[0]["callback"]
-    t = deliver_while_waiting(camera, callback, [image(998, red=1), image(999, red=2)])
-    frame = camera.frame(0.5)
-    t.join()
-    assert frame is not None
-    assert frame.image.tolist() == [[[2, 0, 0]]]
-    assert frame.timestamp == datetime.fromtimestamp(999, UTC)  # the loop sees it is old
+    assert frame.image.tolist() == [[[red, 0, 0]]]
+    assert frame.timestamp == datetime.fromtimestamp(secs, UTC)
 
 
 def test_an_image_without_a_stamp_gets_its_receive_time(fake_ros: FakeRospy) -> None:
     camera = RosCamera()
-    callback = fake_ros.subscribers[0]["callback"]
-    t = deliver_while_waiting(camera, callback, [image(0)])
-    frame = camera.frame(10.0)
-    t.join()
+    frame = frame_while_delivering(fake_ros, camera, [image(0)])
     assert frame is not None
     assert frame.timestamp == datetime.fromtimestamp(fake_ros.secs, UTC)  # ROS time, received
     assert camera.received == 1
@@ -193,17 +191,12 @@ def test_an_image_without_a_stamp_gets_its_receive_time(fake_ros: FakeRospy) -> 
 
 def test_an_unreadable_image_raises_from_frame_not_in_the_callback(fake_ros: FakeRospy) -> None:
     camera = RosCamera()
-    callback = fake_ros.subscribers[0]["callback"]
-    t = deliver_while_waiting(camera, callback, [image(1001, encoding="yuv422")])
     with pytest.raises(ValidationError, match="'encoding' parameter of the image message"):
-        camera.frame(10.0)
-    t.join()
+        frame_while_delivering(fake_ros, camera, [image(1001, encoding="yuv422")])
     bad = image(1001)
     bad.data = bytes(2)
-    t = deliver_while_waiting(camera, callback, [bad])
     with pytest.raises(ShapeError, match="'data' parameter of the image message"):
-        camera.frame(10.0)
-    t.join()
+        frame_while_delivering(fake_ros, camera, [bad])
 
 
 def test_a_negative_timeout_is_refused(fake_ros: FakeRospy) -> None:

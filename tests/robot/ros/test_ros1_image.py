@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import socket
-import subprocess
 import sys
 from datetime import UTC, datetime
 from types import SimpleNamespace
@@ -15,6 +14,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from tests.fresh_python import imported
 
 from ctxmem.exceptions import MissingDependencyError, RobotError, ShapeError, ValidationError
 from ctxmem.robot import Frame, Pose
@@ -161,13 +161,8 @@ def test_a_real_sensor_msgs_image() -> None:
 
 # -- without ROS ---------------------------------------------------------------------------
 def test_importing_the_robot_package_and_the_binding_imports_no_ros() -> None:
-    code = (
-        "import sys, ctxmem.robot, ctxmem.robot.ros1; "
-        "print(sorted(m for m in ('rospy', 'actionlib', 'genpy', 'sensor_msgs') "
-        "if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    code = "import ctxmem.robot, ctxmem.robot.ros1"
+    assert imported(code, ("rospy", "actionlib", "genpy", "sensor_msgs")) == []
 
 
 def test_without_ros_the_binding_names_the_apt_command(monkeypatch: pytest.MonkeyPatch) -> None:
