@@ -26,6 +26,7 @@ MODULES = [
     "ctxmem._render",
     "ctxmem.sim.calibration",
     "ctxmem.sim.compare",
+    "ctxmem.gui.demo",
 ]
 
 

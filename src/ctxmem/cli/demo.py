@@ -31,16 +31,13 @@ def register(subparsers: Any) -> None:
     from ctxmem.cli.sim import MAX_SEED, MAX_SEEDS, MAX_WORKERS
 
     p = add_command(subparsers, "demo", demo_command)
-    add_int(
-        p, "--seed", 0, MAX_SEED, default=0, metavar="N", help="the seed of the tables (default 0)"
-    )
+    add_int(p, "--seed", 0, MAX_SEED, default=0, help="the seed of the tables (default 0)")
     add_int(
         p,
         "--seeds",
         0,
         MAX_SEEDS,
         default=50,
-        metavar="N",
         help=f"seeds 0..N-1 for the summary's means (default 50, at most {MAX_SEEDS:,}; "
         "0 skips them)",
     )
@@ -50,7 +47,6 @@ def register(subparsers: Any) -> None:
         1,
         MAX_WORKERS,
         default=None,
-        metavar="N",
         help=f"worker processes, 1 to {MAX_WORKERS} (default: all cores)",
     )
 

@@ -82,6 +82,7 @@ def register(subparsers: Any) -> None:
         65535,
         default=DEFAULT_PORT,
         help="the port (default: %(default)s; 0: any free one, shown at start)",
+        metavar=None,
     )
     p.add_argument(
         "--token",
@@ -90,7 +91,15 @@ def register(subparsers: Any) -> None:
         "digits, '-', '.', '_', '~'); the robot's buttons always need one, made up when "
         "none is given",
     )
-    add_int(p, "--seed", 0, 2**32 - 1, default=0, help="the demo's seed (default: %(default)s)")
+    add_int(
+        p,
+        "--seed",
+        0,
+        2**32 - 1,
+        default=0,
+        help="the demo's seed (default: %(default)s)",
+        metavar=None,
+    )
     p.add_argument(
         "--no-browser",
         action="store_true",

@@ -40,6 +40,7 @@ __all__ = [
     "MAX_SEEDS",
     "BadValue",
     "CommandParser",
+    "add_camera_topic",
     "add_choice",
     "add_clock",
     "add_command",
@@ -62,6 +63,7 @@ __all__ = [
     "one_line",
     "parse_seeds",
     "perceiver_of",
+    "visit_of",
 ]
 
 #: Exit status of a bad command line, flag value or input file.
@@ -243,10 +245,13 @@ def add_int(
     high: int | None,
     *,
     default: int | None = None,
-    metavar: str | None = None,
+    metavar: str | None = "N",
     help: str | None = None,  # argparse's own name for it
 ) -> None:
-    """An integer flag in ``[low, high]`` (``None``: no bound): :func:`int_option`'s type."""
+    """An integer flag in ``[low, high]`` (``None``: no bound): :func:`int_option`'s type.
+
+    Its value shows as ``N`` in the usage (``metavar=None``: argparse's own name for it).
+    """
     p.add_argument(flag, type=int_option(low, high), default=default, metavar=metavar, help=help)
 
 
@@ -256,11 +261,16 @@ def add_choice(
     options: Sequence[str],
     *,
     default: str | None = None,
-    metavar: str | None = None,
+    metavar: str | None = "",
     help: str | None = None,  # argparse's own name for it
 ) -> None:
-    """A flag that takes one of ``options``: :func:`choice`'s type."""
-    p.add_argument(flag, type=choice(options), default=default, metavar=metavar, help=help)
+    """A flag that takes one of ``options``: :func:`choice`'s type.
+
+    Its value shows as ``{a,b,c}`` in the usage (``metavar=None``: argparse's own name for
+    it).
+    """
+    shown = "{" + ",".join(options) + "}" if metavar == "" else metavar
+    p.add_argument(flag, type=choice(options), default=default, metavar=shown, help=help)
 
 
 def add_command(
@@ -381,6 +391,7 @@ def add_perceiver(p: Any) -> None:
         default="yolov3-tiny",
         help="boxes from the packaged COCO yolov3-tiny, or none: the whole frame is one "
         "crop (default: %(default)s)",
+        metavar=None,
     )
     g.add_argument("--device", help="cpu, cuda, cuda:N or mps (default: cuda if present)")
 
@@ -399,12 +410,7 @@ def add_robot(p: Any, *, navigation: bool) -> None:
     g.add_argument(
         "--node-name", default="ctxmem", help="this program's ROS node (default: %(default)s)"
     )
-    g.add_argument(
-        "--camera-topic",
-        metavar="T",
-        default=CAMERA_TOPIC,
-        help="a sensor_msgs/Image topic (default: %(default)s)",
-    )
+    add_camera_topic(g)
     g.add_argument(
         "--frame-timeout",
         type=number_option(0.0, low_inclusive=False),
@@ -438,6 +444,21 @@ def add_robot(p: Any, *, navigation: bool) -> None:
     )
 
 
+def add_camera_topic(p: Any) -> None:
+    """``--camera-topic``: the ``sensor_msgs/Image`` topic of the robot's camera (or a bag's)."""
+    p.add_argument(
+        "--camera-topic",
+        metavar="T",
+        default=CAMERA_TOPIC,
+        help="a sensor_msgs/Image topic (default: %(default)s)",
+    )
+
+
+def visit_of(args: argparse.Namespace) -> dict[str, Any]:
+    """What :func:`add_visit`'s options say, as keyword arguments of a patrol loop or a replay."""
+    return {"frames": args.frames, "settle": args.settle}
+
+
 def add_visit(p: Any) -> None:
     """What one visit takes: ``--frames`` merged into a view, after ``--settle`` seconds."""
     add_int(
@@ -447,6 +468,7 @@ def add_visit(p: Any) -> None:
         100,
         default=1,
         help="good frames per visit, merged into one view (default: %(default)s)",
+        metavar=None,
     )
     p.add_argument(
         "--settle",
@@ -466,6 +488,7 @@ def add_patrol(p: Any) -> None:
         ("random", "cyclic", "active"),
         default="random",
         help="how each visit's context is chosen (default: %(default)s)",
+        metavar=None,
     )
     p.add_argument(
         "--schedule",
@@ -479,6 +502,7 @@ def add_patrol(p: Any) -> None:
         None,
         default=None,
         help="seeds the patrol policy's choices (default: fresh randomness)",
+        metavar=None,
     )
 
 
@@ -516,6 +540,7 @@ def add_output(p: Any, *, json_help: str) -> None:
         LOG_LEVELS,
         default="warning",
         help="what the robot's log shows on stderr (default: %(default)s)",
+        metavar=None,
     )
 
 

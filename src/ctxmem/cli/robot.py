@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ctxmem.cli.options import (
-    CAMERA_TOPIC,
+    add_camera_topic,
     add_clock,
     add_command,
     add_database,
@@ -31,6 +31,7 @@ from ctxmem.cli.options import (
     check_robot,
     connect_robot_of,
     perceiver_of,
+    visit_of,
 )
 from ctxmem.exceptions import (
     NotFittedError,
@@ -60,7 +61,7 @@ def register(subparsers: Any) -> None:
     teach = add_command(subparsers, "teach", _cmd_teach)
     add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
-    add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)")
+    add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)", metavar=None)
     teach.add_argument(
         "--storage",
         action="append",
@@ -81,7 +82,7 @@ def register(subparsers: Any) -> None:
     patrol = add_command(subparsers, "patrol", _cmd_patrol)
     add_database(patrol, "the database of a taught, learned reminder")
     add_robot(patrol, navigation=True)
-    add_int(patrol, "--visits", 1, 200, default=3, help="visits (default: 3)")
+    add_int(patrol, "--visits", 1, 200, default=3, help="visits (default: 3)", metavar=None)
     add_patrol(patrol)
     add_perceiver(patrol)
     add_clock(patrol)
@@ -102,7 +103,15 @@ def register(subparsers: Any) -> None:
         metavar="HH:MM,...",
         help="local times of the day's patrol rounds (default: %(default)s)",
     )
-    add_int(run, "--visits", 1, 200, default=1, help="visits per round (default: %(default)s)")
+    add_int(
+        run,
+        "--visits",
+        1,
+        200,
+        default=1,
+        help="visits per round (default: %(default)s)",
+        metavar=None,
+    )
     add_patrol(run)
     add_perceiver(run)
     add_clock(run)
@@ -118,12 +127,7 @@ def register(subparsers: Any) -> None:
     where.add_argument(
         "--context-topic", metavar="T", help="a std_msgs/String topic naming the context"
     )
-    replay.add_argument(
-        "--camera-topic",
-        metavar="T",
-        default=CAMERA_TOPIC,
-        help="a sensor_msgs/Image topic (default: %(default)s)",
-    )
+    add_camera_topic(replay)
     add_visit(replay)
     add_perceiver(replay)
     add_clock(replay)
@@ -495,9 +499,8 @@ def _loop(
         robot.navigator,
         perceiver,
         policy,
-        frames=args.frames,
-        settle=args.settle,
         frame_timeout=args.frame_timeout,
+        **visit_of(args),
         rng=args.seed,
         now=robot.now,
         stop=stop,
@@ -653,9 +656,8 @@ def _cmd_replay(args: Any) -> int:
                 camera_topic=args.camera_topic,
                 context_topic=args.context_topic,
                 contexts=args.contexts,
-                frames=args.frames,
-                settle=args.settle,
                 progress=bar,
+                **visit_of(args),
             )
         finally:
             if bar is not None:

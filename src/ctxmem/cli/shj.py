@@ -81,16 +81,14 @@ def _register_bench(subparsers: Any) -> None:
         1,
         MAX_SUBJECTS,
         default=1000,
-        metavar="N",
         help=f"subjects per type, 1 to {MAX_SUBJECTS:,} (default 1000)",
     )
-    add_int(shj, "--seed", 0, 2**63 - 1, default=0, metavar="N", help="random seed (0)")
+    add_int(shj, "--seed", 0, 2**63 - 1, default=0, help="random seed (0)")
     add_choice(
         shj,
         "--engine",
         ("batch", "loop"),
         default="batch",
-        metavar="{batch,loop}",
         help="vectorised batch (default) or the per-trial Sustain loop",
     )
     shj.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -181,16 +179,14 @@ def _register_fit(subparsers: Any) -> None:
         1,
         MAX_SUBJECTS,
         default=DEFAULT_SUBJECTS,
-        metavar="N",
         help=f"simulated subjects per type, 1 to {MAX_SUBJECTS:,} (default {DEFAULT_SUBJECTS})",
     )
-    add_int(shj, "--seed", 0, 2**63 - 2, default=0, metavar="N", help="random seed (0)")
+    add_int(shj, "--seed", 0, 2**63 - 2, default=0, help="random seed (0)")
     add_choice(
         shj,
         "--method",
         FIT_METHODS,
         default="differential-evolution",
-        metavar="{" + ",".join(FIT_METHODS) + "}",
         help="global differential evolution (default) or a Nelder-Mead simplex from --start",
     )
     de, nm = (DEFAULT_MAXITER[k] for k in FIT_METHODS)
@@ -200,7 +196,6 @@ def _register_fit(subparsers: Any) -> None:
         1,
         MAX_MAXITER,
         default=None,
-        metavar="N",
         help=f"generations (differential evolution, default {de}) or iterations "
         f"(Nelder-Mead, default {nm}), 1 to {MAX_MAXITER:,}",
     )
@@ -210,7 +205,6 @@ def _register_fit(subparsers: Any) -> None:
         2,
         MAX_POPSIZE,
         default=DEFAULT_POPSIZE,
-        metavar="N",
         help=f"differential evolution's population per parameter, 2 to {MAX_POPSIZE} "
         f"(default {DEFAULT_POPSIZE}: {4 * DEFAULT_POPSIZE} candidates a generation)",
     )
@@ -220,7 +214,6 @@ def _register_fit(subparsers: Any) -> None:
         1,
         MAX_WORKERS,
         default=1,
-        metavar="N",
         help=f"local processes for differential evolution, 1 to {MAX_WORKERS} (default 1)",
     )
     shj.add_argument(

@@ -216,6 +216,17 @@ def _common(p: argparse.ArgumentParser) -> None:
     _workers_and_ceiling(p)
 
 
+def _grid_axis(p: argparse.ArgumentParser, flag: str, high: int, help_text: str) -> None:
+    """One axis of the sweep's grid: a list of values in ``[1, high]``, 1 to 6 by default."""
+    p.add_argument(
+        flag,
+        type=_int_list(high),
+        default=(1, 2, 3, 4, 5, 6),
+        metavar="LIST",
+        help=f"{help_text} (default 1-6)",
+    )
+
+
 def _workers_and_ceiling(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers",
@@ -245,37 +256,22 @@ def register(subparsers: Any) -> None:
         metavar="A:B",
         help=f"seeds A..B-1 (at most {MAX_SEEDS:,})",
     )
-    add_int(sim, "--stcm-days", 1, MAX_DAYS_PER_WEEK, metavar="N", help="STCM size in days")
-    add_int(
-        sim, "--visits-per-day", 1, MAX_VISITS_PER_DAY, metavar="N", help="patrol visits per day"
-    )
+    add_int(sim, "--stcm-days", 1, MAX_DAYS_PER_WEEK, help="STCM size in days")
+    add_int(sim, "--visits-per-day", 1, MAX_VISITS_PER_DAY, help="patrol visits per day")
     sim.add_argument("--json", action="store_true", help="print one JSON document")
     add_choice(
         sim,
         "--color",
         ("auto", "always", "never"),
         default="auto",
-        metavar="{auto,always,never}",
         help="colour the tables (default: on a terminal)",
     )
 
     sw = add_command(subparsers, "sweep", sweep_command)
     _common(sw)
     add_seeds(sw, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
-    sw.add_argument(
-        "--stcm-days",
-        type=_int_list(MAX_DAYS_PER_WEEK),
-        default=(1, 2, 3, 4, 5, 6),
-        metavar="LIST",
-        help="STCM sizes, e.g. 1-6 or 1,2,3,6 (default 1-6)",
-    )
-    sw.add_argument(
-        "--visits-per-day",
-        type=_int_list(MAX_VISITS_PER_DAY),
-        default=(1, 2, 3, 4, 5, 6),
-        metavar="LIST",
-        help="visits per day, e.g. 1-6 (default 1-6)",
-    )
+    _grid_axis(sw, "--stcm-days", MAX_DAYS_PER_WEEK, "STCM sizes, e.g. 1-6 or 1,2,3,6")
+    _grid_axis(sw, "--visits-per-day", MAX_VISITS_PER_DAY, "visits per day, e.g. 1-6")
     sw.add_argument(
         "--dask",
         type=_address,
@@ -313,8 +309,8 @@ def register(subparsers: Any) -> None:
     )
     add_seeds(cmp, f"default 0:100, at most {MAX_SEEDS:,}")
     _noise_argument(cmp, "perception noise preset")
-    add_int(cmp, "--stcm-days", 1, MAX_DAYS_PER_WEEK, metavar="N", help="STCM size in days")
-    add_int(cmp, "--visits-per-day", 1, MAX_VISITS_PER_DAY, metavar="N", help="visits per day")
+    add_int(cmp, "--stcm-days", 1, MAX_DAYS_PER_WEEK, help="STCM size in days")
+    add_int(cmp, "--visits-per-day", 1, MAX_VISITS_PER_DAY, help="visits per day")
     _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
 
@@ -351,7 +347,6 @@ def _register_calibration(subparsers: Any) -> None:
         1,
         MAX_BINS,
         default=10,
-        metavar="N",
         help=f"equal-width bins of [0, 1], 1 to {MAX_BINS} (default 10)",
     )
     add_choice(
@@ -359,7 +354,6 @@ def _register_calibration(subparsers: Any) -> None:
         "--which",
         CALIBRATION_SOURCES,
         default="weekly",
-        metavar="{" + ",".join(CALIBRATION_SOURCES) + "}",
         help="score each week's handed-over report (default) or every report",
     )
     cal.add_argument(

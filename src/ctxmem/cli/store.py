@@ -49,9 +49,13 @@ def register(subparsers: Any) -> None:
     history.add_argument("--db", required=True, metavar="FILE", help="the database file")
     history.add_argument("--item", metavar="NAME", help="only what concerns this item")
     add_choice(
-        history, "--kind", EVENT_KINDS, help=f"only events of this kind ({', '.join(EVENT_KINDS)})"
+        history,
+        "--kind",
+        EVENT_KINDS,
+        help=f"only events of this kind ({', '.join(EVENT_KINDS)})",
+        metavar=None,
     )
-    add_int(history, "--day", 0, None, metavar="N", help="only day N")
+    add_int(history, "--day", 0, None, help="only day N")
     history.add_argument("--json", action="store_true", help=f"print a {HISTORY_FORMAT} document")
 
     learn = add_command(subparsers, "learn", _cmd_learn)

@@ -21,45 +21,15 @@ an :class:`EventBus`, which ``GET /api/events`` streams to each page.
 This module gathers the backends' public names; each lives in a module of its own:
 :mod:`ctxmem.gui.events` (the event bus), :mod:`ctxmem.gui.base` (the
 :class:`Backend` base, its limits and :class:`BusyError`), :mod:`ctxmem.gui.database`
-and :mod:`ctxmem.gui.demo`.
-
-Examples
---------
->>> demo = DemoBackend(seed=0)
->>> demo.status()["learned"], demo.status()["contexts"]["patrolled"]
-(True, ['home_office', 'kitchen', 'dining_area'])
->>> visit = demo.next_visit()
->>> visit["day"], visit["context"] in ("home_office", "kitchen", "dining_area")
-(1, True)
->>> demo.close()
+and :mod:`ctxmem.gui.demo` (whose docstring shows the demo at work).
 """
 
 from __future__ import annotations
 
-from ctxmem.gui.base import (
-    MAX_ANGULAR,
-    MAX_CONTEXT_NAME,
-    MAX_ITEM_NAME,
-    MAX_LINEAR,
-    MAX_LIST_ITEMS,
-    Backend,
-    BusyError,
-)
+from ctxmem.gui import base, events
+from ctxmem.gui.base import *  # noqa: F403  # the Backend base, its limits, BusyError
 from ctxmem.gui.database import DatabaseBackend
 from ctxmem.gui.demo import DemoBackend
-from ctxmem.gui.events import Event, EventBus, Subscription
+from ctxmem.gui.events import *  # noqa: F403  # the event bus
 
-__all__ = [
-    "MAX_ANGULAR",
-    "MAX_CONTEXT_NAME",
-    "MAX_ITEM_NAME",
-    "MAX_LINEAR",
-    "MAX_LIST_ITEMS",
-    "Backend",
-    "BusyError",
-    "DatabaseBackend",
-    "DemoBackend",
-    "Event",
-    "EventBus",
-    "Subscription",
-]
+__all__ = [*base.__all__, "DatabaseBackend", "DemoBackend", *events.__all__]

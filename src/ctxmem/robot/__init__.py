@@ -7,25 +7,9 @@ numpy alone.
 
 from __future__ import annotations
 
+from ctxmem.robot import fetch_adapter
 from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, catch_up, system_timezone
-from ctxmem.robot.fetch_adapter import (
-    DEFAULT_CAMERA_TOPIC,
-    FAILURE_KINDS,
-    Camera,
-    DayRecord,
-    Frame,
-    HeadControl,
-    ManualControl,
-    Navigator,
-    PatrolLoop,
-    Perceiver,
-    Pose,
-    as_perceiver,
-    install_stop_handlers,
-    load_poses,
-    merge_views,
-    teach_context,
-)
+from ctxmem.robot.fetch_adapter import *  # noqa: F403  # the patrol loop and its protocols
 from ctxmem.robot.runtime import (
     PatrolSchedule,
     PatrolService,
@@ -40,34 +24,22 @@ from ctxmem.robot.runtime import (
 )
 
 __all__: list[str] = [
-    "DEFAULT_CAMERA_TOPIC",
+    # logical days from the wall clock
     "DEFAULT_DAY_CHANGE",
-    "FAILURE_KINDS",
-    "Camera",
     "Clock",
-    "DayRecord",
-    "Frame",
-    "HeadControl",
-    "ManualControl",
-    "Navigator",
-    "PatrolLoop",
+    "catch_up",
+    "system_timezone",
+    # the robot's connection, its schedule and the patrol service
     "PatrolSchedule",
     "PatrolService",
-    "Perceiver",
-    "Pose",
     "RobotConnection",
     "RoundRecord",
-    "as_perceiver",
     "available_robots",
-    "catch_up",
     "connect_robot",
     "database_clock",
-    "install_stop_handlers",
     "keep_clock",
-    "load_poses",
-    "merge_views",
     "patrol_now",
     "register_robot",
-    "system_timezone",
-    "teach_context",
+    # the patrol loop every robot shares, and what it needs of a robot
+    *fetch_adapter.__all__,
 ]
