@@ -19,7 +19,7 @@ from ctxmem.sustain import (
     slp_sustain,
     winning_cluster,
 )
-from test_slp_sustain import _fixture
+from model.test_slp_sustain import _fixture
 
 
 def _run_sustain(name: str, rule: str) -> dict[str, np.ndarray]:
