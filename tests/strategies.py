@@ -333,3 +333,16 @@ def moments_after(clock: Any, max_days: int = 1200) -> st.SearchStrategy[Any]:
             ]
         )
     )
+
+
+# --------------------------------------------------------------------------- short-term memory
+
+
+def view_days(max_day: int = 12, max_views: int = 20) -> st.SearchStrategy[list[int]]:
+    """The logical days of a stream of views, in order (several a day, days skipped)."""
+    return st.lists(st.integers(0, max_day), max_size=max_views).map(sorted)
+
+
+def closed_days(max_day: int = 12) -> st.SearchStrategy[list[int]]:
+    """The days a robot closed (``end_day``), in order: some days are never closed."""
+    return st.sets(st.integers(0, max_day)).map(sorted)

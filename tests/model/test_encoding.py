@@ -148,3 +148,87 @@ def test_normalized_names_are_remembered_within_a_bound(monkeypatch: pytest.Monk
     assert [enc.normalize_name(n) for n in names] == [f"item {i}" for i in range(20)]
     assert [enc.normalize_name(n) for n in names] == [f"item {i}" for i in range(20)]
     assert len(enc._NORMALIZED) == 5
+
+
+CONFIDENT = st.lists(
+    st.tuples(st.sampled_from(["milk", "apple", "book"]), st.sampled_from([0.1, 0.5, 0.9, 1.0])),
+    max_size=8,
+)
+
+
+@given(CONFIDENT, st.sampled_from(["presence", "count", "confidence"]))
+def test_a_weak_detection_drops_itself_only(dets: list[tuple[str, float]], mode: str) -> None:
+    """Encoding with ``min_confidence`` is encoding the detections that reach it."""
+    vocab = Vocabulary(["milk", "apple", "book"])
+    strict = Encoder(vocab, mode=mode, min_confidence=0.5)  # type: ignore[arg-type]
+    plain = Encoder(vocab, mode=mode)  # type: ignore[arg-type]
+    detections = [Detection(label, c) for label, c in dets]
+    np.testing.assert_array_equal(
+        strict.encode(detections), plain.encode([d for d in detections if d.confidence >= 0.5])
+    )
+
+
+def test_detections_after_a_weak_one_are_kept() -> None:
+    enc = Encoder(Vocabulary(["milk", "apple"]), min_confidence=0.5)
+    np.testing.assert_array_equal(enc.encode([Detection("milk", 0.2), Detection("apple")]), [0, 1])
+    # a weak detection of an unknown label is dropped before it could raise
+    np.testing.assert_array_equal(enc.encode([Detection("bread", 0.2), Detection("milk")]), [1, 0])
+    grown = Encoder(Vocabulary(), min_confidence=0.5)
+    np.testing.assert_array_equal(grown.encode([Detection("bread", 0.2)], grow=True), [])
+    assert grown.vocabulary.labels == ()  # nothing learnt from a detection below the cut
+
+
+def test_decode_takes_one_lv() -> None:
+    enc = Encoder(Vocabulary(["milk", "apple"]))
+    with pytest.raises(ShapeError, match="'lv' parameter of Encoder.decode must be a 1-D array"):
+        enc.decode([[1.0, 0.0]])
+    with pytest.raises(ValidationError, match="'lv' parameter of Encoder.decode must be non-neg"):
+        enc.decode([0.0, -1.0])
+    with pytest.raises(ValidationError, match="'threshold' parameter of Encoder.decode"):
+        enc.decode([1.0, 0.0], threshold=float("nan"))
+    assert enc.decode([0.2, 0.7], threshold=0.2) == ["milk", "apple"]
+    assert enc.decode([0.2, 0.7]) == ["apple"]
+
+
+def test_vocabularies_compare_by_their_labels_in_order() -> None:
+    v = Vocabulary(["milk", "apple"])
+    assert v == Vocabulary(["milk", "apple", " Milk"])
+    assert v != Vocabulary(["apple", "milk"])
+    assert v != Vocabulary(["milk"])
+    assert v != ["milk", "apple"]
+    with pytest.raises(TypeError):
+        hash(v)
+    assert repr(v) == "Vocabulary(['milk', 'apple'])"
+
+
+def test_a_copy_of_a_vocabulary_grows_on_its_own() -> None:
+    v = Vocabulary(["milk", "Apple"])
+    c = v.copy()
+    assert c == v and c is not v
+    c.add("book")
+    assert v.labels == ("milk", "Apple") and c.labels == ("milk", "Apple", "book")
+
+
+def test_indices_of_several_labels() -> None:
+    v = Vocabulary(["milk", "apple", "book"])
+    assert v.indices(["book", " MILK", "book"]) == [2, 0, 2]
+    assert v.indices([]) == []
+    with pytest.raises(UnknownLabelError, match="one of the 3 known categories"):
+        v.indices(["milk", "bread"])
+    with pytest.raises(UnknownLabelError):
+        v.index(3)  # type: ignore[arg-type]
+    assert 3 not in v and "bread" not in v
+
+
+def test_pad_lv_extends_one_lv_or_a_stack_with_zeros() -> None:
+    np.testing.assert_array_equal(pad_lv([1.0, 2.0], 4), [1.0, 2.0, 0.0, 0.0])
+    np.testing.assert_array_equal(pad_lv([[1.0], [2.0]], 3), [[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(pad_lv([[1.0, 3.0]], 2), [[1.0, 3.0]])
+    assert pad_lv(np.zeros((0, 2)), 5).shape == (0, 5)
+    assert pad_lv([], 2).tolist() == [0.0, 0.0]
+    with pytest.raises(ShapeError, match="'lv' parameter of pad_lv must be a 1-D or 2-D array"):
+        pad_lv(np.zeros((1, 1, 1)), 2)
+    with pytest.raises(ShapeError, match="'lv' parameter of pad_lv must be at most 1 dimensions"):
+        pad_lv([[1.0, 0.0]], 1)
+    with pytest.raises(ValidationError, match="'lv' parameter of pad_lv must be non-negative"):
+        pad_lv([-1.0], 2)

@@ -163,3 +163,166 @@ def test_seen_is_seen_any_detection_zeroes_the_factor(p: tuple[np.ndarray, ...])
     assert not (missing & seen).any()  # an item detected at all is never missing
     # and the set formula holds for any LVs: held and never detected
     np.testing.assert_array_equal(missing, (c > 0).any(axis=0) & ~seen)
+
+
+@given(problems())
+def test_the_strength_of_an_item_is_its_geometric_mean_activation(
+    p: tuple[np.ndarray, ...],
+) -> None:
+    x, c, lam = p
+    missing, strength = window_missing(x, c, lam)
+    if len(x) == 0:
+        return
+    logs = np.array([log_missing_activation(row, c, lam) for row in x])  # (N, d)
+    np.testing.assert_array_equal(missing, np.isfinite(logs).all(axis=0) & (c > 0).any(axis=0))
+    for j in np.flatnonzero(missing):
+        assert strength[j] == pytest.approx(np.exp(logs[:, j].mean()), rel=1e-12)
+    assert (strength[~missing] == 0).all()
+
+
+def test_one_view_gives_each_item_its_own_strength() -> None:
+    c, lam = [[1.0, 1.0, 1.0]], [1.0, 2.0, 3.0]
+    missing, strength = window_missing([[0.0, 0.0, 1.0]], c, lam)
+    assert missing.tolist() == [True, True, False]
+    np.testing.assert_allclose(strength, [np.exp(-1.0), np.exp(-2.0), 0.0])
+
+
+def test_a_long_window_is_the_window_of_its_views_in_blocks() -> None:
+    rng = np.random.default_rng(0)
+    c = rng.uniform(0.0, 1.0, (200, 100))  # 20 000 entries: blocks of 400 views
+    lam = rng.uniform(0.5, 3.0, 100)
+    x = rng.uniform(0.0, 0.9, (402, 100))  # a full block and two views
+    x[:, 3] = 2.0  # always seen at least as strongly as held
+    missing, strength = window_missing(x, c, lam)
+    logs = np.array([log_missing_activation(row, c, lam) for row in x])
+    assert not missing[3] and missing.sum() == 99
+    np.testing.assert_allclose(strength[missing], np.exp(logs.mean(axis=0))[missing], rtol=1e-10)
+    seen = x.copy()
+    seen[401, 5] = 5.0  # one view in the last block sees item 5: it is not missing
+    seen[0, 6] = 5.0  # nor item 6, seen in the first block only
+    missing_now = window_missing(seen, c, lam)[0]
+    assert not missing_now[5] and not missing_now[6] and missing_now.sum() == 97
+
+
+def test_log_activation_is_the_log_of_the_mean_over_clusters() -> None:
+    c = np.array([[1.0, 0.0], [0.5, 2.0], [3.0, 0.0]])
+    lam = np.array([2.0, 0.5])
+    x = np.array([0.25, 1.0])
+    z = np.where(x < c, np.exp(lam * (x - c)), 0.0)
+    np.testing.assert_allclose(log_missing_activation(x, c, lam), np.log(z.mean(axis=0)))
+    np.testing.assert_allclose(missing_activation(x, c, lam), z.mean(axis=0))
+    # nothing missing anywhere: -inf and 0, never NaN
+    assert log_missing_activation([5.0, 5.0], c, lam).tolist() == [-np.inf, -np.inf]
+    assert missing_activation([5.0, 5.0], c, lam).tolist() == [0.0, 0.0]
+    # huge exponents: the largest term leads, the mean is still exact
+    far = log_missing_activation([0.0], [[1.0], [2.0]], [800.0])
+    np.testing.assert_allclose(far, [-800.0 + np.log(0.5)])
+
+
+def test_a_seen_count_or_confidence_rises_to_what_any_cluster_holds() -> None:
+    c = [[2.0, 0.5, 0.0], [1.0, 1.0, 0.0]]
+    out = saturate_seen([[1.0, 0.2, 0.3], [0.0, 3.0, 0.0]], c)
+    np.testing.assert_array_equal(out, [[2.0, 1.0, 0.3], [0.0, 3.0, 0.0]])
+    assert saturate_seen(np.zeros((0, 2)), np.zeros((0, 2))).shape == (0, 2)
+    np.testing.assert_array_equal(saturate_seen([[0.5, 0.0]], np.zeros((0, 2))), [[0.5, 0.0]])
+    with pytest.raises(ShapeError, match="'lvs' parameter of saturate_seen"):
+        saturate_seen([[1.0]], c)
+    with pytest.raises(ValidationError, match="'lvs' parameter of saturate_seen"):
+        saturate_seen([[-1.0, 0.0, 0.0]], c)
+
+
+def test_a_report_finds_its_items_by_any_spelling() -> None:
+    r = MissingReport(2, "product", (MissingItem("Orange Juice", 0.4),))
+    assert r.item("  orange JUICE ") is r.items[0]
+    assert r.item(3) is None  # type: ignore[arg-type]
+    assert MissingReport(1, "product").item("milk") is None
+
+
+def test_a_report_as_a_dictionary() -> None:
+    item = MissingItem("milk", 0.5, probability=0.75, explanation={"last_seen": None})
+    r = MissingReport(4, "probabilistic", (item,)).with_storage({"milk": "pantry"})
+    assert r.to_dict() == {
+        "day": 4,
+        "reasoner": "probabilistic",
+        "missing": [],
+        "in_storage": ["milk"],
+        "items": [
+            {
+                "name": "milk",
+                "strength": 0.5,
+                "in_storage": True,
+                "probability": 0.75,
+                "explanation": {"last_seen": None, "spare_in": "pantry"},
+            }
+        ],
+    }
+    assert item.to_dict()["explanation"] is not item.explanation  # a copy
+    assert MissingItem("x", 0.1).to_dict()["in_storage"] is False
+
+
+def test_a_report_reads_as_a_short_table() -> None:
+    items = (
+        MissingItem("milk", 0.123456, explanation={"expected_in": ["kitchen"]}),
+        MissingItem("rice", 0.5, in_storage=True, explanation={"spare_in": "pantry"}),
+        MissingItem("tea", 0.25, in_storage=True),
+    )
+    text = repr(MissingReport(3, "product", items))
+    first, *lines = text.splitlines()
+    rest = [" | ".join(cell.strip() for cell in line.split("|")) for line in lines]
+    assert first == (
+        "MissingReport · day 3 · product reasoner · to buy: milk · in storage: rice, tea"
+    )
+    assert rest[0].split(" | ") == ["item", "strength", "to do", "why"]
+    assert rest[2].split(" | ")[:4] == ["milk", "0.123", "buy", "expected in: kitchen"]
+    assert rest[3].split(" | ") == ["rice", "0.5", "fetch: pantry", ""]  # where, not why
+    assert rest[4].split(" | ")[:3] == ["tea", "0.25", "fetch from storage"]
+    assert all(len(line) <= 100 for line in text.splitlines())
+    empty = repr(MissingReport(1, "product"))
+    assert empty.splitlines()[1] == "nothing missing" and "to buy: —" in empty
+
+
+def test_a_long_reason_is_cut_before_a_long_name() -> None:
+    name = "extra virgin olive oil from the farm shop down the road, tin"  # 60 columns
+    why = {"expected_in": ["kitchen", "pantry", "the attic"]}  # 39 columns of reason
+    text = repr(MissingReport(1, "product", (MissingItem(name, 0.5, explanation=why),)))
+    row = text.splitlines()[3]
+    assert len(row) <= 100 and row.startswith(name + " | ") and row.endswith("…")
+
+
+def test_a_probabilistic_report_shows_the_probability() -> None:
+    r = MissingReport(3, "probabilistic", (MissingItem("milk", 0.9, probability=0.8),))
+    head, _, row = repr(r).splitlines()[1:]
+    assert head.split("|")[1].strip() == "P(gone)" and row.split("|")[1].strip() == "0.8"
+
+
+def test_a_report_in_html_escapes_every_name() -> None:
+    r = MissingReport(2, "<b>", (MissingItem("<milk>", 0.5, explanation={"spare_in": "<p>"}),))
+    r = r.with_storage({"<milk>": "<p>"})
+    page = r._repr_html_()
+    assert "<milk>" not in page and "&lt;milk&gt;" in page and "fetch: &lt;p&gt;" in page
+    assert "&lt;b&gt; reasoner" in page
+    assert MissingReport(2, "product")._repr_html_() == (
+        "<p>MissingReport · day 2 · product reasoner · to buy: — · in storage: —: "
+        "nothing missing.</p>"
+    )
+
+
+def test_the_reasoners_moved_but_are_found_here_with_a_warning() -> None:
+    import ctxmem.predict as predict
+    from ctxmem.reasoning import ProductReasoner
+
+    moved = "ctxmem.predict.ProductReasoner moved to ctxmem.reasoning.product.ProductReasoner"
+    with pytest.warns(DeprecationWarning, match=moved):
+        assert predict.ProductReasoner is ProductReasoner
+    assert "ProbabilisticReasoner" in dir(predict) and "window_missing" in dir(predict)
+    with pytest.raises(AttributeError, match="has no attribute 'Oracle'"):
+        predict.Oracle  # noqa: B018
+
+
+def test_a_window_of_negative_views_is_refused() -> None:
+    with pytest.raises(ValidationError, match="'lvs' parameter of window_missing must be non-neg"):
+        window_missing([[1.0, -0.5]], [[1.0, 1.0]], [1.0, 1.0])
+    with pytest.raises(ShapeError, match="'centroids' parameter of saturate_seen"):
+        saturate_seen([[1.0, 0.0]], [1.0, 1.0])
+    with pytest.raises(ValidationError, match="'lambdas' parameter of window_missing"):
+        window_missing([[1.0, 0.0]], [[1.0, 1.0]], [1.0, -1.0])

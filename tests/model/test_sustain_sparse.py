@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-from tests.strategies import sustain_params
 
 from ctxmem.encoding import Vocabulary
 from ctxmem.ltcm import LongTermMemory
@@ -27,6 +26,7 @@ from ctxmem.sustain import (
     SustainParams,
     dimension_distances,
 )
+from strategies import sustain_params
 
 TOL = 1e-12
 

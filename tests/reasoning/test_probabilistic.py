@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Callable
 
@@ -385,15 +386,22 @@ def test_decision_parameters_are_checked() -> None:
         BeliefParams(miss_cost=0.0)
 
 
-def spare_belief(spare_run_out: float, looks: list[tuple[int, bool]]) -> float:
-    """P(a cereal spare is in storage) after looks (day, seen) in a reminder's storage."""
-    r = GroceryReminder(reasoner=ProbabilisticReasoner(BeliefParams(spare_run_out=spare_run_out)))
+@functools.cache
+def cereal_home() -> GroceryReminder:
+    """A reminder whose storage was taught cereal (learnt once: binding is deterministic)."""
+    r = GroceryReminder(reasoner="probabilistic")
     for v in range(5):
         r.teach("kitchen", [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3])
         r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [])
     r.learn_contexts()
-    p = r.reasoner
-    assert isinstance(p, ProbabilisticReasoner)
+    return r
+
+
+def spare_belief(spare_run_out: float, looks: list[tuple[int, bool]]) -> float:
+    """P(a cereal spare is in storage) after looks (day, seen) in a reminder's storage."""
+    r = cereal_home()
+    p = ProbabilisticReasoner(BeliefParams(spare_run_out=spare_run_out))
+    p.bind(r.ltcm)
     cereal = r.vocabulary.labels.index("cereal")
     for day, seen in looks:
         p.observe(Observation(np.zeros(len(r.vocabulary)), "kitchen", day))

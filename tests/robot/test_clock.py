@@ -16,13 +16,13 @@ from zoneinfo import ZoneInfo
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from tests.strategies import CLOCK_ZONES, clocks, moments_after
 
 import ctxmem.robot.clock as clock_module
 from ctxmem.encoding import Detection as D
 from ctxmem.exceptions import ValidationError
 from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, catch_up, system_timezone, utc_now
 from ctxmem.runtime import GroceryReminder
+from strategies import CLOCK_ZONES, clocks, moments_after
 
 LONDON = ZoneInfo("Europe/London")
 NEW_YORK = ZoneInfo("America/New_York")

@@ -20,7 +20,6 @@ from tests.robot.test_fetch_adapter import (
     FakePerceiver,
     dets,
 )
-from tests.strategies import CLOCK_ZONES, clocks, day_change_times
 
 from ctxmem.exceptions import StoreError, UnknownLabelError, ValidationError
 from ctxmem.reasoning.patrol import ScheduledPatrol
@@ -41,6 +40,7 @@ from ctxmem.robot import (
 )
 from ctxmem.robot.clock import parse_time_of_day
 from ctxmem.runtime import GroceryReminder
+from strategies import CLOCK_ZONES, clocks, day_change_times
 
 START = date(2026, 3, 1)
 
