@@ -19,10 +19,11 @@ USER_CODE = "user-code-456"
 
 
 def taught_database(path: Path, *, learned: bool = True) -> Path:
-    """A database taught a kitchen and an office (three views each), learned."""
+    """A database taught a kitchen and an office (three views each), learned; the paper's
+    product rule, whose reports these tests pin."""
     from ctxmem.runtime import GroceryReminder
 
-    with GroceryReminder.open(path, storage=()) as r:
+    with GroceryReminder.open(path, storage=(), reasoner="product") as r:
         for _ in range(3):
             r.teach("kitchen", [D("milk"), D("apple")])
             r.teach("office", [D("book")])

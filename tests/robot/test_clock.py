@@ -411,9 +411,10 @@ def household(reminder: GroceryReminder) -> GroceryReminder:
 
 
 class Recording(GroceryReminder):
-    """Records every day end_day closed."""
+    """Records every day end_day closed (the paper's product rule unless told otherwise)."""
 
     def __init__(self, **params: Any) -> None:
+        params.setdefault("reasoner", "product")
         super().__init__(**params)
         self.closed: list[int] = []
 
@@ -444,7 +445,7 @@ def test_each_day_the_clock_passed_is_closed_once_and_today_stays_open() -> None
 def test_a_restart_that_skipped_days_closes_each_of_them_in_order() -> None:
     clock = Clock(START, timezone="Europe/London")
     robot = household(Recording(storage=()))
-    twin = household(GroceryReminder(storage=()))
+    twin = household(GroceryReminder(storage=(), reasoner="product"))
     for r in (robot, twin):
         r.observe([D("apple"), D("book")], "kitchen", day=1)
     reports = catch_up(robot, clock, noon(8))
@@ -483,7 +484,7 @@ def test_days_keep_counting_across_shopping() -> None:
 
 def test_look_runs_once_per_storage_context_per_call() -> None:
     clock = Clock(START, timezone="Europe/London")
-    robot = household(GroceryReminder(storage=("storage_space",)))
+    robot = household(GroceryReminder(storage=("storage_space",), reasoner="product"))
     robot.observe([D("apple"), D("book")], "kitchen", day=1)
     looked: list[str] = []
 
@@ -574,7 +575,7 @@ def test_bad_arguments_to_catch_up_change_nothing(
 
 def test_teaching_after_learning_is_learned_before_a_day_is_closed() -> None:
     clock = Clock(START, timezone="Europe/London")
-    robot = household(GroceryReminder(storage=()))
+    robot = household(GroceryReminder(storage=(), reasoner="product"))
     robot.observe([D("apple")], "kitchen", day=1)
     robot.teach("bathroom", [D("soap")])  # the next end_day learns again first
     assert catch_up(robot, clock, noon(3))[0].day == 2
@@ -614,7 +615,7 @@ def test_a_durable_reminder_reopened_days_later_closes_the_days_it_missed(
     path = tmp_path / "robot.db"
     source = FakeTime(noon(1))
     clock = Clock(START, timezone="Europe/London", time_source=source)
-    with GroceryReminder.open(path, storage=()) as robot:
+    with GroceryReminder.open(path, storage=(), reasoner="product") as robot:
         household(robot)
         robot.observe([D("apple"), D("book")], "kitchen", day=clock.today())
         assert catch_up(robot, clock) == []
@@ -636,7 +637,7 @@ def test_a_durable_reminder_reopened_days_later_closes_the_days_it_missed(
 def test_a_durable_reminder_sees_days_another_process_closed(tmp_path: Path) -> None:
     path = tmp_path / "robot.db"
     clock = Clock(START, timezone="Europe/London")
-    with GroceryReminder.open(path, storage=()) as first:
+    with GroceryReminder.open(path, storage=(), reasoner="product") as first:
         household(first)
         first.observe([D("apple")], "kitchen", day=1)
         with GroceryReminder.open(path) as second:
@@ -647,7 +648,7 @@ def test_a_durable_reminder_sees_days_another_process_closed(tmp_path: Path) -> 
 
 
 def test_last_closed_day_follows_end_day_and_reset() -> None:
-    robot = household(GroceryReminder(storage=()))
+    robot = household(GroceryReminder(storage=(), reasoner="product"))
     assert robot.last_closed_day is None
     robot.observe([D("apple")], "kitchen", day=3)
     assert robot.last_closed_day is None

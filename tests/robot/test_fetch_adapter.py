@@ -141,6 +141,9 @@ class FakePerceiver:
 
 
 def taught(**kwargs: Any) -> GroceryReminder:
+    """A taught household; the paper's product rule unless ``reasoner`` is given (these
+    tests pin what the loop hands it, view by view)."""
+    kwargs.setdefault("reasoner", "product")
     r = GroceryReminder(**kwargs)
     for _ in range(5):
         for context, items in {**PATROLLED, **STORAGE}.items():

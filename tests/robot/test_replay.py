@@ -60,6 +60,8 @@ def perceive(frame: Frame) -> list[Detection]:
 
 
 def household(**params: Any) -> GroceryReminder:
+    """A taught household; the paper's product rule unless ``reasoner`` is given."""
+    params.setdefault("reasoner", "product")
     r = GroceryReminder(storage=(), **params)
     _teach(r)
     return r
@@ -220,7 +222,7 @@ def test_replay_observes_what_a_live_patrol_would(tmp_path: Path, ros: int) -> N
 def test_replay_into_a_database_records_every_call(tmp_path: Path) -> None:
     bag = write_bag(tmp_path / "run.bag", script())
     db = tmp_path / "memory.db"
-    with GroceryReminder.open(db, storage=()) as r:
+    with GroceryReminder.open(db, storage=(), reasoner="product") as r:
         _teach(r)
         report = replay_bag(bag, r, perceive, clock=clock(), context_topic=CONTEXT, frames=2)
     with GroceryReminder.open(db, storage=()) as again:
@@ -551,7 +553,7 @@ def command(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[Path, Path
     (tmp_path / "replay_perceiver.py").write_text(PERCEIVER_MODULE)
     monkeypatch.syspath_prepend(str(tmp_path))
     db = tmp_path / "memory.db"
-    with GroceryReminder.open(db, storage=()) as r:
+    with GroceryReminder.open(db, storage=(), reasoner="product") as r:
         _teach(r)
     return write_bag(tmp_path / "run.bag", script()), db
 

@@ -21,6 +21,9 @@ def dets(names: list[str]) -> list[Detection]:
 
 
 def taught_reminder(**kwargs: object) -> GroceryReminder:
+    """A taught, learned reminder; the paper's product rule unless ``reasoner`` is given
+    (these tests pin its arithmetic)."""
+    kwargs.setdefault("reasoner", "product")
     r = GroceryReminder(**kwargs)  # type: ignore[arg-type]
     for _ in range(5):
         for context, items in {**HOUSE, **STORAGE}.items():

@@ -30,6 +30,9 @@ def dets(names: Sequence[str], confidence: float = 1.0) -> list[Detection]:
 
 
 def taught(house: Mapping[str, Sequence[str]] = HOUSE, **kwargs: Any) -> GroceryReminder:
+    """A taught, learned reminder; the paper's product rule unless ``reasoner`` is given
+    (these tests pin its arithmetic)."""
+    kwargs.setdefault("reasoner", "product")
     r = GroceryReminder(**kwargs)
     for _ in range(3):
         for context, items in house.items():
@@ -134,7 +137,7 @@ def test_a_weaker_confidence_than_taught_is_still_seen(reasoner: str) -> None:
 
 
 def test_fewer_copies_than_taught_are_still_seen() -> None:
-    r = GroceryReminder(encoding="count", storage=())
+    r = GroceryReminder(encoding="count", storage=(), reasoner="product")
     for _ in range(3):
         r.teach("kitchen", dets(["milk", "milk", "milk", "apple"]))
         r.teach("office", dets(["book"]))
@@ -167,7 +170,7 @@ def test_a_patrol_view_of_storage_is_refused(reasoner: str) -> None:
 
 
 def test_names_match_whatever_the_case_and_spaces() -> None:
-    r = GroceryReminder(storage=())
+    r = GroceryReminder(storage=(), reasoner="product")
     for _ in range(3):
         r.teach("kitchen", dets([" Milk", "apple"]))
         r.teach("office", dets(["book", "milk"]))  # the same category as " Milk"

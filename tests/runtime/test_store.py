@@ -206,9 +206,22 @@ def test_reopening_with_another_parameter_names_it_and_both_values(db: Path) -> 
         StoreError, match=r"created with stcm_days=3; it was opened with stcm_days=2"
     ):
         GroceryReminder.open(db, stcm_days=2)
-    with pytest.raises(StoreError, match="reasoner='product'.*reasoner='probabilistic'"):
-        GroceryReminder.open(db, reasoner="probabilistic")
+    with pytest.raises(StoreError, match="reasoner='probabilistic'.*reasoner='product'"):
+        GroceryReminder.open(db, reasoner="product")
     assert digest(db) == before
+
+
+def test_a_database_keeps_the_reasoner_it_was_made_with(db: Path) -> None:
+    """The default is the probabilistic reasoner; a database made with the paper's rule
+    keeps it when reopened without parameters, as one made before the default changed."""
+    with GroceryReminder.open(db) as r:
+        assert r.params["reasoner"] == "probabilistic"
+        assert r.reasoner.name == "probabilistic"
+    other = db.with_name("paper.db")
+    GroceryReminder.open(other, reasoner="product").close()
+    with GroceryReminder.open(other) as r:
+        assert r.params["reasoner"] == "product"
+        assert r.reasoner.name == "product"
 
 
 def test_a_reasoner_object_cannot_be_stored(db: Path) -> None:
@@ -498,7 +511,7 @@ def test_a_recorded_report_that_replay_does_not_reproduce_is_refused(db: Path) -
     tamper(
         db,
         "UPDATE events SET payload = ? WHERE seq = ?",
-        (payload.replace('"reasoner":"product"', '"reasoner":"other"'), seq),
+        (payload.replace('"reasoner":"probabilistic"', '"reasoner":"other"'), seq),
     )
     with pytest.raises(
         StoreError, match=f"replaying event {seq} \\(end_day, day 2\\) gave another"

@@ -25,10 +25,12 @@ from typing import TYPE_CHECKING, Any
 
 from ctxmem.cli.options import (
     add_int,
+    add_new_database,
     add_perceiver,
     add_robot,
     check_robot,
     connect_robot_of,
+    new_database_params,
     perceiver_of,
 )
 from ctxmem.exceptions import (
@@ -105,6 +107,7 @@ def register(subparsers: Any) -> None:
         action="store_true",
         help="do not open the page in a web browser (none is opened without a display)",
     )
+    add_new_database(p)
     add_robot(p, navigation=True)
     _robot_optional(p)
     add_perceiver(p)
@@ -215,8 +218,14 @@ def _backend(args: Any) -> Backend:
     from ctxmem.gui.backend import DatabaseBackend, DemoBackend
 
     perceiver = perceiver_of(args) if _wants_perception(args) else None
+    params = new_database_params(args)
     if args.demo:
-        return DemoBackend(args.seed, perceiver=perceiver)
+        if "storage" in params:
+            raise ValidationError(
+                "The '--storage' option names the storage of a new database; the demo's home "
+                "has its own. Give '--db FILE' with it, or leave it out."
+            )
+        return DemoBackend(args.seed, perceiver=perceiver, **params)
     db = _database_path(args.db)
     poses = None
     if args.robot is not None:
@@ -230,7 +239,9 @@ def _backend(args: Any) -> Backend:
                     f"Got {args.poses!r}, which is not a file, instead."
                 )
             poses = load_poses(args.poses)
-    backend = DatabaseBackend(db, perceiver=perceiver, frame_timeout=args.frame_timeout)
+    backend = DatabaseBackend(
+        db, perceiver=perceiver, frame_timeout=args.frame_timeout, params=params
+    )
     if args.robot is not None:
         try:
             backend.robot = connect_robot_of(args, poses)

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 from ctxmem.exceptions import UnknownLabelError, ValidationError
+from ctxmem.reasoning.registry import REASONERS
 
 if TYPE_CHECKING:
     from ctxmem.robot.runtime import RobotConnection
@@ -363,6 +364,42 @@ def add_seeds(p: argparse.ArgumentParser, help_text: str) -> None:
 def add_database(p: Any, help_text: str, *, required: bool = True) -> None:
     """``--db FILE``: the database a command works on."""
     p.add_argument("--db", required=required, metavar="FILE", help=help_text)
+
+
+def add_new_database(p: Any) -> None:
+    """``--reasoner`` and ``--storage``: what a database this command creates is made with.
+
+    A database keeps them for good: on an existing one they must match what it was made
+    with (or be left out).
+    """
+    g = p.add_argument_group(
+        "a new database", "What a database this command creates is made with, for good."
+    )
+    add_choice(
+        g,
+        "--reasoner",
+        tuple(REASONERS),
+        help="the missing-item reasoner (default: probabilistic, which keeps a belief per "
+        "item, so a place the robot could not see is no evidence of absence; product is the "
+        "paper's rule)",
+    )
+    g.add_argument(
+        "--storage",
+        action="append",
+        metavar="NAME",
+        help="a storage context, checked for spares at report time, never patrolled "
+        "(repeat for several; default: storage_space)",
+    )
+
+
+def new_database_params(args: Any) -> dict[str, Any]:
+    """The creation parameters :func:`add_new_database`'s options give (only those given)."""
+    params: dict[str, Any] = {}
+    if args.reasoner is not None:
+        params["reasoner"] = args.reasoner
+    if args.storage is not None:
+        params["storage"] = tuple(args.storage)
+    return params
 
 
 def add_perceiver(p: Any) -> None:

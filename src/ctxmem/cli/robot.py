@@ -23,6 +23,7 @@ from ctxmem.cli.options import (
     add_command,
     add_database,
     add_int,
+    add_new_database,
     add_output,
     add_patrol,
     add_perceiver,
@@ -30,6 +31,7 @@ from ctxmem.cli.options import (
     add_visit,
     check_robot,
     connect_robot_of,
+    new_database_params,
     perceiver_of,
     visit_of,
 )
@@ -46,11 +48,8 @@ if TYPE_CHECKING:
     from ctxmem.robot.runtime import RobotConnection, RoundRecord
     from ctxmem.runtime import GroceryReminder
 
-__all__ = ["DEFAULT_REASONER", "DEFAULT_TIMES", "register"]
+__all__ = ["DEFAULT_TIMES", "register"]
 
-#: The reasoner of a database ``ctxmem teach`` creates, unless ``--reasoner`` says otherwise:
-#: the probabilistic one, for which a place the robot could not see is no evidence of absence.
-DEFAULT_REASONER = "probabilistic"
 #: The patrol times of ``ctxmem run`` when ``--times`` is not given.
 DEFAULT_TIMES = "09:00,13:00,18:00"
 
@@ -62,19 +61,7 @@ def register(subparsers: Any) -> None:
     add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
     add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)", metavar=None)
-    teach.add_argument(
-        "--storage",
-        action="append",
-        metavar="NAME",
-        help="a storage context, checked for spares at report time (repeat for several; "
-        "default: storage_space); only when the database is created",
-    )
-    teach.add_argument(
-        "--reasoner",
-        help="the missing-item reasoner of a new database (default: probabilistic, ctxmem's "
-        "own; product is the paper's rule, which also names the items of a place the robot "
-        "could not reach)",
-    )
+    add_new_database(teach)
     add_robot(teach, navigation=False)
     add_perceiver(teach)
     add_output(teach, json_help="print what was taught as JSON")
@@ -386,14 +373,8 @@ def _cmd_teach(args: Any) -> int:
         raise ValidationError(
             f"The '--db' option must be a file in an existing folder. Got {args.db!r} instead."
         )
-    params: dict[str, Any] = {}
-    if args.storage is not None:
-        params["storage"] = tuple(args.storage)
+    params = new_database_params(args)
     exists = db.is_file() and db.stat().st_size > 0
-    if args.reasoner is not None:
-        params["reasoner"] = args.reasoner
-    elif not exists:
-        params["reasoner"] = DEFAULT_REASONER
     # An existing database is checked (a ctxmem one, the same parameters) before the robot is
     # reached; a new one is created only once a view was taken.
     reminder: GroceryReminder | None = GroceryReminder.open(args.db, **params) if exists else None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Mapping
 from datetime import UTC, datetime
 from typing import Any
 
@@ -47,11 +48,16 @@ class DatabaseBackend(Backend):
     frame_timeout : float, default 1.0
         Seconds to wait for a camera frame.
     poll_interval : float, default 0.5
+    params : mapping, optional
+        :class:`~ctxmem.runtime.GroceryReminder`'s parameters for a new database
+        (``reasoner``, ``storage``…); an existing one must have been made with
+        the same ones.
 
     Raises
     ------
     StoreError
-        The file is not a ctxmem database (nothing is written to it).
+        The file is not a ctxmem database (nothing is written to it), or was made
+        with other ``params``.
     """
 
     mode = "database"
@@ -64,12 +70,13 @@ class DatabaseBackend(Backend):
         perceiver: Any = None,
         frame_timeout: float = 1.0,
         poll_interval: float = 0.5,
+        params: Mapping[str, Any] | None = None,
     ) -> None:
         owner = "DatabaseBackend"
         if robot is not None and not isinstance(robot, RobotConnection):
             raise ValidationError(must("robot", owner, "a RobotConnection or None", robot))
         self.frame_timeout = check_number(frame_timeout, "frame_timeout", owner, low=0.0)
-        reminder = GroceryReminder.open(db)
+        reminder = GroceryReminder.open(db, **dict(params or {}))
         try:
             super().__init__(reminder, perceiver=perceiver, poll_interval=poll_interval)
         except BaseException:

@@ -31,7 +31,7 @@ Examples
 >>> r.observe([D("apple")], "kitchen", day=1)
 >>> r.end_day(1) is None
 True
->>> r.observe([D("book")], "office", day=2)
+>>> r.observe([D("apple")], "kitchen", day=2)  # milk missed twice: gone; the office unseen
 >>> r.end_day(2).missing
 ('milk',)
 >>> r.compare(["bread"])
@@ -113,9 +113,11 @@ class GroceryReminder:
         processed once ``stcm_days`` days have passed since the last
         processing (the paper: every 2 days).
     window : {"tumbling", "sliding"}, default "tumbling"
-    reasoner : str or Reasoner, default "product"
+    reasoner : str or Reasoner, default "probabilistic"
         The missing-item reasoner, by name (see :data:`ctxmem.reasoning.REASONERS`)
-        or an object following :class:`~ctxmem.predict.Reasoner`.
+        or an object following :class:`~ctxmem.predict.Reasoner`. The default
+        keeps a belief per item over the days, so a place the robot could not
+        see is no evidence of absence; ``"product"`` is the paper's rule.
     storage : iterable of str, default ("storage_space",)
         Contexts that are not patrolled and are checked for spares; ``()`` for
         a household without storage, a single string for one context.
@@ -159,7 +161,7 @@ class GroceryReminder:
         *,
         stcm_days: int = 2,
         window: WindowKind = "tumbling",
-        reasoner: str | Reasoner = "product",
+        reasoner: str | Reasoner = "probabilistic",
         storage: Iterable[str] = DEFAULT_STORAGE,
         encoding: EncodingMode = "presence",
         sustain_params: SustainParams | None = None,
@@ -276,10 +278,13 @@ class GroceryReminder:
         ...     r.teach("kitchen", [D("milk"), D("apple")])
         >>> r.learn_contexts()
         >>> r.observe([D("apple")], "kitchen", day=1)
-        >>> r.end_day(1) is None, r.end_day(2).missing
-        (True, ('milk',))
+        >>> r.end_day(1) is None
+        True
+        >>> r.observe([D("apple")], "kitchen", day=2)
+        >>> r.end_day(2).missing
+        ('milk',)
         >>> [e.kind for e in r.history()][-3:]
-        ['observe', 'end_day', 'end_day']
+        ['end_day', 'observe', 'end_day']
         >>> r.close()
         """
         where = path_text(path)
