@@ -6,8 +6,9 @@ same everywhere: "The 'x' parameter of Y must be …. Got … instead."
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,6 +25,7 @@ __all__ = [
     "check_probability",
     "check_rgb_array",
     "describe",
+    "did_you_mean",
     "must",
 ]
 
@@ -41,6 +43,27 @@ def describe(value: Any) -> str:
     except Exception:  # a user object whose __repr__ fails must not hide the real error
         return f"an object of type {type(value).__name__}"
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def did_you_mean(word: Any, options: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the closest of ``options`` to ``word``, or ``""``.
+
+    A slip of case alone ("Milk" for "milk") counts, though difflib's ratio is below its
+    cutoff there.
+
+    >>> did_you_mean("kitchn", ["kitchen", "office"])
+    "; did you mean 'kitchen'?"
+    >>> did_you_mean("garage", ["kitchen"])
+    ''
+    """
+    if not isinstance(word, str):
+        return ""
+    options = list(options)
+    close = difflib.get_close_matches(word, options, n=1, cutoff=0.6)
+    if not close:
+        folded = {o.casefold(): o for o in options}
+        close = [folded[word.casefold()]] if word.casefold() in folded else []
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def must(name: str, owner: str, constraint: str, value: Any) -> str:

@@ -44,6 +44,7 @@ __all__ = [
     "EncodingMode",
     "Vocabulary",
     "display_name",
+    "near_duplicates",
     "normalize_name",
     "pad_lv",
 ]
@@ -103,6 +104,60 @@ def normalize_name(name: str) -> str:
         if len(_NORMALIZED) < _NORMALIZED_MAX:
             _NORMALIZED[name] = key
     return key
+
+
+def near_duplicates(name: str, known: Iterable[str]) -> tuple[str, ...]:
+    """The names of ``known`` that ``name`` is probably a slip for, closest first.
+
+    Names that :func:`normalize_name` makes equal are the same name, not near
+    duplicates. Beyond that, two names are near duplicates when they differ only
+    in their separators (``"home office"``, ``"home_office"``, ``"Home-Office"``)
+    or, for names of five letters or more, by one letter added, dropped, changed
+    or two swapped (``"kitchn"``, ``"kicthen"``). Names whose digits differ
+    (``"bedroom 1"``, ``"bedroom 2"``) are never near duplicates.
+
+    >>> near_duplicates("kitchn", ["kitchen", "office"])
+    ('kitchen',)
+    >>> near_duplicates("home-office", ["home office"])
+    ('home office',)
+    >>> near_duplicates("bedroom 2", ["bedroom 1"])
+    ()
+    """
+    key = normalize_name(name)
+    bare = _bare(key)
+    digits = [c for c in key if c.isdigit()]
+    found = []
+    for other in known:
+        other_key = normalize_name(other)
+        if other_key == key or [c for c in other_key if c.isdigit()] != digits:
+            continue
+        other_bare = _bare(other_key)
+        if other_bare == bare:
+            found.append((0, other))
+        elif min(len(bare), len(other_bare)) >= 5 and _one_edit(bare, other_bare):
+            found.append((1, other))
+    return tuple(other for _, other in sorted(found, key=lambda f: f[0]))
+
+
+def _bare(key: str) -> str:
+    """A normalised name without its separators (spaces, ``_``, ``-``, ``.``, ``/``)."""
+    return "".join(c for c in key if c.isalnum())
+
+
+def _one_edit(a: str, b: str) -> bool:
+    """Whether ``a`` and ``b`` differ by one insertion, deletion, substitution or swap."""
+    if abs(len(a) - len(b)) > 1 or a == b:
+        return False
+    if len(a) > len(b):
+        a, b = b, a
+    i = 0
+    while i < len(a) and a[i] == b[i]:
+        i += 1
+    if len(a) < len(b):
+        return a[i:] == b[i + 1 :]
+    if a[i + 1 :] == b[i + 1 :]:
+        return True
+    return i + 1 < len(a) and a[i] == b[i + 1] and a[i + 1] == b[i] and a[i + 2 :] == b[i + 2 :]
 
 
 #: Names already normalised (a view's detections name the same few hundred labels again

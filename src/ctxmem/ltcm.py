@@ -127,6 +127,39 @@ class LongTermMemory:
         self._require_context(context, "LongTermMemory.forget")
         del self._examples[context]
 
+    def rename(self, old: str, new: str) -> None:
+        """Call context ``old`` ``new`` from now on: its views, its place in the teaching
+        order, and whether it is storage (learn again to apply)."""
+        owner = "LongTermMemory.rename"
+        self._require_context(old, owner)
+        if not isinstance(new, str) or not new:
+            raise ValidationError(must("new", owner, "a non-empty string", new))
+        if new in self._examples and new != old:
+            raise ValidationError(must("new", owner, "a name no other context has", new))
+        self._examples = {(new if c == old else c): v for c, v in self._examples.items()}
+        if old in self.storage:
+            self.storage = tuple(new if s == old else s for s in self.storage)
+
+    def drop_view(self, context: str, index: int) -> None:
+        """Drop taught view ``index`` of ``context`` (in teaching order, from 0); the last
+        view of a context takes the context with it (learn again to apply)."""
+        owner = "LongTermMemory.drop_view"
+        self._require_context(context, owner)
+        views = self._examples[context]
+        check_int(index, "index", owner, low=0, high=len(views) - 1)
+        del views[index]
+        if not views:
+            del self._examples[context]
+
+    def taught_state(self) -> tuple[dict[str, list[FloatArray]], tuple[str, ...]]:
+        """The taught views and the storage names, for :meth:`restore_taught`."""
+        return {c: list(v) for c, v in self._examples.items()}, self.storage
+
+    def restore_taught(self, state: tuple[dict[str, list[FloatArray]], tuple[str, ...]]) -> None:
+        """Put back a :meth:`taught_state`: what a change that could not complete undoes."""
+        examples, self.storage = state
+        self._examples = {c: list(v) for c, v in examples.items()}
+
     @property
     def contexts(self) -> tuple[str, ...]:
         """Every taught context, in teaching order."""

@@ -191,6 +191,32 @@ class ShortTermMemory:
         self._obs.clear()
         self.processed_day_ = None
 
+    def relabel(self, old: str, new: str | None) -> None:
+        """The views of context ``old`` now belong to ``new`` (``None``: they are forgotten).
+
+        What a renamed or forgotten context does to the views held.
+        """
+        owner = "ShortTermMemory.relabel"
+        if not isinstance(old, str):
+            raise ValidationError(must("old", owner, "a context name", old))
+        if new is not None and (not isinstance(new, str) or not new):
+            raise ValidationError(must("new", owner, "a context name or None", new))
+        if new is None:
+            self._obs = [o for o in self._obs if o.context != old]
+        else:
+            self._obs = [
+                Observation(o.lv, new, o.day) if o.context == old else o for o in self._obs
+            ]
+
+    def replace_observations(self, observations: Sequence[Observation]) -> None:
+        """Hold exactly ``observations`` (in day order); the processing history stays."""
+        held, self._obs = self._obs, []
+        try:
+            self.extend(observations)
+        except BaseException:
+            self._obs = held
+            raise
+
     # -- reading -------------------------------------------------------------------------
     @property
     def observations(self) -> tuple[Observation, ...]:

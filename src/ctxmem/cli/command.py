@@ -30,7 +30,7 @@ from collections.abc import Sequence
 from types import ModuleType
 
 from ctxmem import __version__
-from ctxmem.cli import demo, gui, perception, robot, shj, sim, store
+from ctxmem.cli import context, demo, gui, perception, robot, shj, sim, store
 from ctxmem.cli.options import EXIT_USAGE, CommandParser, one_line
 from ctxmem.exceptions import CtxmemError
 from ctxmem.perception.threads import prefer_passive_wait
@@ -53,7 +53,7 @@ EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141
 
 #: The modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMANDS: tuple[ModuleType, ...] = (demo, sim, perception, shj, store, robot, gui)
+COMMANDS: tuple[ModuleType, ...] = (demo, sim, perception, shj, store, context, robot, gui)
 
 #: Set this environment variable to see the traceback of an unexpected failure.
 DEBUG_ENV = "CTXMEM_DEBUG"

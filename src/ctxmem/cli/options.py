@@ -402,6 +402,23 @@ def new_database_params(args: Any) -> dict[str, Any]:
     return params
 
 
+def existing_database(db: str) -> str:
+    """``--db``'s value if it names an existing, non-empty file, else :class:`ValidationError`
+    (nothing is created)."""
+    if not db.strip() or db == ":memory:":
+        raise ValidationError(f"The '--db' option must be a database file. Got {db!r} instead.")
+    if not Path(db).exists():
+        raise ValidationError(
+            f"The '--db' option must name an existing database file. Got {db!r}, which does "
+            "not exist, instead."
+        )
+    if Path(db).is_file() and Path(db).stat().st_size == 0:
+        raise ValidationError(
+            f"The '--db' option must name a ctxmem database. Got {db!r}, an empty file, instead."
+        )
+    return db
+
+
 def add_perceiver(p: Any) -> None:
     """How frames become detections: ``--perceiver``, or the pipeline's ``--objects`` & co."""
     g = p.add_argument_group(

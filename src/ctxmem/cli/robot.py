@@ -61,6 +61,18 @@ def register(subparsers: Any) -> None:
     add_database(teach, "the database (created if absent)")
     teach.add_argument("--context", required=True, metavar="NAME", help="where the robot is")
     add_int(teach, "--views", 1, 200, default=5, help="views (default: 5)", metavar=None)
+    teach.add_argument(
+        "--new-context",
+        action="store_true",
+        help="teach a new place even if its name is close to a taught one's (by default "
+        "'kitchn' beside 'kitchen' is refused as a slip)",
+    )
+    teach.add_argument(
+        "--allow-empty",
+        action="store_true",
+        help="teach views that show no object too (by default they are skipped: a camera "
+        "pointed at a wall would teach the place as one where nothing is)",
+    )
     add_new_database(teach)
     add_robot(teach, navigation=False)
     add_perceiver(teach)
@@ -385,35 +397,41 @@ def _cmd_teach(args: Any) -> int:
         views: list[list[Detection]] = []
 
         class _Views(GroceryReminder):
-            def teach(self, context: str, detections: Any) -> None:
+            def teach(self, context: str, detections: Any, **_: Any) -> None:
                 views.append(list(detections))
 
+        # The place's name as the database will keep it: a near duplicate of a taught place
+        # fails here, before the robot is reached.
+        context = _place_name(reminder or GroceryReminder(**params), args)
         robot = connect_robot_of(args, None)
         try:
             taken = teach_context(
-                _Views(),
+                _Views(**params),
                 robot.camera,
                 perceiver,
-                args.context,
+                context,
                 args.views,
                 timeout=args.frame_timeout,
+                allow_empty=args.allow_empty,
+                new_context=True,
             )
         finally:
             robot.close()
         if not taken:
             raise RobotError(
-                f"No view of {args.context!r} could be taken: no frame came from "
-                f"{args.camera_topic} within {args.frame_timeout:g} s, or perception failed "
-                "(--log-level info shows which). Nothing was written."
+                f"No view of {context!r} could be taken: no frame came from "
+                f"{args.camera_topic} within {args.frame_timeout:g} s, perception failed, or "
+                "no view showed an object (--log-level info shows which; --allow-empty "
+                "teaches empty views). Nothing was written."
             )
         if reminder is None:
             reminder = GroceryReminder.open(args.db, **params)
         for view in views:
-            reminder.teach(args.context, view)
+            reminder.teach(context, view, allow_empty=args.allow_empty, new_context=True)
         labels = sorted({d.label for view in views for d in view})
         doc = {
             "db": args.db,
-            "context": args.context,
+            "context": context,
             "views": taken,
             "asked": args.views,
             "labels": labels,
@@ -427,7 +445,7 @@ def _cmd_teach(args: Any) -> int:
         print(json.dumps(doc, indent=2))
         return 0
     seen = ", ".join(labels) or "no object"
-    print(f"taught {taken} of {args.views} views of {args.context!r} (seen: {seen})")
+    print(f"taught {taken} of {args.views} views of {doc['context']!r} (seen: {seen})")
     then = (
         "it learns them again at its next patrol, or run"
         if doc["learned"]
@@ -435,6 +453,24 @@ def _cmd_teach(args: Any) -> int:
     )
     print(f"contexts taught: {', '.join(doc['contexts'])}; {then} 'ctxmem learn --db {args.db}'")
     return 0
+
+
+def _place_name(reminder: GroceryReminder, args: Any) -> str:
+    """``--context`` as the database keeps it; a near duplicate of a taught place is refused
+    in the command's own words."""
+    from ctxmem.encoding import near_duplicates
+
+    try:
+        return reminder.place_name(args.context, new_context=args.new_context)
+    except ValidationError:
+        close = near_duplicates(args.context, (*reminder.contexts, *reminder.ltcm.storage))
+        if not close:
+            raise
+        raise ValidationError(
+            f"The '--context' option names a new place, {args.context!r}, close to the taught "
+            f"{close[0]!r}: did you mean {close[0]!r}? Give '--new-context' to teach a new "
+            "place of this name."
+        ) from None
 
 
 # -- patrol and run ------------------------------------------------------------------------------

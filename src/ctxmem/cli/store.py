@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ctxmem.cli.options import (
     add_choice,
     add_command,
     add_int,
+    existing_database,
 )
 from ctxmem.exceptions import (
     ValidationError,
@@ -29,7 +29,17 @@ __all__ = ["EVENT_KINDS", "HISTORY_FORMAT", "STATUS_FORMAT", "register"]
 
 #: The kinds ``ctxmem history --kind`` takes (those of :data:`ctxmem.runtime.KINDS`; kept here
 #: so that ``ctxmem --help`` does not load the store).
-EVENT_KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
+EVENT_KINDS: tuple[str, ...] = (
+    "teach",
+    "learn",
+    "observe",
+    "end_day",
+    "reset",
+    "user_list",
+    "forget_context",
+    "rename_context",
+    "drop_view",
+)
 #: The ``format`` fields of ``ctxmem status --json`` and ``ctxmem history --json``.
 STATUS_FORMAT = "ctxmem.status/1"
 HISTORY_FORMAT = "ctxmem.history/1"
@@ -67,20 +77,7 @@ def register(subparsers: Any) -> None:
 
 def _database(db: str) -> str:
     """``db`` if it names an existing file, else :class:`ValidationError` (nothing created)."""
-    from ctxmem.runtime import MEMORY
-
-    if not db.strip() or db == MEMORY:
-        raise ValidationError(f"The '--db' option must be a database file. Got {db!r} instead.")
-    if not Path(db).exists():
-        raise ValidationError(
-            f"The '--db' option must name an existing database file. Got {db!r}, which does "
-            "not exist, instead."
-        )
-    if Path(db).is_file() and Path(db).stat().st_size == 0:
-        raise ValidationError(
-            f"The '--db' option must name a ctxmem database. Got {db!r}, an empty file, instead."
-        )
-    return db
+    return existing_database(db)
 
 
 def _open_read_only(db: str) -> GroceryReminder:

@@ -79,15 +79,20 @@ from ctxmem.gui.guard import Guard, check_access, checked_token  # noqa: E402
 from ctxmem.gui.schemas import (  # noqa: E402
     DayModel,
     DriveBody,
+    DropViewModel,
+    ForgetModel,
     GotoBody,
     GotoModel,
     LearnModel,
     OkModel,
+    RenameBody,
+    RenameModel,
     ResetModel,
     StatusModel,
     TeachModel,
     UserListBody,
     UserListModel,
+    ViewsModel,
     VisitModel,
     error_responses,
     json_body,
@@ -231,6 +236,21 @@ def create_app(
             dependencies=[Depends(access)],
             responses=error_responses(*statuses),
             **extra,
+        )
+
+    def delete(
+        path: str,
+        summary: str,
+        model: type[BaseModel],
+        statuses: tuple[int, ...],
+    ) -> Callable[[DecoratedCallable], DecoratedCallable]:
+        """A state-changing ``DELETE``: as :func:`post`, with the user's access code."""
+        return app.delete(
+            path,
+            summary=summary,
+            response_model=model,
+            dependencies=[Depends(user_access)],
+            responses=error_responses(*statuses),
         )
 
     def demo(
@@ -400,6 +420,53 @@ def create_app(
                 )
         result: dict[str, Any] = await run_in_threadpool(backend.teach, name, image)
         return result
+
+    @app.get(
+        "/api/contexts/{name}",
+        summary="A taught place's views",
+        response_model=ViewsModel,
+        responses=error_responses(404, 422),
+    )
+    def views(name: str) -> dict[str, Any]:
+        """The items of each taught view of the place, numbered from 0 as
+        ``DELETE /api/contexts/{name}/views/{index}`` takes them."""
+        return backend.views(name)
+
+    @delete("/api/contexts/{name}", "Forget a place", ForgetModel, (401, 403, 404, 409, 422))
+    def forget(name: str) -> dict[str, Any]:
+        """Forget a taught place: its views and its patrol views not yet reported; a
+        learned memory learns again at once, keeping what it believes of every item
+        still taught. Recorded: a reopened database has forgotten it too. 409 for the
+        last patrolled place of a learned memory, and in the demo."""
+        return backend.forget_context(name)
+
+    @post(
+        "/api/contexts/{name}/rename",
+        "Rename a place",
+        RenameModel,
+        user_access,
+        (400, 401, 403, 404, 409, 415, 422),
+        openapi_extra=json_body(RenameBody),
+    )
+    async def rename(name: str, request: Request) -> dict[str, Any]:
+        """Rename a taught place to ``{"to": "new name"}``, keeping its views, patrol
+        views and beliefs; 422 when another place has that name. Recorded."""
+        value = await _object(request)
+        if set(value) != {"to"}:
+            raise ApiError(422, "invalid", 'The body must be {"to": "pantry"}.')
+        result: dict[str, Any] = await run_in_threadpool(backend.rename_context, name, value["to"])
+        return result
+
+    @delete(
+        "/api/contexts/{name}/views/{index}",
+        "Drop one taught view",
+        DropViewModel,
+        (401, 403, 404, 409, 422),
+    )
+    def drop_view(name: str, index: int) -> dict[str, Any]:
+        """Drop view ``index`` (from 0, as ``GET /api/contexts/{name}`` lists them) of a
+        taught place; its last view takes the place with it. Recorded."""
+        return backend.drop_view(name, index)
 
     @post("/api/learn", "Learn the taught places", LearnModel, user_access, (401, 403, 409))
     def learn() -> dict[str, Any]:

@@ -50,6 +50,7 @@ __all__ = [
     "MAX_LIST_ITEMS",
     "Backend",
     "BusyError",
+    "FixedPlacesError",
     "Shot",
     "no_robot",
 ]
@@ -70,6 +71,11 @@ _Image = np.ndarray[Any, np.dtype[np.uint8]]
 
 class BusyError(CtxmemError, RuntimeError):
     """The robot is already on its way somewhere; the request was not started."""
+
+
+class FixedPlacesError(CtxmemError, RuntimeError):
+    """The taught places cannot be forgotten, renamed or changed here (the demo's are the
+    simulated home's)."""
 
 
 def no_robot() -> RobotError:
@@ -124,14 +130,15 @@ def _checked_perception(value: Any) -> list[Detection]:
     return out
 
 
-def _context_name(name: Any) -> str:
-    owner = "POST /api/contexts/{name}/views"
+def _context_name(
+    name: Any, owner: str = "POST /api/contexts/{name}/views", argument: str = "name"
+) -> str:
     if not isinstance(name, str) or not name.strip():
-        raise ValidationError(must("name", owner, "a place name that is not blank", name))
+        raise ValidationError(must(argument, owner, "a place name that is not blank", name))
     text = display_name(name)
     if len(text) > MAX_CONTEXT_NAME or not text.isprintable():
         raise ValidationError(
-            must("name", owner, f"printable, at most {MAX_CONTEXT_NAME} characters", name)
+            must(argument, owner, f"printable, at most {MAX_CONTEXT_NAME} characters", name)
         )
     return text
 
@@ -343,6 +350,9 @@ class Backend:
             No camera to take the view with, or it gave no frame.
         """
         context = _context_name(context)
+        with self.lock:
+            self._sync()
+            context = self.reminder.place_name(context)  # "Kitchen " is the taught "kitchen"
         self._check_place(context)
         if image is None:
             dets, shot = self._view_from_camera(context)
@@ -357,6 +367,61 @@ class Backend:
 
     def _check_place(self, context: str) -> None:
         """Raise if ``context`` cannot be taught here (any name can, on a database)."""
+
+    def _check_places_change(self, what: str) -> None:
+        """Raise if the taught places cannot be changed here (they can, on a database)."""
+
+    def views(self, context: str) -> dict[str, Any]:
+        """The taught views of ``context``: ``{"context", "views": [[item, ...], ...]}``."""
+        with self.lock:
+            self._sync()
+            name = self.reminder.place_name(
+                _context_name(context, "GET /api/contexts/{name}"), taught=True
+            )
+            return {"context": name, "views": [list(v) for v in self.reminder.taught_views(name)]}
+
+    def forget_context(self, context: str) -> dict[str, Any]:
+        """Forget a taught place (recorded): ``{"forgotten", "contexts", "status"}``.
+
+        Raises
+        ------
+        UnknownContextError
+            No such place was taught.
+        EmptyMemoryError
+            It is the last patrolled place of a learned memory.
+        """
+        self._check_places_change("forget a place")
+        with self.lock:
+            self._sync()
+            name = self.reminder.place_name(_context_name(context, "DELETE /api/contexts/{name}"))
+            self.reminder.forget_context(name)
+            self._sync()
+            return {"forgotten": name, "contexts": list(self.reminder.contexts)}
+
+    def rename_context(self, context: str, new: str) -> dict[str, Any]:
+        """Rename a taught place (recorded): ``{"renamed", "to", "contexts"}``."""
+        self._check_places_change("rename a place")
+        owner = "POST /api/contexts/{name}/rename"
+        with self.lock:
+            self._sync()
+            name = self.reminder.place_name(_context_name(context, owner), taught=True)
+            to = _context_name(new, owner, "new")
+            self.reminder.rename_context(name, to)
+            self._sync()
+            renamed = self.reminder.place_name(to, taught=True)
+            return {"renamed": name, "to": renamed, "contexts": list(self.reminder.contexts)}
+
+    def drop_view(self, context: str, index: int) -> dict[str, Any]:
+        """Drop one taught view of a place (recorded): ``{"context", "dropped", "views"}``."""
+        self._check_places_change("drop a taught view")
+        with self.lock:
+            self._sync()
+            owner = "DELETE /api/contexts/{name}/views/{index}"
+            name = self.reminder.place_name(_context_name(context, owner), taught=True)
+            self.reminder.drop_view(name, index)
+            self._sync()
+            left = self.reminder.ltcm.n_examples().get(name, 0)
+            return {"context": name, "dropped": index, "views": int(left)}
 
     def _perceive(self, frame: Frame) -> list[Detection]:
         if self.perceiver is None:

@@ -32,7 +32,7 @@ import numpy as np
 from ctxmem._validation import check_int, must
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import UnknownContextError
-from ctxmem.gui.base import Backend, Shot
+from ctxmem.gui.base import Backend, FixedPlacesError, Shot
 from ctxmem.gui.render import render_view
 from ctxmem.reasoning.patrol import make_patrol
 from ctxmem.runtime import GroceryReminder
@@ -278,6 +278,13 @@ class DemoBackend(Backend):
         self.world.start_week()  # the user shopped: everything is back in its place
 
     # -- teaching -----------------------------------------------------------------------------
+    def _check_places_change(self, what: str) -> None:
+        """The simulated home's places are fixed: the simulated robot patrols them."""
+        raise FixedPlacesError(
+            f"The demo cannot {what}: its places are the simulated home's. Start 'ctxmem "
+            "serve --db FILE' to teach, forget and rename your own."
+        )
+
     def _check_place(self, context: str) -> None:
         """Only the simulated home's places can be taught (the robot patrols what is taught)."""
         if context not in self.scenario.all_contexts:

@@ -23,7 +23,7 @@ from ctxmem.exceptions import (
     UnknownLabelError,
     ValidationError,
 )
-from ctxmem.gui.backend import BusyError
+from ctxmem.gui.backend import BusyError, FixedPlacesError
 
 require("fastapi", "gui")
 
@@ -83,7 +83,7 @@ def status_of(e: CtxmemError) -> int:
         return 404
     if isinstance(e, ValidationError):
         return 422
-    if isinstance(e, (NotFittedError, EmptyMemoryError, StoreError, BusyError)):
+    if isinstance(e, (NotFittedError, EmptyMemoryError, StoreError, BusyError, FixedPlacesError)):
         return 409
     if isinstance(e, (RobotError, MissingDependencyError)):
         return 503

@@ -137,6 +137,42 @@ class TeachModel(BaseModel):
     detections: list[DetectionModel]
 
 
+class ViewsModel(BaseModel):
+    """``GET /api/contexts/{name}``."""
+
+    context: str
+    views: list[list[str]] = Field(description="The items of each taught view, from view 0")
+
+
+class ForgetModel(BaseModel):
+    """``DELETE /api/contexts/{name}``."""
+
+    forgotten: str
+    contexts: list[str] = Field(description="The places taught now")
+
+
+class RenameBody(BaseModel):
+    """The place's new name."""
+
+    to: str
+
+
+class RenameModel(BaseModel):
+    """``POST /api/contexts/{name}/rename``."""
+
+    renamed: str
+    to: str
+    contexts: list[str]
+
+
+class DropViewModel(BaseModel):
+    """``DELETE /api/contexts/{name}/views/{index}``."""
+
+    context: str
+    dropped: int
+    views: int = Field(description="Views of this place left (0: the place is forgotten)")
+
+
 class LearnModel(BaseModel):
     """``POST /api/learn``."""
 

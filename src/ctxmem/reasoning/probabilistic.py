@@ -35,7 +35,23 @@ if TYPE_CHECKING:
     from ctxmem.ltcm import LongTermMemory
     from ctxmem.stcm import Observation, ShortTermMemory
 
-__all__ = ["ProbabilisticReasoner"]
+__all__ = ["HOME_TOLERANCE", "ProbabilisticReasoner"]
+
+#: How far (total variation) an item's expected location may move when the LTCM learns
+#: again for its belief to carry over; beyond it the item starts again from the prior.
+HOME_TOLERANCE = 0.2
+
+#: State a new binding keeps as it is: the day, the learned rates and their counts.
+_CARRIED_AS_IS = (
+    "day_",
+    "_spare_day",
+    "_run_out_counts",
+    "_exposure",
+    "_dynamics",
+    "_move_counts",
+    "_period_open",
+    "_f1_record",
+)
 
 
 class ProbabilisticReasoner:
@@ -65,6 +81,10 @@ class ProbabilisticReasoner:
 
     name = "probabilistic"
 
+    _beliefs: _Beliefs
+    _context_index: dict[str, int]
+    _last_seen: dict[int, tuple[int, str]]  # item -> (day, context) it was last detected
+
     def __init__(self, params: BeliefParams | None = None) -> None:
         if params is not None and not isinstance(params, BeliefParams):
             raise ValidationError(
@@ -75,8 +95,17 @@ class ProbabilisticReasoner:
 
     # -- learning the model from the LTCM ---------------------------------------------------
     def bind(self, ltcm: LongTermMemory) -> None:
-        """Estimate locations and detection rates from what ``ltcm`` learned and was taught."""
+        """Estimate locations and detection rates from what ``ltcm`` learned and was taught.
+
+        Bound again (a view taught after learning, a place forgotten or renamed), it
+        keeps what it learned wherever that still holds: an item still taught, whose
+        expected location moved by at most :data:`HOME_TOLERANCE` (total variation),
+        keeps its belief, its evidence count and where it was last seen; the perception
+        counts of items and places that still exist, the learned rates and the day
+        carry over too. Only a new item, or one whose home moved, starts from the prior.
+        """
         ltcm.check_learned("ProbabilisticReasoner.bind")
+        before = self._carried()
         pr = self.params
         centroids, lambdas, cluster_ctx = ltcm.patrolled_model()
         contexts = tuple(dict.fromkeys(ltcm.patrolled_contexts))
@@ -132,6 +161,116 @@ class ProbabilisticReasoner:
         self._period_open = False  # no shopping period of this binding to count yet
         self._f1_record = (0.0, 0.0)  # the reports' expected tp and 2 tp + fp + fn so far
         self.reset()
+        if before is not None:
+            self._carry_over(before)
+
+    def rename_context(self, old: str, new: str) -> None:
+        """Call context ``old`` ``new`` in what the reasoner holds, so that the next
+        :meth:`bind` carries its beliefs over to the renamed place."""
+        if self._ltcm is None:
+            return
+        self.contexts_ = tuple(new if c == old else c for c in self.contexts_)
+        self.storage_contexts_ = tuple(new if c == old else c for c in self.storage_contexts_)
+        self._context_index = {c: i for i, c in enumerate(self.contexts_)}
+        self._last_seen = {
+            i: (day, new if c == old else c) for i, (day, c) in self._last_seen.items()
+        }
+
+    def _carried(self) -> dict[str, Any] | None:
+        """What a new binding carries over (``None`` before the first binding)."""
+        if self._ltcm is None:
+            return None
+        held = {name: getattr(self, name) for name in _CARRIED_AS_IS}
+        return {
+            **held,
+            "labels_": self.labels_,
+            "contexts_": self.contexts_,
+            "storage_contexts_": self.storage_contexts_,
+            "home_": self.home_,
+            "tracked_": self.tracked_,
+            "beliefs": self._beliefs,
+            "informative": self._informative,
+            "last_seen": self._last_seen,
+            "spares": self.spare_log_odds_,
+            "online": self._online,
+            "online_false": self._online_false,
+            "moved_to": self._moved_to,
+            "day_views": self._day_views,
+        }
+
+    def _carry_over(self, old: dict[str, Any]) -> None:
+        """Apply :meth:`_carried` of the previous binding to this fresh one (see :meth:`bind`)."""
+        old_label = {label: j for j, label in enumerate(old["labels_"])}
+        old_ctx = {c: k for k, c in enumerate(old["contexts_"])}
+        items = [
+            (i, old_label[label]) for i, label in enumerate(self.labels_) if label in old_label
+        ]
+        ctx = [(c, old_ctx[name]) for c, name in enumerate(self.contexts_) if name in old_ctx]
+        new_i, old_i = (
+            (np.array(x, dtype=np.intp) for x in zip(*items, strict=True))
+            if items
+            else (
+                np.zeros(0, dtype=np.intp),
+                np.zeros(0, dtype=np.intp),
+            )
+        )
+        new_c = np.array([c for c, _ in ctx], dtype=np.intp)
+        old_c = np.array([k for _, k in ctx], dtype=np.intp)
+        fresh_c = np.setdiff1d(np.arange(len(self.contexts_)), new_c)
+
+        # perception: the counts of items and places that still exist, and the learned rates
+        for name in _CARRIED_AS_IS:
+            setattr(self, name, old[name])
+        if len(new_c):
+            self._online[:, new_i[:, None], new_c] = old["online"][:, old_i[:, None], old_c]
+            self._moved_to[new_c] = old["moved_to"][old_c]
+        self._online_false[:, new_i] = old["online_false"][:, old_i]
+        self.p_detect_, self.p_false_, self.p_item_ = self._rates()
+        index = dict(ctx)
+        inverse = {k: c for c, k in index.items()}
+        self._day_views = [
+            (inverse[k], _moved_rows(detected, old_i, new_i, len(self.labels_)))
+            for k, detected in old["day_views"]
+            if k in inverse
+        ]
+
+        # beliefs: items whose expected location held
+        home = np.zeros((len(items), len(self.contexts_)))
+        home[:, new_c] = old["home_"][old_i[:, None], old_c]
+        mass = home.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shift = 0.5 * np.abs(home / mass[:, None] - self._home.where[new_i]).sum(axis=1)
+        keep = (
+            (mass > 0) & (shift <= HOME_TOLERANCE) & self.tracked_[new_i] & old["tracked_"][old_i]
+        )
+        new_i, old_i = new_i[keep], old_i[keep]
+        if not len(new_i):
+            return
+        was: _Beliefs = old["beliefs"]
+        fresh: _Beliefs = self._beliefs
+        log_gone, log_present = fresh.log_gone.copy(), fresh.log_present.copy()
+        where = fresh.where.copy()
+        log_gone[new_i], log_present[new_i] = was.log_gone[old_i], was.log_present[old_i]
+        held = was.where[old_i[:, None], old_c]  # where it was believed, on the places kept
+        held_sum = held.sum(axis=1)
+        ok = held_sum > 0
+        rows = new_i[ok]
+        unseen = self._home.where[rows[:, None], fresh_c].sum(axis=1)  # home on new places
+        where[rows[:, None], new_c] = (1.0 - unseen)[:, None] * held[ok] / held_sum[ok, None]
+        with np.errstate(divide="ignore"):
+            log_where = np.log(where)
+        self._beliefs = _Beliefs(log_gone, log_present, log_where, where)
+        self._informative[new_i] = old["informative"][old_i]
+        kept_items = dict(zip(old_i.tolist(), new_i.tolist(), strict=True))
+        self._last_seen = {
+            kept_items[j]: (day, c)
+            for j, (day, c) in old["last_seen"].items()
+            if j in kept_items and c in self._context_index
+        }
+        old_storage = {c: k for k, c in enumerate(old["storage_contexts_"])}
+        for s_new, name in enumerate(self.storage_contexts_):
+            if name in old_storage:
+                self.spare_log_odds_[new_i, s_new] = old["spares"][old_i, old_storage[name]]
 
     def _rates(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Detection rates (d, C), false-detection rates (d,) and item rates (d,).
@@ -203,7 +342,7 @@ class ProbabilisticReasoner:
         # as its most likely one.
         self._home_half_top: FloatArray = 0.5 * self.home_.max(axis=1)
         self._least_home = np.argmin(self.home_, axis=1)  # where its rate is the common one
-        self._context_index: dict[str, int] = {c: i for i, c in enumerate(self.contexts_)}
+        self._context_index = {c: i for i, c in enumerate(self.contexts_)}
         self._beliefs = _Beliefs(  # the locations are updated in place by observe
             np.full(len(self.labels_), np.log(pr.prior_missing)),
             np.log1p(-pr.prior_missing) + self._home.log_mass,
@@ -214,7 +353,7 @@ class ProbabilisticReasoner:
         self._day_views = []
         self.spare_log_odds_: FloatArray = np.log(self.spare_prior_) - np.log1p(-self.spare_prior_)
         self._spare_day: int | None = None  # the day the spare beliefs stand at
-        self._last_seen: dict[int, tuple[int, str]] = {}
+        self._last_seen = {}
         self._informative: np.ndarray = np.zeros(len(self.labels_), dtype=np.int64)
 
     @property
@@ -718,3 +857,10 @@ class ProbabilisticReasoner:
             )
             start = end
         return MissingReport(day, self.name, tuple(items))
+
+
+def _moved_rows(values: BoolArray, old_i: Any, new_i: Any, n: int) -> BoolArray:
+    """``values`` of the old binding's items, at the new binding's rows (``False`` elsewhere)."""
+    out = np.zeros(n, dtype=bool)
+    out[new_i] = values[old_i]
+    return out

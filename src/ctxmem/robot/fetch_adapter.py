@@ -38,7 +38,14 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ctxmem._validation import check_int, check_number, check_rgb_array, describe, must
+from ctxmem._validation import (
+    check_bool,
+    check_int,
+    check_number,
+    check_rgb_array,
+    describe,
+    must,
+)
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import UnknownContextError, ValidationError
 from ctxmem.predict import MissingReport
@@ -733,12 +740,16 @@ def teach_context(
     timeout: float = 2.0,
     tries: int | None = None,
     stop: threading.Event | None = None,
+    allow_empty: bool = False,
+    new_context: bool = False,
 ) -> int:
     """Record ``views`` frames of the context the robot stands in, taught as ``context``.
 
     Each good frame is perceived and taught as one view; frames that are
-    missing, not newer than the previous one, or whose perception fails are
-    logged and skipped, up to ``tries`` frames in all (default ``2 * views``).
+    missing, not newer than the previous one, whose perception fails or (unless
+    ``allow_empty``) that show no object are logged and skipped, up to ``tries``
+    frames in all (default ``2 * views``). ``new_context`` teaches a new place
+    whose name is a near duplicate of a taught one.
     Call :meth:`~ctxmem.runtime.GroceryReminder.learn_contexts` once every
     context is taught.
 
@@ -750,7 +761,8 @@ def teach_context(
     Raises
     ------
     ValidationError
-        Bad arguments (nothing is taught then).
+        Bad arguments, or ``context`` is a near duplicate of a taught place (see
+        :meth:`~ctxmem.runtime.GroceryReminder.teach`); nothing is taught then.
     """
     owner = "teach_context"
     if not isinstance(reminder, GroceryReminder):
@@ -761,6 +773,9 @@ def teach_context(
     if not isinstance(context, str) or not context.strip():
         raise ValidationError(must("context", owner, "a non-blank string", context))
     views = check_int(views, "views", owner, low=1)
+    allow_empty = check_bool(allow_empty, "allow_empty", owner)
+    # a near duplicate of a taught place fails before the camera is used
+    context = reminder.place_name(context, new_context=new_context)
     tries = 2 * views if tries is None else check_int(tries, "tries", owner, low=views)
     timeout = check_number(timeout, "timeout", owner, low=0.0)
     done = 0
@@ -785,7 +800,10 @@ def teach_context(
         if dets is None:
             logger.warning("the perceiver returned no detections while teaching %r", context)
             continue
-        reminder.teach(context, dets)
+        if not dets and not allow_empty:
+            logger.warning("no object in a view of %r: not taught as that place", context)
+            continue
+        reminder.teach(context, dets, allow_empty=allow_empty, new_context=new_context)
         done += 1
     if done < views:
         logger.warning("taught %d of %d views of %r", done, views, context)

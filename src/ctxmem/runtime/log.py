@@ -61,7 +61,17 @@ SCHEMA_VERSION = 2
 #: that many (see :func:`code_version`).
 SNAPSHOT_EVERY = 256
 #: The kinds of recorded events, one per state-changing method of the reminder.
-KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user_list")
+KINDS: tuple[str, ...] = (
+    "teach",
+    "learn",
+    "observe",
+    "end_day",
+    "reset",
+    "user_list",
+    "forget_context",
+    "rename_context",
+    "drop_view",
+)
 #: The path of an in-memory database, and how messages name it.
 MEMORY = ":memory:"
 

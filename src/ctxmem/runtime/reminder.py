@@ -50,8 +50,27 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from types import TracebackType
 from typing import Any, Self
 
-from ctxmem._validation import check_in, check_int, check_number, describe, must
-from ctxmem.encoding import ENCODING_MODES, Detection, Encoder, EncodingMode, Vocabulary
+import numpy as np
+
+from ctxmem._validation import (
+    check_bool,
+    check_in,
+    check_int,
+    check_number,
+    describe,
+    did_you_mean,
+    must,
+)
+from ctxmem.encoding import (
+    ENCODING_MODES,
+    Detection,
+    Encoder,
+    EncodingMode,
+    Vocabulary,
+    display_name,
+    near_duplicates,
+    normalize_name,
+)
 from ctxmem.exceptions import (
     EmptyMemoryError,
     NotFittedError,
@@ -318,31 +337,292 @@ class GroceryReminder:
         return reminder
 
     # -- teaching ------------------------------------------------------------------------
-    def teach(self, context: str, detections: Sequence[Detection]) -> None:
+    def teach(
+        self,
+        context: str,
+        detections: Sequence[Detection],
+        *,
+        allow_empty: bool = False,
+        new_context: bool = False,
+    ) -> None:
         """Teach one view of ``context``; new object categories join the vocabulary.
 
-        After :meth:`learn_contexts`, the next :meth:`observe` or :meth:`end_day`
-        learns again, so what is taught now is used from then on.
+        Place names are matched as item names are (see
+        :func:`~ctxmem.encoding.normalize_name`): ``"Kitchen "`` teaches the
+        taught ``"kitchen"``, and a new place keeps the spelling it is first
+        taught with, trimmed. After :meth:`learn_contexts`, the next
+        :meth:`observe` or :meth:`end_day` learns again, so what is taught now is
+        used from then on.
+
+        Parameters
+        ----------
+        context : str
+            The place the view shows.
+        detections : sequence of Detection
+            What perception saw there.
+        allow_empty : bool, default False
+            Teach a view with no object (none at ``min_confidence`` or above).
+            Refused by default: a camera pointed at a wall would teach the place
+            as one where nothing is.
+        new_context : bool, default False
+            Teach a new place even if its name is a near duplicate of a known one
+            (see :func:`~ctxmem.encoding.near_duplicates`); by default that is
+            refused with the name it is probably a slip for.
+
+        Raises
+        ------
+        ValidationError
+            ``context`` is blank or a near duplicate of a known place; the view
+            holds no object and ``allow_empty`` is false; a detection is malformed.
         """
+        owner = "GroceryReminder.teach"
+        check_bool(allow_empty, "allow_empty", owner)
+        check_bool(new_context, "new_context", owner)
         if self._journal is None:
-            return self._teach(context, detections)
+            self._teach(context, detections, allow_empty, new_context)
+            return
         dets = materialized(detections)
-        return self._journal.record(
+        self._journal.record(
             "teach",
             None,
-            lambda: self._teach(context, dets),
-            lambda _: {"context": context, "detections": detections_to_json(dets)},
+            lambda: self._teach(context, dets, allow_empty, new_context),
+            lambda name: {"context": name, "detections": detections_to_json(dets)},
         )
 
-    def _teach(self, context: str, detections: Sequence[Detection]) -> None:
+    def _teach(
+        self,
+        context: str,
+        detections: Sequence[Detection],
+        allow_empty: bool,
+        new_context: bool,
+        *,
+        exact: bool = False,
+    ) -> str:
+        """Teach; returns the name the view was taught under. A replay (``exact``) uses
+        the recorded name and view as they are, as they were accepted when recorded."""
         owner = "GroceryReminder.teach"
         if not isinstance(context, str) or not context.strip():
             raise ValidationError(must("context", owner, "a non-empty string", context))
+        name = context if exact else self._place_name(context, new_context, owner)
+        kept = self.encoder._checked(detections, True, "detections", owner)
+        if not kept and not allow_empty:
+            least = f" at min_confidence={self.encoder.min_confidence:g} or above" * bool(
+                self.encoder.min_confidence
+            )
+            raise ValidationError(
+                must(
+                    "detections",
+                    owner,
+                    f"at least one detection{least} (a view with no object would teach "
+                    f"{name!r} as a place where nothing is: take the view again, or pass "
+                    "allow_empty=True to teach an empty view on purpose)",
+                    detections,
+                )
+            )
         # _encode() checks every detection before growing the vocabulary, and ltcm.teach
         # accepts any LV no wider than the vocabulary: nothing can fail half-way.
-        self.ltcm.teach(context, self.encoder._encode(detections, True, False, "detections", owner))
+        self.ltcm.teach(name, self.encoder._encode(detections, True, False, "detections", owner))
         if self.ltcm.is_learned():
             self._stale = True
+        return name
+
+    def place_name(self, context: str, *, new_context: bool = False, taught: bool = False) -> str:
+        """The name a view taught as ``context`` goes under (see :meth:`teach`).
+
+        With ``taught``, the taught place ``context`` names (``"Kitchen "`` for the
+        taught ``"kitchen"``), or :class:`~ctxmem.exceptions.UnknownContextError`.
+
+        Raises
+        ------
+        ValidationError
+            As :meth:`teach`: ``context`` is blank, or a near duplicate of a
+            known place and ``new_context`` is false.
+        UnknownContextError
+            With ``taught``: no taught place has that name (the closest is named).
+        """
+        owner = "GroceryReminder.place_name"
+        check_bool(new_context, "new_context", owner)
+        check_bool(taught, "taught", owner)
+        if not isinstance(context, str) or not context.strip():
+            raise ValidationError(must("context", owner, "a non-empty string", context))
+        if taught:
+            return self._context_of(context, owner)
+        return self._place_name(context, new_context, owner)
+
+    def _known_place(self, context: str) -> str | None:
+        """The taught or storage context ``context`` names (exactly, else as item names
+        match), or ``None``."""
+        known = (*self.ltcm.contexts, *self.ltcm.storage)
+        if context in known:
+            return context
+        key = normalize_name(context)
+        return next((c for c in known if normalize_name(c) == key), None)
+
+    def _place_name(self, context: str, new_context: bool, owner: str) -> str:
+        """The name a taught view of ``context`` goes under: a known place's, or the new
+        one's trimmed spelling, unless it is a near duplicate of a known place."""
+        known = self._known_place(context)
+        if known is not None:
+            return known
+        if not new_context:
+            close = near_duplicates(context, (*self.ltcm.contexts, *self.ltcm.storage))
+            if close:
+                raise ValidationError(
+                    must(
+                        "context",
+                        owner,
+                        f"a taught place or a new name that is not a near duplicate of one: "
+                        f"did you mean {close[0]!r}? (pass new_context=True to teach a new "
+                        "place of this name)",
+                        context,
+                    )
+                )
+        return " ".join(display_name(context).split())
+
+    def taught_views(self, context: str) -> tuple[tuple[str, ...], ...]:
+        """The items of each taught view of ``context``, in teaching order (what
+        :meth:`drop_view` numbers from 0)."""
+        owner = "GroceryReminder.taught_views"
+        name = self._context_of(context, owner, taught_only=True)
+        labels = self.vocabulary.labels
+        return tuple(
+            tuple(labels[j] for j in np.flatnonzero(lv > 0)) for lv in self.ltcm.examples(name)
+        )
+
+    # -- undoing what was taught -----------------------------------------------------------
+    def forget_context(self, context: str) -> None:
+        """Forget a place: its taught views, and the patrol views of it not yet reported.
+
+        A learned memory learns again at once, keeping what the reasoner believes
+        of every item that is still taught somewhere. A durable reminder records
+        it, so a reopened database has forgotten it too.
+
+        Raises
+        ------
+        UnknownContextError
+            ``context`` was never taught.
+        EmptyMemoryError
+            It is the last patrolled place of a learned memory (nothing would be
+            left to patrol): teach another place first.
+        """
+        self._record_change(
+            "forget_context", lambda: self._forget_context(context), lambda name: {"context": name}
+        )
+
+    def _forget_context(self, context: str) -> str:
+        owner = "GroceryReminder.forget_context"
+        name = self._context_of(context, owner, taught_only=True)
+        self._changing_places(owner, lambda: self._forget(name))
+        return name
+
+    def _forget(self, name: str) -> None:
+        self.ltcm.forget(name)
+        self.stcm.relabel(name, None)
+
+    def rename_context(self, old: str, new: str) -> None:
+        """Call the place ``old`` ``new`` from now on: its views, patrol views and beliefs.
+
+        A storage place stays storage. The robot's poses file names places too:
+        rename the place there as well. A durable reminder records it.
+
+        Raises
+        ------
+        UnknownContextError
+            ``old`` was never taught.
+        ValidationError
+            ``new`` is blank or names another taught place (as item names match).
+        """
+        self._record_change(
+            "rename_context",
+            lambda: self._rename_context(old, new),
+            lambda names: {"old": names[0], "new": names[1]},
+        )
+
+    def _rename_context(self, old: str, new: str) -> tuple[str, str]:
+        owner = "GroceryReminder.rename_context"
+        name = self._context_of(old, owner, taught_only=True)
+        if not isinstance(new, str) or not new.strip():
+            raise ValidationError(must("new", owner, "a non-empty string", new))
+        clash = self._known_place(new)
+        if clash is not None and clash != name:
+            raise ValidationError(must("new", owner, "a name no other place has", new))
+        to = " ".join(display_name(new).split())
+
+        def rename() -> None:
+            self.ltcm.rename(name, to)
+            self.stcm.relabel(name, to)
+            rename_beliefs = getattr(self.reasoner, "rename_context", None)
+            if callable(rename_beliefs):
+                rename_beliefs(name, to)
+
+        self._changing_places(owner, rename)
+        return name, to
+
+    def drop_view(self, context: str, index: int) -> None:
+        """Drop one taught view of ``context``: number ``index`` of :meth:`taught_views`.
+
+        Dropping a place's last view forgets the place. A learned memory learns
+        again at once (see :meth:`forget_context`); a durable reminder records it.
+
+        Raises
+        ------
+        UnknownContextError
+            ``context`` was never taught.
+        ValidationError
+            ``index`` is not the number of one of its views.
+        EmptyMemoryError
+            As :meth:`forget_context`, for its last view.
+        """
+        self._record_change(
+            "drop_view",
+            lambda: self._drop_view(context, index),
+            lambda done: {"context": done[0], "index": done[1]},
+        )
+
+    def _drop_view(self, context: str, index: int) -> tuple[str, int]:
+        owner = "GroceryReminder.drop_view"
+        name = self._context_of(context, owner, taught_only=True)
+        n = self.ltcm.n_examples()[name]
+        index = check_int(index, "index", owner, low=0, high=n - 1)
+
+        def drop() -> None:
+            self.ltcm.drop_view(name, index)
+            if name not in self.ltcm.contexts:
+                self.stcm.relabel(name, None)
+
+        self._changing_places(owner, drop)
+        return name, index
+
+    def _record_change(
+        self, kind: str, change: Callable[[], Any], payload: Callable[[Any], dict[str, Any]]
+    ) -> None:
+        if self._journal is None:
+            change()
+        else:
+            self._journal.record(kind, None, change, payload)
+
+    def _changing_places(self, owner: str, change: Callable[[], None]) -> None:
+        """Run ``change`` to the taught places, then learn again if the memory had learned;
+        all or nothing."""
+        ltcm, stcm = self.ltcm, self.stcm
+        saved = (ltcm.taught_state(), stcm.observations, self._stale)
+        learned = ltcm.is_learned()
+        reasoner = self._reasoner_state()
+        try:
+            change()
+            if learned and not ltcm.patrolled_contexts:
+                raise EmptyMemoryError(
+                    f"{owner}: no patrolled place would be left to a learned memory; teach "
+                    "another place first (or start a new database)."
+                )
+            if learned:
+                self._learn()
+        except BaseException:
+            taught, views, self._stale = saved
+            ltcm.restore_taught(taught)
+            stcm.replace_observations(views)
+            self._restore_reasoner(reasoner)
+            raise
 
     def learn_contexts(self) -> None:
         """Learn the taught contexts (SUSTAIN) and hand the result to the reasoner.
@@ -431,7 +711,7 @@ class GroceryReminder:
     def _observe(self, detections: Sequence[Detection], context: str, day: int) -> None:
         owner = "GroceryReminder.observe"
         self._require_learned(owner)
-        self._check_context(context, owner)
+        context = self._context_of(context, owner)
         if context in self.storage_contexts:
             raise ValidationError(
                 must(
@@ -673,11 +953,21 @@ class GroceryReminder:
             last = self.stcm.observations[-1].day
             raise ValidationError(must("day", caller, f"day {last} or later (the last view)", day))
 
-    def _check_context(self, context: str, caller: str) -> None:
-        if not isinstance(context, str) or context not in self.ltcm.contexts:
+    def _context_of(self, context: str, caller: str, *, taught_only: bool = False) -> str:
+        """The taught context ``context`` names (as item names match), or raise."""
+        name = self._known_place(context) if isinstance(context, str) else None
+        if name is None or name not in self.ltcm.contexts:
+            hint = did_you_mean(context, self.contexts)
             raise UnknownContextError(
-                must("context", caller, f"a taught context ({', '.join(self.contexts)})", context)
+                must(
+                    "context",
+                    caller,
+                    f"a taught context ({', '.join(self.contexts) or 'none yet'})"
+                    + (f" ({hint[2:]})" if hint else ""),
+                    context,
+                )
             )
+        return name
 
     def _reasoner_state(self) -> dict[str, Any] | None:
         """A deep copy of the reasoner's attributes (the memories it reads are shared)."""
@@ -874,7 +1164,14 @@ class GroceryReminder:
         p = event.payload
         try:
             if event.kind == "teach":
-                self._teach(p["context"], detections_from_json(p["detections"]))
+                dets = detections_from_json(p["detections"])
+                self._teach(p["context"], dets, True, True, exact=True)
+            elif event.kind == "forget_context":
+                self._forget_context(p["context"])
+            elif event.kind == "rename_context":
+                self._rename_context(p["old"], p["new"])
+            elif event.kind == "drop_view":
+                self._drop_view(p["context"], p["index"])
             elif event.kind == "learn":
                 self._learn()
             elif event.kind == "observe":

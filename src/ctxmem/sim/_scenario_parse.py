@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from ctxmem._validation import did_you_mean
 from ctxmem.exceptions import ScenarioError
 from ctxmem.sim._scenario_parts import (
     EVENT_KINDS,
@@ -31,7 +32,6 @@ from ctxmem.sim._scenario_parts import (
     fail_text,
     in_file,
     name_problem,
-    nearest,
     show,
     who,
 )
@@ -102,7 +102,7 @@ def _perception(name: str, p: Any) -> Perception:
             raise ScenarioError(
                 f"The 'perception' key of {who(name)} must be a preset "
                 f"({', '.join(NOISE_PRESETS)}) or an object. Got {show(p)} instead"
-                + (nearest(p, tuple(NOISE_PRESETS)) or ".")
+                + (did_you_mean(p, tuple(NOISE_PRESETS)) or ".")
             )
         return NOISE_PRESETS[p]
     if not isinstance(p, Mapping):

@@ -7,14 +7,13 @@ constants, :data:`LIMITS`), the keys a scenario may hold, the value types it is 
 and how a problem is worded: a short, safe description of a value (:func:`show`), the
 scenario and file a message names (:func:`who`, :func:`in_file`, :func:`source_file`),
 the ":class:`~ctxmem.exceptions.ScenarioError` naming a key" (:func:`fail`,
-:func:`fail_text`), the nearest valid key (:func:`nearest`, :func:`check_keys`) and what
+:func:`fail_text`), the nearest valid key (:func:`check_keys`) and what
 is wrong with a name (:func:`name_problem`). Import the public names from
 :mod:`ctxmem.sim.scenario`, which re-exports them.
 """
 
 from __future__ import annotations
 
-import difflib
 import math
 import reprlib
 import unicodedata
@@ -24,6 +23,7 @@ from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from ctxmem._validation import did_you_mean
 from ctxmem.exceptions import ScenarioError
 
 __all__ = [
@@ -56,7 +56,6 @@ __all__ = [
     "fail_text",
     "in_file",
     "name_problem",
-    "nearest",
     "show",
     "source_file",
     "who",
@@ -207,17 +206,6 @@ def fail_text(key: str, scenario: str, constraint: str, got: str) -> ScenarioErr
     )
 
 
-def nearest(word: Any, options: tuple[str, ...] | list[str]) -> str:
-    """``"; did you mean 'x'?"`` for the closest of ``options``, or ``""``."""
-    if not isinstance(word, str):
-        return ""
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    if not close:  # a case slip ("Milk" for "milk") is below difflib's cutoff
-        folded = {o.casefold(): o for o in options}
-        close = [folded[word.casefold()]] if word.casefold() in folded else []
-    return f"; did you mean {close[0]!r}?" if close else ""
-
-
 def check_keys(
     name: str, where: str, value: Mapping[Any, Any], known: tuple[str, ...], what: str
 ) -> None:
@@ -229,7 +217,7 @@ def check_keys(
                 f"The {path!r} key of {who(name)} must be {what} "
                 f"({', '.join(known)}). Got {show(k)} instead"
             )
-            raise ScenarioError(msg + (nearest(k, known) or "."))
+            raise ScenarioError(msg + (did_you_mean(k, known) or "."))
 
 
 def name_problem(value: Any, max_length: int = MAX_NAME_LENGTH) -> str | None:

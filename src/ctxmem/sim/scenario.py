@@ -63,6 +63,7 @@ from pathlib import Path
 from typing import Any
 
 from ctxmem._json import parse_strict, read_text
+from ctxmem._validation import did_you_mean
 from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import ScenarioError, ValidationError
 from ctxmem.sim._scenario_parse import scenario_fields
@@ -94,7 +95,6 @@ from ctxmem.sim._scenario_parts import (
     fail_text,
     in_file,
     name_problem,
-    nearest,
     show,
     source_file,
     who,
@@ -276,7 +276,7 @@ class Scenario:
             raise ScenarioError(
                 f"The {unknown[0]!r} field of {who(self.name)} must be one of "
                 f"{', '.join(_FIELDS)}. Got {unknown[0]!r} instead"
-                + (nearest(unknown[0], _FIELDS) or ".")
+                + (did_you_mean(unknown[0], _FIELDS) or ".")
             )
         return dataclasses.replace(self, **changes)
 
@@ -543,7 +543,7 @@ def _check_event(
         raise ScenarioError(
             f"The '{key}.{e.kind}' key of {who(s.name)} must be an item of the household "
             f"({', '.join(sorted(household))}). Got {show(e.item)} instead"
-            + (nearest(e.item, sorted(household)) or ".")
+            + (did_you_mean(e.item, sorted(household)) or ".")
         )
     if e.kind == "move" and e.to is None:
         raise fail(f"{key}.to", s.name, "the context the item is moved to", None)
@@ -556,7 +556,7 @@ def _check_event(
             raise ScenarioError(
                 f"The '{key}.{sub}' key of {who(s.name)} must be a context of the household "
                 f"({', '.join(s.all_contexts)}). Got {show(target)} instead"
-                + (nearest(target, s.all_contexts) or ".")
+                + (did_you_mean(target, s.all_contexts) or ".")
             )
     if e.kind == "restock" and e.to is None and e.item not in items:
         raise fail(f"{key}.to", s.name, "given: the item has no patrolled home to restock", None)
