@@ -172,6 +172,12 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("learn --db {missing}", "does not exist"),
     ("learn --db {dir}", "is a folder"),
     ("learn --db {file}", "not a ctxmem database"),
+    # context
+    ("context views --db {missing} kitchen", "does not exist"),
+    ("context forget --db {file} kitchen", "not a ctxmem database"),
+    ("context rename --db {missing} kitchen pantry", "does not exist"),
+    ("context drop-view --db {missing} kitchen -1", "'INDEX'"),
+    ("context drop-view --db {missing} kitchen one", "'INDEX'"),
     # replay
     ("replay {missing} --db {missing} --context-topic /c --perceiver m:f", "taught reminder"),
     ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "not a ctxmem"),
@@ -289,7 +295,7 @@ def _command(argv: list[str]) -> str:
         if w.startswith("-") or w in ("", "a.json") or "/" in w:
             break
         words.append(w)
-        if w not in ("bench", "fit"):  # commands with subcommands
+        if w not in ("bench", "fit", "context"):  # commands with subcommands
             break
     return " ".join(words)
 

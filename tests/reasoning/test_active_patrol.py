@@ -23,7 +23,9 @@ def learned(reasoner: str) -> GroceryReminder:
     r = GroceryReminder(reasoner=reasoner, storage=())
     for v in range(5):
         for ctx, items in HOUSE.items():
-            r.teach(ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4])
+            r.teach(
+                ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4], allow_empty=True
+            )
     r.learn_contexts()
     return r
 

@@ -182,7 +182,7 @@ def taught(reasoner: str) -> GroceryReminder:
     r = GroceryReminder(reasoner=reasoner, storage=())
     for v in range(4):
         for ctx, items in HOUSE.items():
-            r.teach(ctx, [Detection(i) for k, i in enumerate(items) if k != v])
+            r.teach(ctx, [Detection(i) for k, i in enumerate(items) if k != v], allow_empty=True)
     r.learn_contexts()
     return r
 

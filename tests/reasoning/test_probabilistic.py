@@ -37,7 +37,7 @@ def learned(params: BeliefParams | None = None, noisy: bool = True) -> GroceryRe
     for v in range(5):
         for ctx, items in HOUSE.items():
             seen = [i for k, i in enumerate(items) if not (noisy and k == v % max(len(items), 1))]
-            r.teach(ctx, [Detection(i) for i in seen] or [])
+            r.teach(ctx, [Detection(i) for i in seen], allow_empty=True)  # an empty dining area
     r.learn_contexts()
     return r
 
@@ -267,9 +267,13 @@ def stored_reminder(reasoner: str) -> GroceryReminder:
     """Taught through a detector that finds each object in 3 views of 5."""
     r = GroceryReminder(reasoner=reasoner)
     for v in range(5):
-        r.teach("kitchen", [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3])
-        r.teach("home_office", [Detection("book")] if v % 5 < 3 else [])
-        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [])
+        r.teach(
+            "kitchen",
+            [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3],
+            allow_empty=True,
+        )
+        r.teach("home_office", [Detection("book")] if v % 5 < 3 else [], allow_empty=True)
+        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [], allow_empty=True)
     r.learn_contexts()
     return r
 
@@ -318,14 +322,23 @@ def test_patrol_views_refine_the_detection_rate() -> None:
     assert abs(learning.p_detect_[milk, k] - 0.5) < 0.1
 
 
-def test_binding_again_starts_from_the_taught_views() -> None:
+def test_binding_again_keeps_what_the_views_taught() -> None:
+    """Bound again to the same learning, nothing is lost: the rates the patrol views taught,
+    every belief, the evidence counts and the day (a fresh reasoner starts from the taught
+    views)."""
     p = fresh()
     k = CONTEXTS.index("kitchen")
     for day in (1, 2, 3):
         p.observe(view(k, (False,) * len(LABELS), day))
     p.end_day(3)
+    p.observe(view(k, (False,) * len(LABELS), 4))  # the rates learn from day 3's views
+    before = (p.p_detect_.copy(), p.log_belief_, p._informative.copy(), p.day_)
+    assert not np.array_equal(before[0], fresh().p_detect_)
     p.bind(REMINDER.ltcm)
-    np.testing.assert_array_equal(p.p_detect_, fresh().p_detect_)
+    np.testing.assert_array_equal(p.p_detect_, before[0])
+    np.testing.assert_array_equal(p.log_belief_, before[1])
+    np.testing.assert_array_equal(p._informative, before[2])
+    assert p.day_ == before[3] == 4
 
 
 def test_where_moved_items_turn_up_is_learned() -> None:
@@ -391,8 +404,12 @@ def cereal_home() -> GroceryReminder:
     """A reminder whose storage was taught cereal (learnt once: binding is deterministic)."""
     r = GroceryReminder(reasoner="probabilistic")
     for v in range(5):
-        r.teach("kitchen", [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3])
-        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [])
+        r.teach(
+            "kitchen",
+            [Detection(i) for i in ("milk", "cereal") if (v + len(i)) % 5 < 3],
+            allow_empty=True,
+        )
+        r.teach("storage_space", [Detection("cereal")] if v % 5 < 3 else [], allow_empty=True)
     r.learn_contexts()
     return r
 

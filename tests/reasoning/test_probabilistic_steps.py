@@ -30,7 +30,9 @@ def bound(
     r = GroceryReminder(reasoner=ProbabilisticReasoner(params), storage=())
     for v in range(5):
         for ctx, items in house.items():
-            r.teach(ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4])
+            r.teach(
+                ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4], allow_empty=True
+            )
     r.learn_contexts()
     assert isinstance(r.reasoner, ProbabilisticReasoner)
     return r.reasoner
@@ -304,7 +306,9 @@ def with_pantry(params: BeliefParams) -> ProbabilisticReasoner:
     r = GroceryReminder(reasoner=ProbabilisticReasoner(params), storage=("pantry",))
     for v in range(5):
         for ctx, items in HOUSE.items():
-            r.teach(ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4])
+            r.teach(
+                ctx, [Detection(i) for k, i in enumerate(items) if k != v % 4], allow_empty=True
+            )
         r.teach("pantry", [Detection("rice")])
     r.learn_contexts()
     assert isinstance(r.reasoner, ProbabilisticReasoner)

@@ -287,7 +287,9 @@ def household(
     r = GroceryReminder(reasoner=reasoner, storage=(), epochs=2)
     for c, items in enumerate(holds):
         for _ in range(2):
-            r.teach(f"place{c}", [Detection(i) for i in items if rng.random() < 0.9])
+            r.teach(
+                f"place{c}", [Detection(i) for i in items if rng.random() < 0.9], allow_empty=True
+            )
     if not any(len(r.ltcm.examples(f"place{c}")[0]) for c in range(len(holds))):
         r.teach("place0", [Detection(holds[0][0])])  # learning needs an object somewhere
     r.learn_contexts()
@@ -485,7 +487,7 @@ def test_tied_contexts_go_to_the_first() -> None:
         for _ in range(3):
             for ctx in ("pantry_shelf", "fridge", "hall"):
                 items = ["jam", "tea"] if ctx != "hall" else ["keys"]
-                reminder.teach(ctx, [Detection(i) for i in items])
+                reminder.teach(ctx, [Detection(i) for i in items], allow_empty=True)
         reminder.learn_contexts()
     assert isinstance(r.reasoner, ProbabilisticReasoner)
     for visits in (1, 2, 3):

@@ -346,3 +346,65 @@ def test_without_a_perceiver_the_taught_objects_perceive(
     (tmp_path / "objects.npz").unlink()
     assert main(["teach", "--db", str(db), "--context", "kitchen", "--robot", fake_robot.NAME]) == 2
     assert "'--objects' option must name the objects file" in error_line(capsys)
+
+
+# -- places: one name each, no empty view, undone from the shell --------------------------------
+def test_teaching_a_camera_that_sees_nothing_writes_nothing_and_fails(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "home.db"
+    WORLD.update(at="ceiling")  # the camera points at a place that holds no object
+    argv = ["teach", "--db", str(db), "--context", "kitchen", "--views", "2", *ROBOT]
+    assert main(argv) == 2
+    line = error_line(capsys)
+    assert "no view showed an object" in line and "--allow-empty" in line, line
+    assert not db.exists()
+    assert main([*argv, "--allow-empty"]) == 0
+    assert "taught 2 of 2 views of 'kitchen' (seen: no object)" in capsys.readouterr().out
+
+
+def test_teaching_matches_a_taught_place_and_refuses_a_near_duplicate(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, _ = house
+    WORLD["at"] = "kitchen"
+    assert main(["teach", "--db", str(db), "--context", " Kitchen", "--views", "1", *ROBOT]) == 0
+    assert "taught 1 of 1 views of 'kitchen'" in capsys.readouterr().out
+    n, connections = events(db), len(WORLD["connections"])
+    assert main(["teach", "--db", str(db), "--context", "kitchn", *ROBOT]) == 2
+    line = error_line(capsys)
+    assert "did you mean 'kitchen'?" in line and "'--new-context'" in line, line
+    assert events(db) == n and len(WORLD["connections"]) == connections  # robot not reached
+    argv = ["teach", "--db", str(db), "--context", "kitchn", "--views", "1", "--new-context"]
+    assert main([*argv, *ROBOT]) == 0
+    with GroceryReminder.open(db, read_only=True) as r:
+        assert "kitchn" in r.contexts and r.contexts.count("kitchen") == 1
+
+
+def test_context_commands_forget_rename_and_drop_a_view(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, _ = house
+    assert main(["context", "views", "--db", str(db), "KITCHEN"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == "kitchen (patrolled): 3 views"
+    assert "  0: milk, apple, cereal" in out
+    assert main(["context", "drop-view", "--db", str(db), "kitchen", "0"]) == 0
+    assert "dropped view 0 of 'kitchen'" in capsys.readouterr().out
+    assert main(["context", "rename", "--db", str(db), "home_office", "study"]) == 0
+    assert "renamed 'home_office' to 'study'" in capsys.readouterr().out
+    assert main(["context", "forget", "--db", str(db), "dining_area"]) == 0
+    assert "forgot 'dining_area'" in capsys.readouterr().out
+    assert main(["context", "forget", "--db", str(db), "dinning_area"]) == 2
+    assert "NAME must be a place taught" in error_line(capsys)
+    with GroceryReminder.open(db, read_only=True) as r:
+        assert r.contexts == ("kitchen", "study", "storage_space")
+        assert r.ltcm.n_examples()["kitchen"] == 2
+        assert [e.kind for e in r.history()][-3:] == [
+            "drop_view",
+            "rename_context",
+            "forget_context",
+        ]
+    assert main(["context", "views", "--db", str(db), "study", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["context"] == "study" and doc["views"] == [["book", "stapler"]] * 3

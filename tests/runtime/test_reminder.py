@@ -27,7 +27,7 @@ def taught_reminder(**kwargs: object) -> GroceryReminder:
     r = GroceryReminder(**kwargs)  # type: ignore[arg-type]
     for _ in range(5):
         for context, items in {**HOUSE, **STORAGE}.items():
-            r.teach(context, dets(items))
+            r.teach(context, dets(items), allow_empty=True)
     r.learn_contexts()
     return r
 

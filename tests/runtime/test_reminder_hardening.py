@@ -58,7 +58,7 @@ def test_learning_with_nothing_to_patrol_learns_nothing() -> None:
         r.end_day(1)
     assert len(r.stcm) == 0
     empty = GroceryReminder(storage=())
-    empty.teach("dining_area", [])
+    empty.teach("dining_area", [], allow_empty=True)
     with pytest.raises(EmptyMemoryError, match="holds an object"):
         empty.learn_contexts()
     assert not empty.ltcm.is_learned()

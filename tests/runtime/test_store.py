@@ -315,9 +315,19 @@ def test_a_failed_commit_is_a_store_error_and_changes_nothing(
 
 def test_every_public_method_of_the_reminder_is_recorded_or_reads_only() -> None:
     """A method added to GroceryReminder must be recorded here or declared a read."""
-    reads = {"add_observer", "remove_observer", "open"}
+    reads = {"add_observer", "remove_observer", "open", "place_name", "taught_views"}
     database = {"refresh", "history", "setting", "record_setting", "integrity_check", "close"}
-    recorded = {"teach", "learn_contexts", "observe", "end_day", "reset", "compare"}
+    recorded = {
+        "teach",
+        "learn_contexts",
+        "observe",
+        "end_day",
+        "reset",
+        "compare",
+        "rename_context",
+        "drop_view",
+        "forget_context",
+    }
     public = {
         name
         for name, member in inspect.getmembers(GroceryReminder)
@@ -333,8 +343,13 @@ def test_every_public_method_of_the_reminder_is_recorded_or_reads_only() -> None
             "end_day": lambda: r.end_day(1),
             "compare": lambda: r.compare(["milk"]),
             "reset": r.reset,
+            "rename_context": lambda: r.rename_context("kitchen", "galley"),
+            "drop_view": lambda: r.drop_view("office", 0),
+            "forget_context": lambda: r.forget_context("office"),
         }
-        for name in ("teach", "learn_contexts", "observe", "end_day", "compare", "reset"):
+        for _ in range(2):
+            r.teach("office", [D("book")])
+        for name in calls:
             calls[name]()
             assert r.history()[-1].kind == kinds.get(name, name), name
 

@@ -211,9 +211,9 @@ class SpyReminder(GroceryReminder):
         super().__init__(**kw)
         self.inputs: list[Any] = []
 
-    def teach(self, context: str, detections: Sequence[Detection]) -> None:
+    def teach(self, context: str, detections: Sequence[Detection], **kw: Any) -> None:
         self.inputs.append(("teach", context, list(detections)))
-        super().teach(context, detections)
+        super().teach(context, detections, **kw)
 
     def observe(self, detections: Sequence[Detection], context: str, day: int) -> None:
         self.inputs.append(("observe", context, list(detections)))

@@ -128,7 +128,7 @@ def _exit_code(e: SystemExit) -> int:
 
 def _command_name(args: argparse.Namespace) -> str:
     parts = ["ctxmem"]
-    for key in ("command", "bench_command"):
+    for key in ("command", "bench_command", "context_command"):
         v = getattr(args, key, None)
         if isinstance(v, str):
             parts.append(v)

@@ -25,7 +25,9 @@ def register(subparsers: Any) -> None:
     """Add ``ctxmem context`` and its sub-commands to the ``ctxmem`` parser."""
     context = add_command(subparsers, "context", _cmd_usage)
     actions = context.add_subparsers(
-        dest="action", metavar="{views,forget,rename,drop-view}", parser_class=type(context)
+        dest="context_command",
+        metavar="{views,forget,rename,drop-view}",
+        parser_class=type(context),
     )
     actions.required = True
 
@@ -42,7 +44,14 @@ def register(subparsers: Any) -> None:
 
     drop = add_command(actions, "drop-view", _cmd_drop_view)
     _database_and_place(drop)
-    add_int(drop, "index", 0, None, help="the view's number, as 'ctxmem context views' shows it")
+    add_int(
+        drop,
+        "index",
+        0,
+        None,
+        metavar="INDEX",
+        help="the view's number, as 'ctxmem context views' shows it",
+    )
 
 
 def _database_and_place(p: Any) -> None:

@@ -358,6 +358,14 @@ class Backend:
             dets, shot = self._view_from_camera(context)
         else:
             dets, shot = self._view_from_photo(image)
+        if not dets:
+            with self.lock:
+                self._set_shot(shot)  # the page shows the picture that held nothing
+            raise ValidationError(
+                f"No object was found in the picture of {context!r}, so nothing was taught: "
+                "a picture with nothing in it would teach the place as one where nothing is. "
+                "Take it again with the place's things in view."
+            )
         with self.lock:
             self.reminder.teach(context, dets)
             self._set_shot(shot)
@@ -393,7 +401,8 @@ class Backend:
         self._check_places_change("forget a place")
         with self.lock:
             self._sync()
-            name = self.reminder.place_name(_context_name(context, "DELETE /api/contexts/{name}"))
+            owner = "DELETE /api/contexts/{name}"
+            name = self.reminder.place_name(_context_name(context, owner), taught=True)
             self.reminder.forget_context(name)
             self._sync()
             return {"forgotten": name, "contexts": list(self.reminder.contexts)}

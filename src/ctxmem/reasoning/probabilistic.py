@@ -251,14 +251,19 @@ class ProbabilisticReasoner:
         log_gone, log_present = fresh.log_gone.copy(), fresh.log_present.copy()
         where = fresh.where.copy()
         log_gone[new_i], log_present[new_i] = was.log_gone[old_i], was.log_present[old_i]
-        held = was.where[old_i[:, None], old_c]  # where it was believed, on the places kept
-        held_sum = held.sum(axis=1)
-        ok = held_sum > 0
-        rows = new_i[ok]
-        unseen = self._home.where[rows[:, None], fresh_c].sum(axis=1)  # home on new places
-        where[rows[:, None], new_c] = (1.0 - unseen)[:, None] * held[ok] / held_sum[ok, None]
-        with np.errstate(divide="ignore"):
-            log_where = np.log(where)
+        if len(old_c) == len(old["contexts_"]) and not len(fresh_c):  # the same places
+            where[new_i[:, None], new_c] = was.where[old_i[:, None], old_c]
+            log_where = fresh.log_where.copy()
+            log_where[new_i[:, None], new_c] = was.log_where[old_i[:, None], old_c]
+        else:  # where it was believed, on the places kept; the new places as the LTCM says
+            held = was.where[old_i[:, None], old_c]
+            held_sum = held.sum(axis=1)
+            ok = held_sum > 0
+            rows = new_i[ok]
+            unseen = self._home.where[rows[:, None], fresh_c].sum(axis=1)
+            where[rows[:, None], new_c] = (1.0 - unseen)[:, None] * held[ok] / held_sum[ok, None]
+            with np.errstate(divide="ignore"):
+                log_where = np.log(where)
         self._beliefs = _Beliefs(log_gone, log_present, log_where, where)
         self._informative[new_i] = old["informative"][old_i]
         kept_items = dict(zip(old_i.tolist(), new_i.tolist(), strict=True))

@@ -167,11 +167,16 @@ class SimulatedRobot:
 
         ``camera`` defaults to the patrol camera (the runner passes one with
         its own noise stream, so teaching and patrol noise are counted apart).
+        A view that shows nothing is taught as it is: the protocol's homes have
+        places that hold no object when taught (the dining area), and a noisy
+        camera may miss everything in one view.
         """
         cam = SimulatedCamera(self.camera if camera is None else camera, self.navigator, self.clock)
         for context in contexts:
             self.navigator.go_to(context)
-            teach_context(self.reminder, cam, pass_through, context, views_per_context)
+            teach_context(
+                self.reminder, cam, pass_through, context, views_per_context, allow_empty=True
+            )
         self.reminder.learn_contexts()
 
     def patrol_day(self, day: int, visits: int) -> list[str]:
