@@ -13,6 +13,8 @@ Every error ctxmem raises on purpose derives from :class:`CtxmemError`, so
     ├── EmptyMemoryError (also RuntimeError)   learning with nothing taught
     ├── WeightsError (also ValueError)         a corrupt, truncated or mismatched weight file
     ├── StoreError (also RuntimeError)         the durable store cannot be read or written
+    │   ├── DiskFullError                       the disk holding the database is full
+    │   └── DriverBusyError                     another process drives the robot of this database
     ├── RobotError (also RuntimeError)         the robot's middleware cannot be reached
     └── MissingDependencyError (also ImportError) an optional extra is not installed
 
@@ -27,6 +29,8 @@ from __future__ import annotations
 __all__ = [
     "CtxmemError",
     "CtxmemWarning",
+    "DiskFullError",
+    "DriverBusyError",
     "EmptyMemoryError",
     "MissingDependencyError",
     "NearDuplicateViewsWarning",
@@ -86,6 +90,40 @@ class WeightsError(CtxmemError, ValueError):
 
 class StoreError(CtxmemError, RuntimeError):
     """The durable store cannot be opened, read or written."""
+
+
+class DiskFullError(StoreError):
+    """The disk (or the quota) holding a database, its copy or a file beside it is full.
+
+    Nothing was written; free some space and do it again.
+    """
+
+
+class DriverBusyError(StoreError):
+    """Another process already drives the robot of this database (``ctxmem run``, say).
+
+    Attributes
+    ----------
+    pid : int or None
+        The process that holds the database's driver lock, when it says.
+    host : str or None
+        The machine it runs on.
+    since : str or None
+        When it took the lock (ISO 8601).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        pid: int | None = None,
+        host: str | None = None,
+        since: str | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.pid = pid
+        self.host = host
+        self.since = since
 
 
 class RobotError(CtxmemError, RuntimeError):

@@ -1,6 +1,7 @@
 """Child processes of the durable-store tests, and the call script they share with the parent.
 
-Run as ``python _workers.py crash DB`` or ``python _workers.py append DB WORKER N``. It is not
+Run as ``python _workers.py crash DB``, ``python _workers.py append DB WORKER N`` or
+``python _workers.py hold DB N``. It is not
 a test module (its name starts with an underscore); the tests import :func:`script` and
 :func:`apply` so that the parent can give an in-memory reminder exactly the calls a child made.
 """
@@ -151,8 +152,22 @@ def append_worker(db: str, worker: int, n: int, total: int) -> None:
     reminder.close()
 
 
+def hold_worker(db: str, n: int) -> None:
+    """Record ``n`` patrol views of the day after the last one closed, print ``ready SEQ``,
+    and keep the database open (in write-ahead-log mode) until the parent closes stdin."""
+    reminder = GroceryReminder.open(db)
+    day = (reminder.last_closed_day or 0) + 1
+    for _ in range(n):
+        reminder.observe([Detection("apple")], "kitchen", day)
+    print(f"ready {reminder.last_seq}", flush=True)
+    sys.stdin.read()
+    reminder.close()
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "crash":
         crash_worker(sys.argv[2])
+    elif sys.argv[1] == "hold":
+        hold_worker(sys.argv[2], int(sys.argv[3]))
     else:
         append_worker(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5]))

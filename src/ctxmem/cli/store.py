@@ -9,6 +9,7 @@ they never change it.
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -111,9 +112,10 @@ def _names(items: Sequence[str]) -> str:
 def _cmd_check(args: Any) -> int:
     """Check a ctxmem database.
 
-    Check a ctxmem database without changing it: that it is one, SQLite's integrity check, and that
-    replaying its log reproduces every recorded report. Prints OK and what it holds, or one line
-    naming the problem (exit status 2).
+    Check a ctxmem database without changing it: that it is one, SQLite's integrity check, that it
+    was not copied without its write-ahead log while in use, and that replaying its log reproduces
+    every recorded report. Prints OK and what it holds, or one line naming the problem (exit status
+    2); what it cannot be sure of is a warning on stderr.
     """
     from ctxmem.runtime import MEMORY, check_database  # late: numpy and the reminder load here
 
@@ -122,6 +124,8 @@ def _cmd_check(args: Any) -> int:
             f"The '--db' option must be a database file. Got {args.db!r} instead."
         )
     result = check_database(args.db)
+    for warning in result.warnings:
+        print(f"ctxmem check: warning: {warning}", file=sys.stderr)
     counts = ", ".join(f"{n} {kind}" for kind, n in result.counts.items())
     last = "no day yet" if result.last_day is None else f"last day {result.last_day}"
     reports = f"{result.reports} report{'' if result.reports == 1 else 's'}"

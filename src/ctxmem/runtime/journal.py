@@ -34,6 +34,7 @@ import numpy as np
 from ctxmem._validation import must
 from ctxmem.exceptions import StoreError, ValidationError
 from ctxmem.reasoning.registry import REASONERS
+from ctxmem.runtime.dbfile import failure
 from ctxmem.runtime.log import SNAPSHOT_EVERY, Event, EventLog, dumps
 from ctxmem.sustain import SustainParams
 
@@ -301,7 +302,7 @@ class Journal:
             try:
                 log.begin()
             except sqlite3.Error as e:
-                raise StoreError(f"{self.where}: cannot start a write ({e}).") from e
+                raise failure(self.where, "cannot start a write", e) from e
             try:
                 self._apply_new(log)
                 self.inside += 1
@@ -324,7 +325,7 @@ class Journal:
                 if self.broken is None:
                     self.rebuild()  # undo whatever the failed call changed
                 if isinstance(e, sqlite3.Error):
-                    raise StoreError(f"{self.where}: the {kind} was not saved ({e}).") from e
+                    raise failure(self.where, f"the {kind} was not saved", e) from e
                 raise
             return result
 

@@ -11,6 +11,11 @@ keeps for good. :mod:`ctxmem.runtime.journal` keeps a reminder in step with the 
 Guarantees
 ----------
 * A write is committed in WAL mode with ``synchronous=FULL`` before the call returns.
+* A file that no program has open is whole, in rollback-journal mode
+  (:mod:`ctxmem.runtime.dbfile`): the last connection to close folds the write-ahead log
+  back into it. Readers leave no ``-wal`` or ``-shm`` file behind.
+* A full disk is reported as :class:`~ctxmem.exceptions.DiskFullError`, and a damaged
+  file as corrupt, with what to do.
 * A file that is not a ctxmem database, a corrupt one, or one written by a newer schema is
   refused with :class:`~ctxmem.exceptions.StoreError` and is never modified.
 * A snapshot is trusted only when this user's key signed it for this code
@@ -39,6 +44,17 @@ from ctxmem import __version__
 from ctxmem._validation import describe, must
 from ctxmem.encoding import Box, Detection
 from ctxmem.exceptions import StoreError, ValidationError
+from ctxmem.runtime.dbfile import (
+    close,
+    corrupt,
+    cut_short,
+    failure,
+    file_uri,
+    header,
+    os_failure,
+    reader,
+    reading,
+)
 
 __all__ = [
     "APPLICATION_ID",
@@ -66,6 +82,10 @@ KINDS: tuple[str, ...] = ("teach", "learn", "observe", "end_day", "reset", "user
 MEMORY = ":memory:"
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
+#: The meta entry saying that the programs writing this file leave it whole, in
+#: rollback-journal mode, when the last one closes it (:mod:`ctxmem.runtime.dbfile`); so a
+#: header in write-ahead-log mode without its ``-wal`` means a copy that lacks it.
+WHOLE_WHEN_CLOSED = ("journal", '"rollback when closed"')
 #: The owner named in messages about the path and the file.
 _OWNER = "GroceryReminder.open"
 
@@ -184,13 +204,7 @@ def path_text(path: Any) -> str:
 
 def refuse_foreign(path: Path) -> None:
     """Raise :class:`StoreError` unless ``path`` starts like a ctxmem database (reads only)."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(100)
-    except IsADirectoryError:
-        raise StoreError(f"{path} is a folder, not a ctxmem database file.") from None
-    except OSError as e:
-        raise StoreError(f"{path} cannot be read: {e.strerror}.") from e
+    head = header(path)
     if len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
         raise StoreError(
             f"{path} is not a ctxmem database: it is not an SQLite file "
@@ -205,41 +219,29 @@ def refuse_foreign(path: Path) -> None:
         )
 
 
-def file_uri(path: Path, mode: str) -> str:
-    """The ``file:`` URI that opens ``path`` with SQLite's ``mode`` (``ro``, ``rw``)."""
-    return f"{path.resolve().as_uri()}?mode={mode}"
-
-
 def probe(path: Path) -> int:
-    """The schema version of a ctxmem file, read through a read-only connection.
+    """The schema version of a ctxmem file, read through a connection that cannot write.
 
-    Raises :class:`StoreError` when the file is newer than this code or corrupt.
+    Raises :class:`StoreError` when the file is newer than this code, cut short or
+    corrupt (:class:`~ctxmem.exceptions.DiskFullError` when the disk is too full to read it).
     """
-    try:
-        conn = sqlite3.connect(file_uri(path, "ro"), uri=True, isolation_level=None)
-    except sqlite3.Error as e:
-        raise StoreError(f"{path} cannot be opened: {e}. Nothing was written.") from e
-    try:
-        version = int(conn.execute("PRAGMA user_version").fetchone()[0])
-        if version > SCHEMA_VERSION:
-            raise StoreError(
-                f"{path} was written by a newer ctxmem (schema version {version}; this "
-                f"ctxmem {__version__} reads versions up to {SCHEMA_VERSION}). Nothing was "
-                "written; upgrade ctxmem to open it."
-            )
-        problems = [row[0] for row in conn.execute("PRAGMA quick_check")]
-    except sqlite3.DatabaseError as e:
-        raise StoreError(
-            f"{path} is corrupt or unreadable ({e}). Nothing was written; "
-            f"run 'ctxmem check --db {path}'."
-        ) from e
-    finally:
-        conn.close()
+    short = cut_short(path, header(path))
+    if short is not None:
+        raise corrupt(str(path), short)
+    with reading(path) as conn:
+        try:
+            version = int(conn.execute("PRAGMA user_version").fetchone()[0])
+            if version > SCHEMA_VERSION:
+                raise StoreError(
+                    f"{path} was written by a newer ctxmem (schema version {version}; this "
+                    f"ctxmem {__version__} reads versions up to {SCHEMA_VERSION}). Nothing was "
+                    "written; upgrade ctxmem to open it."
+                )
+            problems = [row[0] for row in conn.execute("PRAGMA quick_check")]
+        except sqlite3.Error as e:
+            raise failure(str(path), "it cannot be read", e) from e
     if problems != ["ok"]:
-        raise StoreError(
-            f"{path} is corrupt ({problems[0]}). Nothing was written; "
-            f"run 'ctxmem check --db {path}'."
-        )
+        raise corrupt(str(path), problems[0])
     return version
 
 
@@ -390,6 +392,7 @@ def _migrate(conn: sqlite3.Connection, where: str, params_json: Mapping[str, Any
                     ("params", dumps(dict(params_json))),
                     ("created", dumps(now)),
                     ("created_by", dumps(f"ctxmem {__version__}")),
+                    WHOLE_WHEN_CLOSED,
                 ],
             )
         conn.execute("COMMIT")
@@ -422,15 +425,14 @@ def _create(path: Path, params_json: Mapping[str, Any], *, over_empty: bool) -> 
     try:
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".new", dir=folder)
     except OSError as e:
-        raise StoreError(f"{path} cannot be created: {e.strerror}.") from e
+        raise os_failure(str(path), "it cannot be created", e) from e
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         conn = sqlite3.connect(tmp, isolation_level=None)
         try:
             conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-            _migrate(conn, str(path), params_json)
-            conn.execute("PRAGMA journal_mode = WAL")
+            _migrate(conn, str(path), params_json)  # whole, in rollback-journal mode
         finally:
             conn.close()
         os.chmod(tmp, 0o644)  # what SQLite gives a file it creates (the umask aside)
@@ -443,9 +445,9 @@ def _create(path: Path, params_json: Mapping[str, Any], *, over_empty: bool) -> 
                 os.link(tmp, path)
         _fsync_dir(folder)
     except sqlite3.Error as e:
-        raise StoreError(f"{path} cannot be created: {e}.") from e
+        raise failure(str(path), "it cannot be created", e) from e
     except OSError as e:
-        raise StoreError(f"{path} cannot be created: {e.strerror or e}.") from e
+        raise os_failure(str(path), "it cannot be created", e) from e
     finally:
         for leftover in (tmp, Path(f"{tmp}-wal"), Path(f"{tmp}-shm")):
             with contextlib.suppress(FileNotFoundError):
@@ -470,7 +472,12 @@ def _replace_empty(tmp: Path, path: Path) -> None:
 
 
 def _connect(where: str, busy_timeout: float) -> sqlite3.Connection:
-    """A read-write connection to an existing ctxmem database (or a new in-memory one)."""
+    """A read-write connection to an existing ctxmem database (or a new in-memory one).
+
+    It leaves the file's journal mode as it is until a write was committed
+    (:meth:`EventLog.commit`), so that opening a database and closing it without
+    recording anything changes no byte of it.
+    """
     target = MEMORY if where == MEMORY else file_uri(Path(where), "rw")
     try:
         conn = sqlite3.connect(
@@ -481,20 +488,44 @@ def _connect(where: str, busy_timeout: float) -> sqlite3.Connection:
             check_same_thread=False,  # a lock in DurableReminder serialises every use
         )
     except sqlite3.Error as e:
-        raise StoreError(f"{where} cannot be opened for writing: {e}.") from e
+        raise failure(where, "it cannot be opened for writing", e) from e
     try:
-        if where != MEMORY:
-            mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
-            if str(mode).lower() != "wal":
-                raise StoreError(
-                    f"{where}: its file system does not allow write-ahead logging "
-                    f"(journal mode {mode!r}); put the database on a local disk."
-                )
         conn.execute("PRAGMA synchronous = FULL")
+    except sqlite3.Error as e:
+        conn.close()
+        raise failure(where, "it cannot be opened for writing", e) from e
     except BaseException:
         conn.close()
         raise
     return conn
+
+
+def _enter_wal(conn: sqlite3.Connection) -> bool:
+    """Put the database in write-ahead-log mode for the writes that follow; returns
+    whether it is (not while another process keeps it busy, nor on a file system that
+    does not allow it: the writes are then as durable, in rollback-journal mode)."""
+    try:
+        mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+    except sqlite3.Error:
+        return False
+    return str(mode).lower() == "wal"
+
+
+def _note_whole_when_closed(conn: sqlite3.Connection) -> None:
+    """Record :data:`WHOLE_WHEN_CLOSED` in a database that lacks it (one made by a ctxmem
+    that did not fold its files yet), and checkpoint it into the file at once."""
+    key, value = WHOLE_WHEN_CLOSED
+    if conn.execute("SELECT 1 FROM meta WHERE key = ?", (key,)).fetchone() is not None:
+        return
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        conn.execute("INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)", (key, value))
+        conn.execute("COMMIT")
+    except BaseException:
+        with contextlib.suppress(sqlite3.Error):
+            conn.execute("ROLLBACK")
+        raise
+    conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
 
 
 def _open_database(
@@ -524,17 +555,19 @@ def _open_database(
     try:
         if version < SCHEMA_VERSION or _version(conn) < SCHEMA_VERSION:
             _migrate(conn, where, params_json)
+        _note_whole_when_closed(conn)
     except sqlite3.Error as e:
-        conn.close()
-        raise StoreError(f"{where} cannot be brought to schema {SCHEMA_VERSION}: {e}.") from e
+        close(conn, fold=True)
+        raise failure(where, f"it cannot be brought to schema {SCHEMA_VERSION}", e) from e
     except BaseException:
-        conn.close()
+        close(conn, fold=True)
         raise
     return conn
 
 
-def _open_read_only(where: str, busy_timeout: float) -> sqlite3.Connection:
-    """A read-only connection to an existing ctxmem database: nothing is created or migrated."""
+def _open_read_only(where: str, busy_timeout: float) -> tuple[sqlite3.Connection, bool]:
+    """A connection that reads an existing ctxmem database, and whether closing it may
+    fold (:func:`~ctxmem.runtime.dbfile.reader`): nothing is created or migrated."""
     if where == MEMORY:
         raise ValidationError(
             must("path", "DurableReminder", "a database file when read_only=True", where)
@@ -544,16 +577,7 @@ def _open_read_only(where: str, busy_timeout: float) -> sqlite3.Connection:
         raise StoreError(f"{path} does not exist. Nothing was created.")
     refuse_foreign(path)
     probe(path)
-    try:
-        return sqlite3.connect(
-            file_uri(path, "ro"),
-            uri=True,
-            isolation_level=None,
-            timeout=busy_timeout,
-            check_same_thread=False,  # a lock in DurableReminder serialises every use
-        )
-    except sqlite3.Error as e:
-        raise StoreError(f"{where} cannot be opened: {e}. Nothing was written.") from e
+    return reader(path, busy_timeout)
 
 
 def read_params(conn: sqlite3.Connection, where: str) -> dict[str, Any]:
@@ -594,7 +618,7 @@ def read_events(
     try:
         rows = conn.execute(sql + " ORDER BY seq", args).fetchall()
     except sqlite3.Error as e:
-        raise StoreError(f"{where}: the event log cannot be read ({e}).") from e
+        raise failure(where, "the event log cannot be read", e) from e
     for row in rows:
         yield _event_from_row(row, where)
 
@@ -650,18 +674,19 @@ class EventLog:
         self.where = where
         self.read_only = bool(read_only)
         if read_only:
-            conn = _open_read_only(where, busy_timeout)
+            conn, self._fold = _open_read_only(where, busy_timeout)
         else:
-            conn = _open_database(where, params_json, busy_timeout)
+            conn, self._fold = _open_database(where, params_json, busy_timeout), True
         try:
             try:
                 self.params_json = read_params(conn, where)
             except sqlite3.DatabaseError as e:
                 raise StoreError(f"{where} is not a whole ctxmem database ({e}).") from e
         except BaseException:
-            conn.close()
+            close(conn, fold=self._fold)
             raise
         self._conn = conn
+        self._wal = where == MEMORY  # a file enters write-ahead-log mode after its first write
         self.closed = False
 
     # -- events ---------------------------------------------------------------------------
@@ -676,8 +701,15 @@ class EventLog:
         self._conn.execute("BEGIN IMMEDIATE")
 
     def commit(self) -> None:
-        """End the write, keeping what it did."""
+        """End the write, keeping what it did.
+
+        A file in rollback-journal mode (nobody had it open) is then put in
+        write-ahead-log mode, where it stays until the last connection to it closes: a
+        write that is rolled back leaves the file byte for byte as it was.
+        """
         self._conn.execute("COMMIT")
+        if not self._wal:
+            self._wal = _enter_wal(self._conn)
 
     def rollback(self) -> None:
         """End the write, undoing what it did (quietly if there is none)."""
@@ -737,7 +769,7 @@ class EventLog:
         try:
             row = self._conn.execute("SELECT value FROM meta WHERE key = ?", (name,)).fetchone()
         except sqlite3.Error as e:
-            raise StoreError(f"{self.where}: its settings cannot be read ({e}).") from e
+            raise failure(self.where, "its settings cannot be read", e) from e
         return None if row is None else json.loads(row[0])
 
     def record_setting(self, key: str, value: Any, owner: str) -> Any:
@@ -755,17 +787,17 @@ class EventLog:
             )
         conn = self._conn
         try:
-            conn.execute("BEGIN IMMEDIATE")
+            self.begin()
             try:
                 row = conn.execute("SELECT value FROM meta WHERE key = ?", (name,)).fetchone()
                 if row is None:
                     conn.execute("INSERT INTO meta (key, value) VALUES (?, ?)", (name, text))
                 conn.execute("COMMIT")
             except BaseException:
-                conn.execute("ROLLBACK")
+                self.rollback()  # SQLite may have rolled back already: the error is the cause
                 raise
         except sqlite3.Error as e:
-            raise StoreError(f"{self.where}: the setting {key!r} was not saved ({e}).") from e
+            raise failure(self.where, f"the setting {key!r} was not saved", e) from e
         if row is not None and json.loads(row[0]) != json.loads(text):
             raise StoreError(
                 f"{self.where} keeps {key}={json.loads(row[0])!r}; it cannot become "
@@ -783,7 +815,8 @@ class EventLog:
         return () if rows == ["ok"] else tuple(rows)
 
     def close(self) -> None:
-        """Close the connection (again: nothing)."""
+        """Close the connection (again: nothing), leaving the file whole if it was the last
+        (:func:`~ctxmem.runtime.dbfile.close`)."""
         if not self.closed:
             self.closed = True
-            self._conn.close()
+            close(self._conn, fold=self._fold)
