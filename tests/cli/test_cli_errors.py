@@ -172,6 +172,12 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("learn --db {missing}", "does not exist"),
     ("learn --db {dir}", "is a folder"),
     ("learn --db {file}", "not a ctxmem database"),
+    # backup
+    ("backup --db {missing} {missing}", "does not exist"),
+    ("backup --db {dir} {missing}", "is a folder"),
+    ("backup --db {file} {missing}", "not a ctxmem database"),
+    ("backup --db {file} {file}", "another file than '--db'"),
+    ("backup --db {file} {dir}", "'COPY'"),
     # replay
     ("replay {missing} --db {missing} --context-topic /c --perceiver m:f", "taught reminder"),
     ("replay {missing} --db {file} --context-topic /c --perceiver nocolon", "not a ctxmem"),
@@ -250,6 +256,8 @@ USAGE_ERRORS: list[tuple[str, str]] = [
     ("status", "ctxmem status"),
     ("history --db x --bogus", "ctxmem history"),
     ("learn", "ctxmem learn"),
+    ("backup", "ctxmem backup"),
+    ("backup --db x", "ctxmem backup"),
     ("replay", "ctxmem replay"),
     ("replay a.bag --db x --perceiver m:f", "ctxmem replay"),
     ("replay a.bag --db x --perceiver m:f --contexts c --context-topic t", "ctxmem replay"),

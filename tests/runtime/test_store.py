@@ -303,7 +303,15 @@ def test_a_failed_commit_is_a_store_error_and_changes_nothing(
 def test_every_public_method_of_the_reminder_is_recorded_or_reads_only() -> None:
     """A method added to GroceryReminder must be recorded here or declared a read."""
     reads = {"add_observer", "remove_observer", "open"}
-    database = {"refresh", "history", "setting", "record_setting", "integrity_check", "close"}
+    database = {
+        "refresh",
+        "history",
+        "setting",
+        "record_setting",
+        "integrity_check",
+        "backup",
+        "close",
+    }
     recorded = {"teach", "learn_contexts", "observe", "end_day", "reset", "compare"}
     public = {
         name

@@ -185,13 +185,17 @@ def test_check_warns_when_the_file_cannot_tell_a_copy_from_an_older_close(
 # -- a truncated file ------------------------------------------------------------------------
 
 
-COMMANDS = [["check"], ["status"], ["history"], ["learn"]]
+COMMANDS = [["check"], ["status"], ["history"], ["learn"], ["backup", "copy.db"]]
 
 
 @pytest.mark.parametrize("command", COMMANDS, ids=lambda c: c[0])
 def test_a_truncated_database_is_reported_as_cut_short_with_what_to_do(
-    db: Path, command: list[str], capsys: pytest.CaptureFixture[str]
+    db: Path,
+    command: list[str],
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    monkeypatch.chdir(db.parent)  # where the backup's copy.db would go
     data = db.read_bytes()
     db.write_bytes(data[: len(data) // 2])
     assert main([*command, "--db", str(db)]) == 2

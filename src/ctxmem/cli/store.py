@@ -1,9 +1,10 @@
 """The commands on a durable reminder's database.
 
 ``ctxmem check --db FILE`` checks it, ``ctxmem status --db FILE`` shows the current list and
-why, ``ctxmem history --db FILE`` what was seen day by day, and ``ctxmem learn --db FILE``
-learns the taught contexts. ``check``, ``status`` and ``history`` open the file read-only:
-they never change it.
+why, ``ctxmem history --db FILE`` what was seen day by day, ``ctxmem learn --db FILE``
+learns the taught contexts, and ``ctxmem backup --db FILE COPY`` copies it whole, even while
+a robot writes to it. ``check``, ``status``, ``history`` and ``backup`` only read the file:
+they never change what it holds.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from ctxmem.cli.options import (
     add_choice,
     add_command,
+    add_database,
     add_int,
 )
 from ctxmem.exceptions import (
@@ -37,7 +39,8 @@ HISTORY_FORMAT = "ctxmem.history/1"
 
 
 def register(subparsers: Any) -> None:
-    """Add ``ctxmem check``, ``status``, ``history`` and ``learn`` to the ``ctxmem`` parser."""
+    """Add ``ctxmem check``, ``status``, ``history``, ``learn`` and ``backup`` to the ``ctxmem``
+    parser."""
 
     check = add_command(subparsers, "check", _cmd_check)
     check.add_argument("--db", required=True, metavar="FILE", help="the database file")
@@ -61,6 +64,13 @@ def register(subparsers: Any) -> None:
 
     learn = add_command(subparsers, "learn", _cmd_learn)
     learn.add_argument("--db", required=True, metavar="FILE", help="the database file")
+
+    backup = add_command(subparsers, "backup", _cmd_backup)
+    add_database(backup, "the database file to copy")
+    backup.add_argument("copy", metavar="COPY", help="the file to write the copy to")
+    backup.add_argument(
+        "--force", action="store_true", help="replace COPY if it exists (never while in use)"
+    )
 
 
 # -- shared ---------------------------------------------------------------------------------
@@ -286,4 +296,42 @@ def _cmd_learn(args: Any) -> int:
                 f"{n} cluster{'' if n == 1 else 's'}, items {held}"
             )
     _print_lines(lines)
+    return 0
+
+
+# -- ctxmem backup ----------------------------------------------------------------------------
+
+
+def _cmd_backup(args: Any) -> int:
+    """Copy a ctxmem database whole, even while a robot writes to it.
+
+    Copy --db FILE to COPY through SQLite's online backup: the copy holds every event committed
+    when it began, its write-ahead log included (a plain cp of a database in use misses those).
+    It is made beside COPY, checked (integrity, the events) and only then moved into place; an
+    existing COPY is kept unless --force. To restore, stop what uses the database and back the copy
+    up onto it with --force.
+    """
+    from ctxmem.runtime import backup_database
+
+    db = _database(args.db)
+    copy = Path(args.copy)
+    if not args.copy.strip() or copy.is_dir():
+        raise ValidationError(
+            f"The 'COPY' argument must be a file path. Got {args.copy!r} instead."
+        )
+    if copy.resolve() == Path(db).resolve():
+        raise ValidationError(
+            f"The 'COPY' argument must be another file than '--db'. Got {args.copy!r} instead."
+        )
+    if copy.exists() and not args.force:
+        raise ValidationError(
+            f"The 'COPY' argument must be a file that does not exist yet (or give '--force' to "
+            f"replace it). Got {args.copy!r}, which exists, instead."
+        )
+    done = backup_database(db, copy, overwrite=args.force)
+    last = "no day yet" if done.last_day is None else f"last day {done.last_day}"
+    print(
+        f"backed up {done.database} to {args.copy}: {done.events} events ({last}), "
+        f"{done.size:,} bytes; checked: SQLite's integrity check, every event"
+    )
     return 0

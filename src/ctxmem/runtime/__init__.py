@@ -4,11 +4,13 @@
 end of day, the list); :meth:`GroceryReminder.open` makes one that a SQLite database
 keeps across restarts and crashes (:mod:`ctxmem.runtime.log` is the file,
 :mod:`ctxmem.runtime.journal` keeps the two in step); :func:`check_database` checks such
-a file; :func:`status_document` and :func:`history_document` are what it says now.
+a file and :func:`backup_database` copies it whole, even while it is written;
+:func:`status_document` and :func:`history_document` are what it says now.
 """
 
 from __future__ import annotations
 
+from ctxmem.runtime.backup import Backup, backup_database
 from ctxmem.runtime.check import DatabaseCheck, check_database
 from ctxmem.runtime.grocery import GroceryList
 from ctxmem.runtime.log import (
@@ -40,11 +42,13 @@ __all__ = [
     "SNAPSHOT_EVERY",
     "SNAPSHOT_KEY_ENV",
     "STATUS_FORMAT",
+    "Backup",
     "DatabaseCheck",
     "Event",
     "GroceryList",
     "GroceryReminder",
     "Look",
+    "backup_database",
     "check_database",
     "code_version",
     "history_document",

@@ -42,6 +42,7 @@ __all__ = [
     "cut_short",
     "failure",
     "file_uri",
+    "fsync_dir",
     "header",
     "in_wal_mode",
     "os_failure",
@@ -73,6 +74,16 @@ _WAL_FORMAT = 2
 def file_uri(path: Path, mode: str) -> str:
     """The ``file:`` URI that opens ``path`` with SQLite's ``mode`` (``ro``, ``rw``)."""
     return f"{path.resolve().as_uri()}?mode={mode}"
+
+
+def fsync_dir(folder: Path) -> None:
+    """Make a file created, renamed or linked in ``folder`` durable (where the platform can)."""
+    with contextlib.suppress(OSError):  # not every platform can open a folder
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
 
 
 def wal_path(path: Path) -> Path:

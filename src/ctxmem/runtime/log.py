@@ -50,6 +50,7 @@ from ctxmem.runtime.dbfile import (
     cut_short,
     failure,
     file_uri,
+    fsync_dir,
     header,
     os_failure,
     reader,
@@ -402,15 +403,6 @@ def _migrate(conn: sqlite3.Connection, where: str, params_json: Mapping[str, Any
         raise
 
 
-def _fsync_dir(folder: Path) -> None:
-    with contextlib.suppress(OSError):  # not every platform can open a folder
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
 def _create(path: Path, params_json: Mapping[str, Any], *, over_empty: bool) -> None:
     """Create a ctxmem database at ``path`` atomically: built whole in a temporary file
     of the same folder, then linked into place, so ``path`` never holds half a database.
@@ -443,7 +435,7 @@ def _create(path: Path, params_json: Mapping[str, Any], *, over_empty: bool) -> 
         else:
             with contextlib.suppress(FileExistsError):  # another process created it first
                 os.link(tmp, path)
-        _fsync_dir(folder)
+        fsync_dir(folder)
     except sqlite3.Error as e:
         raise failure(str(path), "it cannot be created", e) from e
     except OSError as e:
@@ -805,6 +797,19 @@ class EventLog:
                 "database."
             )
         return json.loads(text)
+
+    def copy_into(self, target: sqlite3.Connection) -> int:
+        """Copy the whole database into ``target`` with SQLite's online backup, as one read
+        transaction sees it (other processes go on writing); returns the events copied."""
+        conn = self._conn
+        conn.execute("BEGIN")  # one snapshot for the count and the copy
+        try:
+            events = int(conn.execute("SELECT count(*) FROM events").fetchone()[0])
+            conn.backup(target)
+        finally:
+            with contextlib.suppress(sqlite3.Error):
+                conn.execute("COMMIT")
+        return events
 
     def integrity_check(self) -> tuple[str, ...]:
         """SQLite's ``PRAGMA integrity_check``: the problems found, ``()`` when sound."""

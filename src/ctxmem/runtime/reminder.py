@@ -62,6 +62,7 @@ from ctxmem.exceptions import (
 from ctxmem.ltcm import DEFAULT_STORAGE, LongTermMemory
 from ctxmem.predict import MissingReport, Reasoner
 from ctxmem.reasoning.registry import REASONERS, make_reasoner
+from ctxmem.runtime.backup import Backup, copy_log
 from ctxmem.runtime.grocery import GroceryList
 from ctxmem.runtime.journal import (
     Journal,
@@ -810,6 +811,13 @@ class GroceryReminder:
         journal = self._durable("GroceryReminder.integrity_check")
         with journal.lock:
             return journal.usable().integrity_check()
+
+    def backup(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Backup:
+        """Copy the database whole to ``path``, safe while other processes write to it
+        (:func:`~ctxmem.runtime.backup.copy_log`; ``ctxmem backup`` on the command line)."""
+        journal = self._durable("GroceryReminder.backup")
+        with journal.lock:
+            return copy_log(journal.usable(), path, overwrite=overwrite)
 
     def close(self) -> None:
         """Close the database; the reminder can still be read, but no longer changed.
