@@ -13,6 +13,8 @@ MODULES = [
     "ctxmem.stcm",
     "ctxmem.ltcm",
     "ctxmem.predict",
+    "ctxmem.runtime.backup",
+    "ctxmem.robot.driver",
     "ctxmem.runtime.grocery",
     "ctxmem.runtime.reminder",
     "ctxmem.sustain",

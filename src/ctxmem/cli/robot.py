@@ -3,11 +3,15 @@
 ``teach`` records views of the context the robot stands in, ``patrol`` makes one patrol
 round now, ``run`` is the patrol as a long-running service, and ``replay`` feeds a recorded
 bag into a database. Each checks everything it can (the database, the poses, the perceiver,
-the clock) before it connects to the robot, and writes nothing before then.
+the clock) before it connects to the robot, and writes nothing before then. ``patrol``,
+``run`` and ``replay`` drive the database's days: each holds its driver lock
+(:class:`~ctxmem.robot.driver.DriverLock`) from before it opens the database to its end,
+so a second one is refused at once, naming the first.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import sys
@@ -42,6 +46,7 @@ from ctxmem.exceptions import (
 
 if TYPE_CHECKING:
     from ctxmem.robot.clock import Clock
+    from ctxmem.robot.driver import DriverLock
     from ctxmem.robot.fetch_adapter import DayRecord
     from ctxmem.robot.runtime import RobotConnection, RoundRecord
     from ctxmem.runtime import GroceryReminder
@@ -230,15 +235,32 @@ def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datet
     days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
 
 
-def _existing_database(db: str) -> GroceryReminder:
-    """The database ``db`` names, opened for writing; it must exist already."""
-    from ctxmem.runtime import MEMORY, GroceryReminder
+def _database_file(db: str) -> str:
+    """``db`` if it names an existing, non-empty file, else :class:`ValidationError`."""
+    from ctxmem.runtime import MEMORY
 
     if not db.strip() or db == MEMORY or not Path(db).is_file() or Path(db).stat().st_size == 0:
         raise ValidationError(
             f"The '--db' option must be the database file of a taught reminder. Got {db!r} instead."
         )
-    return GroceryReminder.open(db)
+    return db
+
+
+def _existing_database(db: str) -> GroceryReminder:
+    """The database ``db`` names, opened for writing; it must exist already."""
+    from ctxmem.runtime import GroceryReminder
+
+    return GroceryReminder.open(_database_file(db))
+
+
+def _driving(db: str, command: str) -> DriverLock:
+    """The driver lock of the database ``db`` names, taken for ``command`` (``ctxmem run``).
+
+    Raises :class:`~ctxmem.exceptions.DriverBusyError` at once when another program holds it.
+    """
+    from ctxmem.robot.driver import DriverLock
+
+    return DriverLock(_database_file(db), command=command).acquire()
 
 
 def _learned(reminder: GroceryReminder) -> None:
@@ -457,28 +479,30 @@ def _cmd_teach(args: Any) -> int:
 
 
 # -- patrol and run ------------------------------------------------------------------------------
-def _prepare(args: Any) -> tuple[GroceryReminder, Clock, Any, Any, datetime | None]:
-    """Everything ``patrol`` and ``run`` check before they reach the robot."""
+def _prepare(
+    args: Any, held: contextlib.ExitStack, command: str
+) -> tuple[GroceryReminder, Clock, Any, Any, datetime | None]:
+    """Everything ``patrol`` and ``run`` check before they reach the robot.
+
+    The driver lock and the database are held by ``held`` until the command ends.
+    """
     from ctxmem.robot.fetch_adapter import load_poses
 
     check_robot(args)
     now = _parse_moment(getattr(args, "now", None), "--now")
-    reminder = _existing_database(args.db)
-    try:
-        _learned(reminder)
-        if not Path(args.poses).is_file():
-            raise ValidationError(
-                "The '--poses' option must name a poses file (JSON or YAML). "
-                f"Got {args.poses!r}, which is not a file, instead."
-            )
-        poses = load_poses(args.poses, reminder.contexts)
-        policy = _patrol_policy(args, reminder)
-        clock = _clock(args, reminder, now)
-        _check_moment(args, reminder, clock, now)
-        perceiver = perceiver_of(args)
-    except BaseException:
-        reminder.close()
-        raise
+    held.enter_context(_driving(args.db, command))
+    reminder = held.enter_context(_existing_database(args.db))
+    _learned(reminder)
+    if not Path(args.poses).is_file():
+        raise ValidationError(
+            "The '--poses' option must name a poses file (JSON or YAML). "
+            f"Got {args.poses!r}, which is not a file, instead."
+        )
+    poses = load_poses(args.poses, reminder.contexts)
+    policy = _patrol_policy(args, reminder)
+    clock = _clock(args, reminder, now)
+    _check_moment(args, reminder, clock, now)
+    perceiver = perceiver_of(args)
     return reminder, clock, (poses, policy), perceiver, now
 
 
@@ -520,8 +544,8 @@ def _cmd_patrol(args: Any) -> int:
     stop = threading.Event()
     restore = install_stop_handlers(stop)  # first: a signal from now on ends it cleanly
     try:
-        reminder, clock, (poses, policy), perceiver, now = _prepare(args)
-        try:
+        with contextlib.ExitStack() as held:
+            reminder, clock, (poses, policy), perceiver, now = _prepare(args, held, "ctxmem patrol")
             robot = connect_robot_of(args, poses)
             try:
                 loop = _loop(args, reminder, robot, policy, perceiver, stop)
@@ -529,8 +553,6 @@ def _cmd_patrol(args: Any) -> int:
                 closed, round_ = patrol_now(loop, clock, args.visits, now)
             finally:
                 robot.close()
-        finally:
-            reminder.close()
     finally:
         restore()
     if args.json:
@@ -561,8 +583,8 @@ def _cmd_run(args: Any) -> int:
     restore = install_stop_handlers(stop)  # first: a signal from now on ends it cleanly
     try:
         schedule = PatrolSchedule(_times(args.times), visits=args.visits)
-        reminder, clock, (poses, policy), perceiver, _ = _prepare(args)
-        try:
+        with contextlib.ExitStack() as held:
+            reminder, clock, (poses, policy), perceiver, _ = _prepare(args, held, "ctxmem run")
             robot = connect_robot_of(args, poses)
             try:
                 loop = _loop(args, reminder, robot, policy, perceiver, stop)
@@ -576,8 +598,6 @@ def _cmd_run(args: Any) -> int:
                 service.run()
             finally:
                 robot.close()
-        finally:
-            reminder.close()
     finally:
         restore()
     return 0
@@ -629,43 +649,45 @@ def _cmd_replay(args: Any) -> int:
     days as the bag's time passes. Everything is checked before the first write. Needs rosbags (pip
     install 'ctxmem[replay]').
     """
+    with _driving(args.db, "ctxmem replay"), _existing_database(args.db) as reminder:
+        return _replay(args, reminder)
+
+
+def _replay(args: Any, reminder: GroceryReminder) -> int:
+    """``ctxmem replay`` on the open database ``reminder`` (its driver lock held)."""
     from ctxmem.robot.replay import replay_bag
     from ctxmem.robot.runtime import CLOCK_SETTING, keep_clock
 
-    reminder = _existing_database(args.db)
+    _parse_date(args.start, "--start")
+    _day_change(args.day_change)
+    perceiver = perceiver_of(args)
+    clock: Clock | None = None
+    if reminder.setting(CLOCK_SETTING) is not None or args.start is not None:
+        clock = _clock(args, reminder)
+    elif args.timezone is not None or args.day_change is not None:
+        raise ValidationError(
+            "The '--start' option must be given with '--timezone' or '--day-change' "
+            "(the date of logical day 1). Got none instead."
+        )
+    # Without a clock, day 1 is the logical day of the bag's first frame (replay's default).
+    bar = None if args.quiet or not sys.stderr.isatty() else _ProgressBar(sys.stderr)
     try:
-        _parse_date(args.start, "--start")
-        _day_change(args.day_change)
-        perceiver = perceiver_of(args)
-        clock: Clock | None = None
-        if reminder.setting(CLOCK_SETTING) is not None or args.start is not None:
-            clock = _clock(args, reminder)
-        elif args.timezone is not None or args.day_change is not None:
-            raise ValidationError(
-                "The '--start' option must be given with '--timezone' or '--day-change' "
-                "(the date of logical day 1). Got none instead."
-            )
-        # Without a clock, day 1 is the logical day of the bag's first frame (replay's default).
-        bar = None if args.quiet or not sys.stderr.isatty() else _ProgressBar(sys.stderr)
-        try:
-            report = replay_bag(
-                args.bag,
-                reminder,
-                perceiver,
-                clock=clock,
-                camera_topic=args.camera_topic,
-                context_topic=args.context_topic,
-                contexts=args.contexts,
-                progress=bar,
-                **visit_of(args),
-            )
-        finally:
-            if bar is not None:
-                bar.close()
-        if report.clock is not None and report.visits:
-            keep_clock(reminder, report.clock)
+        report = replay_bag(
+            args.bag,
+            reminder,
+            perceiver,
+            clock=clock,
+            camera_topic=args.camera_topic,
+            context_topic=args.context_topic,
+            contexts=args.contexts,
+            progress=bar,
+            **visit_of(args),
+        )
     finally:
-        reminder.close()
+        if bar is not None:
+            bar.close()
+    if report.clock is not None and report.visits:
+        keep_clock(reminder, report.clock)
     summary = {
         "bag": str(report.bag),
         "frames_read": report.frames_read,

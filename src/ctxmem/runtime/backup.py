@@ -208,11 +208,14 @@ def backup_database(
     >>> import tempfile, pathlib
     >>> from ctxmem.encoding import Detection as D
     >>> from ctxmem.runtime import GroceryReminder
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
-    >>> with GroceryReminder.open(folder / "robot.db") as robot:
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> db, copy = pathlib.Path(folder.name, "robot.db"), pathlib.Path(folder.name, "copy.db")
+    >>> with GroceryReminder.open(db) as robot:
     ...     robot.teach("kitchen", [D("milk")])
-    >>> backup_database(folder / "robot.db", folder / "copy.db").events
-    1
+    ...     robot.teach("kitchen", [D("milk"), D("apple")])
+    ...     backup_database(db, copy).events  # while the robot has it open
+    2
+    >>> folder.cleanup()
     """
     where = _file_path(path, "path", "backup_database")
     if not Path(where).exists():
