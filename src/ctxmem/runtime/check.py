@@ -68,6 +68,7 @@ class DatabaseCheck:
 
 def _without_wal(where: str, wal: Path, events: int, sure: bool) -> str:
     """What a file in write-ahead-log mode without its ``-wal`` beside it means."""
+    held = f"{events} event{'' if events == 1 else 's'}"
     said = (
         f"{where} has lost its write-ahead log: its header says a program had it open, but "
         f"{wal.name} is not beside it"
@@ -76,14 +77,14 @@ def _without_wal(where: str, wal: Path, events: int, sure: bool) -> str:
         return (
             f"{said}, so it was copied or moved without that file while in use (or the file "
             "was deleted). The events committed since SQLite's last checkpoint are missing; "
-            f"the file cannot say how many (it holds {events} events). Copy a database in use with "
+            f"the file cannot say how many (it holds {held}). Copy a database in use with "
             "'ctxmem backup --db FILE COPY'."
         )
     return (
         f"{said}. Either a ctxmem that did not fold its write-ahead log when closing "
         "(one without 'ctxmem backup') closed it last, and nothing is missing, or it was copied "
         f"without that file while in use, and the events committed since SQLite's last "
-        f"checkpoint are missing (it holds {events} events); the file cannot tell which."
+        f"checkpoint are missing (it holds {held}); the file cannot tell which."
     )
 
 
