@@ -122,11 +122,19 @@ def read_only_reminder(path: Path) -> None:
         assert r.history()
 
 
+def read_gui_page(path: Path) -> None:
+    from ctxmem.gui.database import DatabaseBackend
+
+    with DatabaseBackend(path) as gui:  # what the GUI's page reads
+        assert gui.status()["database"] == str(path)
+
+
 READERS = {
     "status": read_status,
     "history": read_history,
     "check": read_check,
     "read-only reminder": read_only_reminder,
+    "GUI": read_gui_page,
 }
 
 
