@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ctxmem._validation import must
 from ctxmem.exceptions import StoreError, ValidationError
-from ctxmem.runtime.dbfile import failure, fsync_dir, os_failure, wal_path
+from ctxmem.runtime.dbfile import failure, fsync_dir, journal_path, os_failure, wal_path
 from ctxmem.runtime.log import APPLICATION_ID, MEMORY, EventLog
 
 __all__ = ["Backup", "backup_database", "copy_log"]
@@ -64,7 +64,7 @@ class Backup:
 
 def _in_use(path: Path) -> Path | None:
     """The side file that shows a program has ``path`` open (or crashed in it), if any."""
-    for side in (wal_path(path), path.with_name(f"{path.name}-journal")):
+    for side in (wal_path(path), journal_path(path)):
         if side.exists():
             return side
     return None
@@ -188,7 +188,7 @@ def copy_log(
     except OSError as e:
         raise os_failure(where, "the copy was not made", e) from e
     finally:
-        for leftover in (tmp, wal_path(tmp), tmp.with_name(f"{tmp.name}-journal")):
+        for leftover in (tmp, wal_path(tmp), journal_path(tmp)):
             with contextlib.suppress(FileNotFoundError):
                 leftover.unlink()
     return Backup(log.where, os.fspath(copy), events, last_day, size)

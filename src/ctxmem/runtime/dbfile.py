@@ -45,6 +45,7 @@ __all__ = [
     "fsync_dir",
     "header",
     "in_wal_mode",
+    "journal_path",
     "os_failure",
     "reader",
     "reading",
@@ -91,6 +92,11 @@ def wal_path(path: Path) -> Path:
     return path.with_name(f"{path.name}-wal")
 
 
+def journal_path(path: Path) -> Path:
+    """``FILE-journal``: the rollback journal of a write under way in rollback-journal mode."""
+    return path.with_name(f"{path.name}-journal")
+
+
 def shm_path(path: Path) -> Path:
     """``FILE-shm``: the index of the write-ahead log of the database ``path``."""
     return path.with_name(f"{path.name}-shm")
@@ -127,9 +133,10 @@ def cut_short(path: Path, head: bytes) -> str | None:
     """What is wrong with ``path`` when it is shorter than its header says, else ``None``.
 
     The header's page count is trusted only where SQLite trusts it (its "version valid
-    for" equals its change counter) and when no write-ahead log could hold the pages.
+    for" equals its change counter), and only when no write-ahead log could hold the
+    pages and no rollback journal shows a write cut off half-way (which SQLite undoes).
     """
-    if len(head) < HEADER_SIZE or wal_path(path).exists():
+    if len(head) < HEADER_SIZE or wal_path(path).exists() or journal_path(path).exists():
         return None
     field = int.from_bytes(head[_PAGE_SIZE : _PAGE_SIZE + 2], "big")
     page_size = 65536 if field == 1 else field

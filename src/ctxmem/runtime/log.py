@@ -503,21 +503,28 @@ def _enter_wal(conn: sqlite3.Connection) -> bool:
     return str(mode).lower() == "wal"
 
 
-def _note_whole_when_closed(conn: sqlite3.Connection) -> None:
+def _note_whole_when_closed(conn: sqlite3.Connection, busy_timeout: float) -> None:
     """Record :data:`WHOLE_WHEN_CLOSED` in a database that lacks it (one made by a ctxmem
-    that did not fold its files yet), and checkpoint it into the file at once."""
+    that did not fold its files yet), and checkpoint it into the file at once.
+
+    Only if the file can be written now: while another process writes, or on a full
+    disk, the note waits for the next opening (until then, a copy without its ``-wal``
+    is only a warning of ``ctxmem check``).
+    """
     key, value = WHOLE_WHEN_CLOSED
     if conn.execute("SELECT 1 FROM meta WHERE key = ?", (key,)).fetchone() is not None:
         return
-    conn.execute("BEGIN IMMEDIATE")
+    conn.execute("PRAGMA busy_timeout = 0")
     try:
+        conn.execute("BEGIN IMMEDIATE")
         conn.execute("INSERT OR IGNORE INTO meta (key, value) VALUES (?, ?)", (key, value))
         conn.execute("COMMIT")
-    except BaseException:
+        conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+    except sqlite3.Error:
         with contextlib.suppress(sqlite3.Error):
             conn.execute("ROLLBACK")
-        raise
-    conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+    finally:
+        conn.execute(f"PRAGMA busy_timeout = {int(busy_timeout * 1000)}")
 
 
 def _open_database(
@@ -545,12 +552,12 @@ def _open_database(
     version = probe(path)
     conn = _connect(where, busy_timeout)
     try:
-        if version < SCHEMA_VERSION or _version(conn) < SCHEMA_VERSION:
-            _migrate(conn, where, params_json)
-        _note_whole_when_closed(conn)
-    except sqlite3.Error as e:
-        close(conn, fold=True)
-        raise failure(where, f"it cannot be brought to schema {SCHEMA_VERSION}", e) from e
+        try:
+            if version < SCHEMA_VERSION or _version(conn) < SCHEMA_VERSION:
+                _migrate(conn, where, params_json)
+        except sqlite3.Error as e:
+            raise failure(where, f"it cannot be brought to schema {SCHEMA_VERSION}", e) from e
+        _note_whole_when_closed(conn, busy_timeout)
     except BaseException:
         close(conn, fold=True)
         raise
