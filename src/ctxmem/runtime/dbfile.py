@@ -149,7 +149,7 @@ def cut_short(path: Path, head: bytes) -> str | None:
         return None
     return (
         f"the file is cut short: it holds {size:,} of the {expected:,} bytes its header "
-        "gives (a copy, a download or a write stopped half-way)"
+        "gives, as when a copy, a download or a write stopped half-way"
     )
 
 
