@@ -316,7 +316,15 @@ def test_a_failed_commit_is_a_store_error_and_changes_nothing(
 def test_every_public_method_of_the_reminder_is_recorded_or_reads_only() -> None:
     """A method added to GroceryReminder must be recorded here or declared a read."""
     reads = {"add_observer", "remove_observer", "open", "place_name", "taught_views"}
-    database = {"refresh", "history", "setting", "record_setting", "integrity_check", "close"}
+    database = {
+        "refresh",
+        "history",
+        "setting",
+        "record_setting",
+        "integrity_check",
+        "backup",
+        "close",
+    }
     recorded = {
         "teach",
         "learn_contexts",
@@ -509,7 +517,7 @@ def test_a_new_database_is_whole_from_the_start(db: Path) -> None:
     conn = sqlite3.connect(db)
     assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
     assert conn.execute("PRAGMA application_id").fetchone()[0] == APPLICATION_ID
-    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "delete"  # nobody has it open
     conn.close()
 
 
