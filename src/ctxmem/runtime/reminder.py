@@ -43,14 +43,10 @@ True
 from __future__ import annotations
 
 import contextlib
-import copy
 import inspect
 import os
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from types import TracebackType
 from typing import Any, Self
-
-import numpy as np
 
 from ctxmem._validation import (
     check_bool,
@@ -58,7 +54,6 @@ from ctxmem._validation import (
     check_int,
     check_number,
     describe,
-    did_you_mean,
     must,
 )
 from ctxmem.encoding import (
@@ -67,21 +62,17 @@ from ctxmem.encoding import (
     Encoder,
     EncodingMode,
     Vocabulary,
-    display_name,
-    near_duplicates,
-    normalize_name,
 )
 from ctxmem.exceptions import (
     EmptyMemoryError,
     NotFittedError,
     StoreError,
-    UnknownContextError,
     ValidationError,
 )
 from ctxmem.ltcm import DEFAULT_STORAGE, LongTermMemory
 from ctxmem.predict import MissingReport, Reasoner
 from ctxmem.reasoning.registry import REASONERS, make_reasoner
-from ctxmem.runtime.backup import Backup, copy_log
+from ctxmem.runtime.database import DatabaseAccess
 from ctxmem.runtime.grocery import GroceryList
 from ctxmem.runtime.journal import (
     Journal,
@@ -91,7 +82,6 @@ from ctxmem.runtime.journal import (
     resolve_params,
 )
 from ctxmem.runtime.log import (
-    KINDS,
     Event,
     EventLog,
     day_of,
@@ -101,6 +91,7 @@ from ctxmem.runtime.log import (
     materialized,
     path_text,
 )
+from ctxmem.runtime.places import PlaceEditing
 from ctxmem.stcm import WINDOW_KINDS, Observation, ShortTermMemory, WindowKind
 from ctxmem.sustain import SustainParams
 
@@ -123,7 +114,7 @@ class _Returned:
         return f"{describe(self.value)} from look({self.context!r})"
 
 
-class GroceryReminder:
+class GroceryReminder(PlaceEditing, DatabaseAccess):
     """The contextual memory of one household, from teaching to the grocery list.
 
     Parameters
@@ -426,204 +417,6 @@ class GroceryReminder:
         if self.ltcm.is_learned():
             self._stale = True
         return name
-
-    def place_name(self, context: str, *, new_context: bool = False, taught: bool = False) -> str:
-        """The name a view taught as ``context`` goes under (see :meth:`teach`).
-
-        With ``taught``, the taught place ``context`` names (``"Kitchen "`` for the
-        taught ``"kitchen"``), or :class:`~ctxmem.exceptions.UnknownContextError`.
-
-        Raises
-        ------
-        ValidationError
-            As :meth:`teach`: ``context`` is blank, or a near duplicate of a
-            known place and ``new_context`` is false.
-        UnknownContextError
-            With ``taught``: no taught place has that name (the closest is named).
-        """
-        owner = "GroceryReminder.place_name"
-        check_bool(new_context, "new_context", owner)
-        check_bool(taught, "taught", owner)
-        if not isinstance(context, str) or not context.strip():
-            raise ValidationError(must("context", owner, "a non-empty string", context))
-        if taught:
-            return self._context_of(context, owner)
-        return self._place_name(context, new_context, owner)
-
-    def _known_place(self, context: str) -> str | None:
-        """The taught or storage context ``context`` names (exactly, else as item names
-        match), or ``None``."""
-        known = (*self.ltcm.contexts, *self.ltcm.storage)
-        if context in known:
-            return context
-        key = normalize_name(context)
-        return next((c for c in known if normalize_name(c) == key), None)
-
-    def _place_name(self, context: str, new_context: bool, owner: str) -> str:
-        """The name a taught view of ``context`` goes under: a known place's, or the new
-        one's trimmed spelling, unless it is a near duplicate of a known place."""
-        known = self._known_place(context)
-        if known is not None:
-            return known
-        if not new_context:
-            close = near_duplicates(context, (*self.ltcm.contexts, *self.ltcm.storage))
-            if close:
-                raise ValidationError(
-                    must(
-                        "context",
-                        owner,
-                        f"a taught place or a new name that is not a near duplicate of one: "
-                        f"did you mean {close[0]!r}? (pass new_context=True to teach a new "
-                        "place of this name)",
-                        context,
-                    )
-                )
-        return " ".join(display_name(context).split())
-
-    def taught_views(self, context: str) -> tuple[tuple[str, ...], ...]:
-        """The items of each taught view of ``context``, in teaching order (what
-        :meth:`drop_view` numbers from 0)."""
-        owner = "GroceryReminder.taught_views"
-        name = self._context_of(context, owner, taught_only=True)
-        labels = self.vocabulary.labels
-        return tuple(
-            tuple(labels[j] for j in np.flatnonzero(lv > 0)) for lv in self.ltcm.examples(name)
-        )
-
-    # -- undoing what was taught -----------------------------------------------------------
-    def forget_context(self, context: str) -> None:
-        """Forget a place: its taught views, and the patrol views of it not yet reported.
-
-        A learned memory learns again at once, keeping what the reasoner believes
-        of every item that is still taught somewhere. A durable reminder records
-        it, so a reopened database has forgotten it too.
-
-        Raises
-        ------
-        UnknownContextError
-            ``context`` was never taught.
-        EmptyMemoryError
-            It is the last patrolled place of a learned memory (nothing would be
-            left to patrol): teach another place first.
-        """
-        self._record_change(
-            "forget_context", lambda: self._forget_context(context), lambda name: {"context": name}
-        )
-
-    def _forget_context(self, context: str) -> str:
-        owner = "GroceryReminder.forget_context"
-        name = self._context_of(context, owner, taught_only=True)
-        self._changing_places(owner, lambda: self._forget(name))
-        return name
-
-    def _forget(self, name: str) -> None:
-        self.ltcm.forget(name)
-        self.stcm.relabel(name, None)
-
-    def rename_context(self, old: str, new: str) -> None:
-        """Call the place ``old`` ``new`` from now on: its views, patrol views and beliefs.
-
-        A storage place stays storage. The robot's poses file names places too:
-        rename the place there as well. A durable reminder records it.
-
-        Raises
-        ------
-        UnknownContextError
-            ``old`` was never taught.
-        ValidationError
-            ``new`` is blank or names another taught place (as item names match).
-        """
-        self._record_change(
-            "rename_context",
-            lambda: self._rename_context(old, new),
-            lambda names: {"old": names[0], "new": names[1]},
-        )
-
-    def _rename_context(self, old: str, new: str) -> tuple[str, str]:
-        owner = "GroceryReminder.rename_context"
-        name = self._context_of(old, owner, taught_only=True)
-        if not isinstance(new, str) or not new.strip():
-            raise ValidationError(must("new", owner, "a non-empty string", new))
-        clash = self._known_place(new)
-        if clash is not None and clash != name:
-            raise ValidationError(must("new", owner, "a name no other place has", new))
-        to = " ".join(display_name(new).split())
-
-        def rename() -> None:
-            self.ltcm.rename(name, to)
-            self.stcm.relabel(name, to)
-            rename_beliefs = getattr(self.reasoner, "rename_context", None)
-            if callable(rename_beliefs):
-                rename_beliefs(name, to)
-
-        self._changing_places(owner, rename)
-        return name, to
-
-    def drop_view(self, context: str, index: int) -> None:
-        """Drop one taught view of ``context``: number ``index`` of :meth:`taught_views`.
-
-        Dropping a place's last view forgets the place. A learned memory learns
-        again at once (see :meth:`forget_context`); a durable reminder records it.
-
-        Raises
-        ------
-        UnknownContextError
-            ``context`` was never taught.
-        ValidationError
-            ``index`` is not the number of one of its views.
-        EmptyMemoryError
-            As :meth:`forget_context`, for its last view.
-        """
-        self._record_change(
-            "drop_view",
-            lambda: self._drop_view(context, index),
-            lambda done: {"context": done[0], "index": done[1]},
-        )
-
-    def _drop_view(self, context: str, index: int) -> tuple[str, int]:
-        owner = "GroceryReminder.drop_view"
-        name = self._context_of(context, owner, taught_only=True)
-        n = self.ltcm.n_examples()[name]
-        index = check_int(index, "index", owner, low=0, high=n - 1)
-
-        def drop() -> None:
-            self.ltcm.drop_view(name, index)
-            if name not in self.ltcm.contexts:
-                self.stcm.relabel(name, None)
-
-        self._changing_places(owner, drop)
-        return name, index
-
-    def _record_change(
-        self, kind: str, change: Callable[[], Any], payload: Callable[[Any], dict[str, Any]]
-    ) -> None:
-        if self._journal is None:
-            change()
-        else:
-            self._journal.record(kind, None, change, payload)
-
-    def _changing_places(self, owner: str, change: Callable[[], None]) -> None:
-        """Run ``change`` to the taught places, then learn again if the memory had learned;
-        all or nothing."""
-        ltcm, stcm = self.ltcm, self.stcm
-        saved = (ltcm.taught_state(), stcm.observations, self._stale)
-        learned = ltcm.is_learned()
-        reasoner = self._reasoner_state()
-        try:
-            change()
-            if learned and not ltcm.patrolled_contexts:
-                raise EmptyMemoryError(
-                    f"{owner}: no patrolled place would be left to a learned memory; teach "
-                    "another place first (or start a new database)."
-                )
-            if learned:
-                self._learn()
-        except BaseException:
-            taught, views, self._stale = saved
-            ltcm.restore_taught(taught)
-            stcm.replace_observations(views)
-            self._restore_reasoner(reasoner)
-            raise
 
     def learn_contexts(self) -> None:
         """Learn the taught contexts (SUSTAIN) and hand the result to the reasoner.
@@ -954,36 +747,6 @@ class GroceryReminder:
             last = self.stcm.observations[-1].day
             raise ValidationError(must("day", caller, f"day {last} or later (the last view)", day))
 
-    def _context_of(self, context: str, caller: str, *, taught_only: bool = False) -> str:
-        """The taught context ``context`` names (as item names match), or raise."""
-        name = self._known_place(context) if isinstance(context, str) else None
-        if name is None or name not in self.ltcm.contexts:
-            hint = did_you_mean(context, self.contexts)
-            raise UnknownContextError(
-                must(
-                    "context",
-                    caller,
-                    f"a taught context ({', '.join(self.contexts) or 'none yet'})"
-                    + (f" ({hint[2:]})" if hint else ""),
-                    context,
-                )
-            )
-        return name
-
-    def _reasoner_state(self) -> dict[str, Any] | None:
-        """A deep copy of the reasoner's attributes (the memories it reads are shared)."""
-        state = getattr(self.reasoner, "__dict__", None)
-        if state is None:
-            return None
-        memo: dict[int, Any] = {id(x): x for x in (self.ltcm, self.stcm, self.vocabulary)}
-        out: dict[str, Any] = copy.deepcopy(state, memo)
-        return out
-
-    def _restore_reasoner(self, state: dict[str, Any] | None) -> None:
-        if state is not None:
-            vars(self.reasoner).clear()
-            vars(self.reasoner).update(state)
-
     def _state(self) -> tuple[Any, ...]:
         """What :meth:`end_day` may change before its last step that can fail (``look``).
 
@@ -1005,147 +768,11 @@ class GroceryReminder:
         self.ltcm.restore_learned(learned)
         self.stcm.start_day = start
 
-    # -- the database ----------------------------------------------------------------------
-    @property
-    def durable(self) -> bool:
-        """Whether a database keeps this reminder (it was made by :meth:`open`)."""
-        return self._journal is not None
-
-    @property
-    def path(self) -> str | None:
-        """The database, as given to :meth:`open` (or ``":memory:"``); ``None`` if not durable."""
-        return None if self._journal is None else self._journal.where
-
-    @property
-    def params(self) -> dict[str, Any]:
-        """The creation parameters the reminder runs with (a durable one's: as stored)."""
-        return dict(self._params)
-
-    @property
-    def last_seq(self) -> int:
-        """The ``seq`` of the last recorded event applied to this reminder (0 before any)."""
-        return 0 if self._journal is None else self._journal.seq
-
-    def refresh(self) -> int:
-        """Apply the events other processes wrote since this one's last call.
-
-        Returns
-        -------
-        int
-            How many events were applied (always 0 for a reminder that is not durable).
-        """
-        return 0 if self._journal is None else self._journal.catch_up()
-
-    def history(
-        self, kind: str | Iterable[str] | None = None, day: int | None = None
-    ) -> tuple[Event, ...]:
-        """The recorded events in order, optionally only those of ``kind`` or of ``day``.
-
-        Parameters
-        ----------
-        kind : str or iterable of str, optional
-            One or several of :data:`~ctxmem.runtime.log.KINDS`.
-        day : int, optional
-            Only the events of this logical day (``observe``, ``end_day``).
-
-        Raises
-        ------
-        StoreError
-            The reminder is not durable, or its database was closed.
-        """
-        owner = "GroceryReminder.history"
-        kinds: tuple[str, ...] | None = None
-        if kind is not None:
-            kinds = (kind,) if isinstance(kind, str) else tuple(kind)
-            for k in kinds:
-                if k not in KINDS:
-                    raise ValidationError(must("kind", owner, f"one of {KINDS}", k))
-        if day is not None and (isinstance(day, bool) or not isinstance(day, int)):
-            raise ValidationError(must("day", owner, "an integer", day))
-        journal = self._durable(owner)
-        with journal.lock:
-            log = journal.usable()
-            journal.catch_up()
-            return tuple(log.events(0, kinds, day))
-
-    def setting(self, key: str) -> Any:
-        """The value recorded under ``key`` by :meth:`record_setting`, or ``None``."""
-        owner = "GroceryReminder.setting"
-        journal = self._durable(owner)
-        with journal.lock:
-            return journal.usable().setting(key, owner)
-
-    def record_setting(self, key: str, value: Any) -> Any:
-        """Record a setting the database keeps for good (the robot's clock, say); returns it.
-
-        A setting is written once: recording the value already stored does
-        nothing, and recording another one is refused, so every program that
-        opens the database uses the same one.
-
-        Parameters
-        ----------
-        key : str
-            A name of letters, digits, ``_`` and ``.``.
-        value : JSON-serialisable
-
-        Raises
-        ------
-        StoreError
-            Another value is stored under ``key``, the database is read-only,
-            or the reminder is not durable.
-        ValidationError
-            ``key`` is malformed or ``value`` cannot be written as JSON.
-        """
-        owner = "GroceryReminder.record_setting"
-        journal = self._durable(owner)
-        with journal.lock:
-            return journal.usable().record_setting(key, value, owner)
-
-    def integrity_check(self) -> tuple[str, ...]:
-        """Run SQLite's ``PRAGMA integrity_check``: the problems found, ``()`` when sound."""
-        journal = self._durable("GroceryReminder.integrity_check")
-        with journal.lock:
-            return journal.usable().integrity_check()
-
-    def backup(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Backup:
-        """Copy the database whole to ``path``, safe while other processes write to it
-        (:func:`~ctxmem.runtime.backup.copy_log`; ``ctxmem backup`` on the command line)."""
-        journal = self._durable("GroceryReminder.backup")
-        with journal.lock:
-            return copy_log(journal.usable(), path, overwrite=overwrite)
-
-    def close(self) -> None:
-        """Close the database; the reminder can still be read, but no longer changed.
-
-        A reminder that is not durable has nothing to close.
-        """
-        if self._journal is not None:
-            self._journal.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
-
     def __repr__(self) -> str:
         if self._journal is None:
             return f"<{type(self).__name__}: {len(self.contexts)} contexts taught>"
         state = "closed" if self._journal.log.closed else f"{self._journal.seq} events"
         return f"{type(self).__name__}.open({self._journal.where!r}): {state}"
-
-    def _durable(self, owner: str) -> Journal:
-        if self._journal is None:
-            raise StoreError(
-                f"{owner}: this reminder keeps no database; make a durable one with "
-                "GroceryReminder.open(path)."
-            )
-        return self._journal
 
     # -- what the journal calls (see ctxmem.runtime.journal.Replica) ---------------------------
     @contextlib.contextmanager
