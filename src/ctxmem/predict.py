@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import html
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Final, Protocol, runtime_checkable
 
 import numpy as np
@@ -58,6 +58,7 @@ __all__ = [
     "report_html",
     "report_text",
     "saturate_seen",
+    "unchecked_text",
     "window_missing",
 ]
 
@@ -236,6 +237,13 @@ class MissingItem:
     explanation : mapping
         Why: reasoner-specific, JSON-serialisable facts (last seen, expected
         contexts, informative visits, …).
+    unchecked : bool
+        The robot has not looked where the item lives recently enough to say
+        it is gone (see :attr:`MissingReport.unchecked`): neither to buy nor
+        to fetch.
+    last_checked : int or None
+        With ``unchecked``: the last day the robot looked where the item lives
+        in this shopping period (``None``: not once).
     """
 
     name: str
@@ -243,24 +251,33 @@ class MissingItem:
     in_storage: bool = False
     probability: float | None = None
     explanation: Mapping[str, Any] = field(default_factory=dict)
+    unchecked: bool = False
+    last_checked: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable form."""
-        return {
+        """JSON-serialisable form (``unchecked`` and ``last_checked`` only when unchecked)."""
+        out = {
             "name": self.name,
             "strength": self.strength,
             "in_storage": self.in_storage,
             "probability": self.probability,
             "explanation": dict(self.explanation),
         }
+        if self.unchecked:
+            out |= {"unchecked": True, "last_checked": self.last_checked}
+        return out
 
 
 @dataclass(frozen=True, slots=True)
 class MissingReport:
     """What a reasoner concluded at the end of a day.
 
-    ``missing`` holds the items to buy, ``in_storage`` those with a spare in
-    storage; ``items`` the full records of both, strongest first.
+    Three lists, each item in at most one: ``missing`` holds the items to buy,
+    on evidence of their absence; ``in_storage`` those with a spare in
+    storage, to fetch; ``unchecked`` those the reasoner would report but the
+    robot could not check recently enough to say (after a holiday, or a place
+    it could not reach). ``items`` holds the full records of all three,
+    strongest first.
     """
 
     day: int
@@ -270,12 +287,28 @@ class MissingReport:
     @property
     def missing(self) -> tuple[str, ...]:
         """Names of the items to buy."""
-        return tuple(i.name for i in self.items if not i.in_storage)
+        return tuple(i.name for i in self.items if not i.in_storage and not i.unchecked)
 
     @property
     def in_storage(self) -> tuple[str, ...]:
         """Names of the missing items with a spare in a storage context."""
         return tuple(i.name for i in self.items if i.in_storage)
+
+    @property
+    def unchecked(self) -> tuple[str, ...]:
+        """Names of the items not checked recently enough to say they are gone."""
+        return tuple(i.name for i in self.items if i.unchecked)
+
+    def with_unchecked(self, last_checked: Mapping[str, int | None]) -> MissingReport:
+        """A copy where the items of ``last_checked`` (name -> the last day the robot
+        checked it, or ``None``) are unchecked."""
+        items = tuple(
+            replace(i, unchecked=True, last_checked=last_checked[i.name])
+            if i.name in last_checked
+            else i
+            for i in self.items
+        )
+        return MissingReport(self.day, self.reasoner, items)
 
     def item(self, name: str) -> MissingItem | None:
         """The record of ``name`` (compared by normalised name), or ``None`` if not reported."""
@@ -287,13 +320,7 @@ class MissingReport:
     def with_storage(self, found: Mapping[str, str]) -> MissingReport:
         """A copy where the items of ``found`` (name -> storage context) are in storage."""
         items = tuple(
-            MissingItem(
-                i.name,
-                i.strength,
-                True,
-                i.probability,
-                {**i.explanation, "spare_in": found[i.name]},
-            )
+            replace(i, in_storage=True, explanation={**i.explanation, "spare_in": found[i.name]})
             if i.name in found
             else i
             for i in self.items
@@ -301,14 +328,17 @@ class MissingReport:
         return MissingReport(self.day, self.reasoner, items)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable form."""
-        return {
+        """JSON-serialisable form (``unchecked`` only when an item is)."""
+        out = {
             "day": self.day,
             "reasoner": self.reasoner,
             "missing": list(self.missing),
             "in_storage": list(self.in_storage),
             "items": [i.to_dict() for i in self.items],
         }
+        if self.unchecked:
+            out["unchecked"] = list(self.unchecked)
+        return out
 
     def __repr__(self) -> str:
         """One line per item, its explanation in words, at most 100 columns wide."""
@@ -360,16 +390,24 @@ def _report_rows(report: MissingReport) -> tuple[list[str], list[list[str]]]:
             if i.in_storage and spare
             else ("fetch from storage" if i.in_storage else "buy")
         )
+        if i.unchecked:
+            todo = unchecked_text(i.last_checked)
         value = i.probability if i.probability is not None else i.strength
         why = {k: v for k, v in i.explanation.items() if k != "spare_in"}
         rows.append([i.name, f"{value:.3g}", todo, explain(why)])
     return head, rows
 
 
+def unchecked_text(last_checked: int | None) -> str:
+    """How an unchecked item is shown: "not checked since day 4" (or "not checked yet")."""
+    return "not checked yet" if last_checked is None else f"not checked since day {last_checked}"
+
+
 def _report_title(report: MissingReport) -> str:
+    unchecked = f" · unchecked: {text(report.unchecked)}" if report.unchecked else ""
     return (
         f"MissingReport · day {report.day} · {report.reasoner} reasoner · "
-        f"to buy: {text(report.missing)} · in storage: {text(report.in_storage)}"
+        f"to buy: {text(report.missing)} · in storage: {text(report.in_storage)}{unchecked}"
     )
 
 

@@ -87,7 +87,7 @@ def test_status_of_the_demo(demo: TestClient) -> None:
     assert doc["learned"] is True
     assert doc["contexts"]["patrolled"] == ["home_office", "kitchen", "dining_area"]
     assert doc["contexts"]["views"] == {"home_office": 5, "kitchen": 5, "dining_area": 5}
-    assert doc["list"] == {"day": None, "to_buy": [], "in_storage": []}
+    assert doc["list"] == {"day": None, "to_buy": [], "in_storage": [], "unchecked": []}
     assert doc["robot"]["connected"] and doc["robot"]["can_move"]
     assert doc["demo"]["week"] == 1 and doc["demo"]["day"] == 0
     assert doc["auth"] == {"token_set": False, "robot_needs_token": True}
@@ -380,6 +380,7 @@ def test_reset(demo: TestClient) -> None:
         "day": None,
         "to_buy": [],
         "in_storage": [],
+        "unchecked": [],
     }
 
 

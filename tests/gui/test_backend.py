@@ -100,7 +100,7 @@ def test_after_the_sixth_day_the_household_shops(demo: DemoBackend) -> None:
     visit = demo.next_visit()
     assert (visit["week"], visit["day_of_week"]) == (2, 1)
     status = demo.status()
-    assert status["list"] == {"day": None, "to_buy": [], "in_storage": []}
+    assert status["list"] == {"day": None, "to_buy": [], "in_storage": [], "unchecked": []}
     assert status["demo"]["week"] == 2
     assert "cereal" in demo.world.objects("kitchen")  # gone on day 2, bought at the weekend
 

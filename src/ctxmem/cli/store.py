@@ -149,6 +149,7 @@ def _cmd_check(args: Any) -> int:
 
 def _status_lines(doc: Mapping[str, Any]) -> list[str]:
     from ctxmem._render import text, text_table
+    from ctxmem.predict import unchecked_text
 
     contexts = doc["contexts"]
     learned = "learned" if doc["learned"] else "not learned (run 'ctxmem learn --db FILE')"
@@ -165,6 +166,7 @@ def _status_lines(doc: Mapping[str, Any]) -> list[str]:
     lines.append(
         f"list of day {doc['report_day']}: to buy {_names(doc['to_buy'])} · "
         f"in storage {_names(doc['in_storage'])}"
+        + (f" · not checked recently {_names(doc['unchecked'])}" if doc["unchecked"] else "")
     )
     if not doc["items"]:
         return lines
@@ -174,6 +176,8 @@ def _status_lines(doc: Mapping[str, Any]) -> list[str]:
     for i in doc["items"]:
         value = i["probability"] if i["probability"] is not None else i["strength"]
         todo = f"fetch: {i['spare_in']}" if i["in_storage"] and i["spare_in"] else i["to_do"]
+        if i["to_do"] == "check":
+            todo = unchecked_text(i["last_checked"])
         last = "never" if i["last_seen"] is None else text(i["last_seen"])
         rows.append([i["name"], f"{value:.3g}", todo, last, text(i["expected_in"])])
     return [*lines, *text_table(head, rows).splitlines()]

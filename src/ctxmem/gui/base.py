@@ -305,6 +305,7 @@ class Backend:
                     "day": None if report is None else report.day,
                     "to_buy": [] if report is None else list(report.missing),
                     "in_storage": [] if report is None else list(report.in_storage),
+                    "unchecked": [] if report is None else list(report.unchecked),
                 },
                 "robot": self.robot_state(),
                 "demo": self._demo_state(),

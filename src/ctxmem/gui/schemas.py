@@ -65,6 +65,9 @@ class ListModel(BaseModel):
     day: int | None
     to_buy: list[str]
     in_storage: list[str]
+    unchecked: list[str] = Field(
+        default_factory=list, description="Items not checked recently enough to say"
+    )
 
 
 class RobotModel(BaseModel):

@@ -48,6 +48,8 @@ import os
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any, Self
 
+import numpy as np
+
 from ctxmem._validation import (
     check_bool,
     check_in,
@@ -140,6 +142,15 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         Seeds SUSTAIN's presentation order.
     min_confidence : float, default 0.0
         Detections below it are ignored.
+    check_within : int or None, default None
+        How recently (in days, the report's day included) the robot must have
+        checked an item for a report to call it missing: seen it, or looked at
+        a place the long-term memory expects it in. An item the reasoner would
+        report that was not checked so recently is ``unchecked`` instead, unless
+        its last check found it gone (see :attr:`MissingReport.unchecked`).
+        ``None``: the short-term memory's window (``stcm_days``); ``0``: never
+        unchecked (every reported item is to buy or to fetch, as the paper's
+        system has it).
 
     Raises
     ------
@@ -179,6 +190,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         epochs: int = 10,
         seed: int = 0,
         min_confidence: float = 0.0,
+        check_within: int | None = None,
     ) -> None:
         owner = "GroceryReminder"
         check_int(stcm_days, "stcm_days", owner, low=1)
@@ -198,6 +210,8 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         check_int(epochs, "epochs", owner, low=1, high=MAX_EPOCHS)
         check_int(seed, "seed", owner, low=0)
         check_number(min_confidence, "min_confidence", owner, low=0.0, high=1.0)
+        if check_within is not None:
+            check_int(check_within, "check_within", owner, low=0)
 
         self.vocabulary = Vocabulary()
         self.encoder = Encoder(self.vocabulary, encoding, min_confidence)
@@ -211,6 +225,11 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         self._observers: list[Callable[[Observation], None]] = []
         #: Counts learnings and resets: beliefs derived elsewhere are stale when it changes.
         self.generation_ = 0
+        # This shopping period's checks: the last day each item was seen, and the last day
+        # it was seen or a place expecting it was viewed (see check_within).
+        self._seen: dict[str, int] = {}
+        self._checked: dict[str, int] = {}
+        self._expected: tuple[int, dict[str, tuple[str, ...]]] | None = None
         self._params: dict[str, Any] = {
             "stcm_days": stcm_days,
             "window": window,
@@ -221,6 +240,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
             "epochs": epochs,
             "seed": seed,
             "min_confidence": min_confidence,
+            "check_within": check_within,
         }
         self._journal: Journal | None = None  # set by open(): the database that keeps it
 
@@ -308,7 +328,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         try:
             stored = log.params_json
             for name in params:
-                want = stored.get(name, param_to_json(name, known[name]))
+                want = stored.get(name, param_to_json(name, _ADDED.get(name, known[name])))
                 if given_json[name] != want:
                     raise StoreError(
                         f"{where} was created with {name}={want!r}; it was opened with "
@@ -316,7 +336,9 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
                         "stored value, or choose another file."
                     )
             reminder._params = {
-                name: param_from_json(name, stored[name]) if name in stored else value
+                name: param_from_json(name, stored[name])
+                if name in stored
+                else (value if name in params else _ADDED.get(name, value))
                 for name, value in given.items()
             }
             journal = Journal(reminder, log, reminder._params)
@@ -526,6 +548,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         self.reasoner.observe(obs)
         self._open_period(day)
         self.stcm.add(obs)
+        self._count_check(obs)
         for callback in self._observers:
             callback(obs)
 
@@ -627,8 +650,8 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         if not self.stcm.due(day):
             self._last_day = day
             return None
-        report = self.reasoner.report(self.stcm, day)
-        if look is not None and report.items:
+        report = self._with_unchecked(self.reasoner.report(self.stcm, day), day)
+        if look is not None and any(not i.unchecked for i in report.items):
             report = self._check_storage(report, look)
         self._last_day = day
         self.grocery_list.update(report)
@@ -653,7 +676,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
                     )
                 ) from e
             views[context] = self.encoder.pad(lv)
-        found = self.reasoner.spares(views, [i.name for i in report.items])
+        found = self.reasoner.spares(views, [i.name for i in report.items if not i.unchecked])
         return report.with_storage(found)
 
     @property
@@ -711,6 +734,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         self.reasoner.reset()
         self.grocery_list.reset()
         self.stcm.clear()
+        self._seen, self._checked = {}, {}
         self._last_day = None
         self._period_open = False
         self.generation_ += 1
@@ -719,6 +743,34 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
     def _require_learned(self, caller: str) -> None:
         if not self.ltcm.is_learned():
             raise NotFittedError(f"{caller}: learn_contexts() must run first.")
+
+    def _count_check(self, obs: Observation) -> None:
+        """What ``obs`` checked: the items it saw, and those its place is expected to hold."""
+        if self._expected is None or self._expected[0] != self.generation_:
+            expected = {c: self.ltcm.items_of(c) for c in self.ltcm.patrolled_contexts}
+            self._expected = (self.generation_, expected)
+        labels = self.vocabulary.labels
+        seen = [labels[j] for j in np.flatnonzero(obs.lv[: len(labels)] > 0)]
+        for item in (*self._expected[1].get(obs.context, ()), *seen):
+            self._checked[item] = obs.day
+        for item in seen:
+            self._seen[item] = obs.day
+
+    def _with_unchecked(self, report: MissingReport, day: int) -> MissingReport:
+        """``report`` with the items not checked within ``check_within`` days marked unchecked,
+        unless their last check found them gone."""
+        within = self._params["check_within"]
+        if within is None:
+            within = self.stcm.days
+        if not within or not report.items:
+            return report
+        stale: dict[str, int | None] = {}
+        for item in report.items:
+            checked = self._checked.get(item.name)
+            found_gone = checked is not None and self._seen.get(item.name, -1) < checked
+            if (checked is None or checked <= day - within) and not found_gone:
+                stale[item.name] = checked
+        return report.with_unchecked(stale) if stale else report
 
     def _learn_if_stale(self) -> None:
         if self._stale:
@@ -833,6 +885,10 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         except Exception as e:
             raise diverged(where, event, f"raised {type(e).__name__}: {e}") from e
 
+
+#: Parameters added after databases were first written, with the value that keeps what an
+#: older database recorded: one that does not store the parameter runs with this value.
+_ADDED: dict[str, Any] = {"check_within": 0}
 
 #: Who an error of :meth:`GroceryReminder.open` names.
 _OPEN = "GroceryReminder.open"

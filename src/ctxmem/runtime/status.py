@@ -58,13 +58,14 @@ def status_document(reminder: GroceryReminder) -> dict[str, Any]:
         items.append(
             {
                 "name": i.name,
-                "to_do": "fetch" if i.in_storage else "buy",
+                "to_do": "check" if i.unchecked else ("fetch" if i.in_storage else "buy"),
                 "probability": i.probability,
                 "strength": i.strength,
                 "last_seen": last,
                 "expected_in": list(why.get("expected_in", [])),
                 "in_storage": i.in_storage,
                 "spare_in": why.get("spare_in"),
+                "last_checked": i.last_checked,
                 "explanation": why,
             }
         )
@@ -83,6 +84,7 @@ def status_document(reminder: GroceryReminder) -> dict[str, Any]:
         "report_day": None if report is None else report.day,
         "to_buy": [] if report is None else list(report.missing),
         "in_storage": [] if report is None else list(report.in_storage),
+        "unchecked": [] if report is None else list(report.unchecked),
         "items": items,
     }
 

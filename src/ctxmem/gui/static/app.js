@@ -128,6 +128,11 @@ function chanceWords(p) {
 function explainItem(item) {
   const why = item.explanation || {};
   const parts = [];
+  if (item.to_do === "check") {
+    parts.push(item.last_checked === null || item.last_checked === undefined
+      ? "Not checked yet since the last shopping."
+      : `Not checked since day ${item.last_checked}.`);
+  }
   if (item.probability !== null && item.probability !== undefined) {
     parts.push(chanceWords(item.probability) + ".");
   } else {
@@ -505,10 +510,13 @@ function listNames(report) {
 
 function renderList(status, report) {
   const items = report.items || [];
-  const toBuy = items.filter((item) => !item.in_storage);
-  const inStorage = items.filter((item) => item.in_storage);
+  const unchecked = items.filter((item) => item.to_do === "check");
+  const toBuy = items.filter((item) => !item.in_storage && item.to_do !== "check");
+  const inStorage = items.filter((item) => item.in_storage && item.to_do !== "check");
   fillItems("list-to-buy", toBuy);
   fillItems("list-in-storage", inStorage);
+  fillItems("list-unchecked", unchecked);
+  $("unchecked-part").hidden = !unchecked.length;
   $("list-to-buy-empty").hidden = toBuy.length > 0;
   $("list-in-storage-empty").hidden = inStorage.length > 0;
   // A home without a storage place has no spares to fetch: leave that part out.
