@@ -144,6 +144,7 @@ def taught(**kwargs: Any) -> GroceryReminder:
     """A taught household; the paper's product rule unless ``reasoner`` is given (these
     tests pin what the loop hands it, view by view)."""
     kwargs.setdefault("reasoner", "product")
+    kwargs.setdefault("check_within", 0)  # every reported item to buy, as the paper has it
     r = GroceryReminder(**kwargs)
     for _ in range(5):
         for context, items in {**PATROLLED, **STORAGE}.items():

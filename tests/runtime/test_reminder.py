@@ -24,6 +24,7 @@ def taught_reminder(**kwargs: object) -> GroceryReminder:
     """A taught, learned reminder; the paper's product rule unless ``reasoner`` is given
     (these tests pin its arithmetic)."""
     kwargs.setdefault("reasoner", "product")
+    kwargs.setdefault("check_within", 0)  # every reported item to buy, as the paper has it
     r = GroceryReminder(**kwargs)  # type: ignore[arg-type]
     for _ in range(5):
         for context, items in {**HOUSE, **STORAGE}.items():
@@ -52,12 +53,17 @@ def test_missing_moved_and_storage() -> None:
     assert r.grocery_list.items == () and len(r.stcm) == 0
 
 
-def test_unvisited_context_looks_missing_with_the_product_rule() -> None:
-    r = taught_reminder(storage=())
-    r.observe(dets(HOUSE["kitchen"]), "kitchen", 1)
-    report = r.end_day(2)
-    assert report is not None
-    assert set(report.missing) >= set(HOUSE["home_office"])  # the paper's false alarms
+def test_an_unvisited_context_is_unchecked_not_missing_with_the_product_rule() -> None:
+    """The product rule reports every item of a place not visited in the window (the paper's
+    false alarms); the runtime keeps them apart as unchecked, unless check_within=0."""
+    for within, listed in ((None, "unchecked"), (0, "missing")):
+        r = taught_reminder(storage=(), check_within=within)
+        r.observe(dets(HOUSE["kitchen"]), "kitchen", 1)
+        report = r.end_day(2)
+        assert report is not None
+        assert set(getattr(report, listed)) >= set(HOUSE["home_office"]), within
+        other = "missing" if listed == "unchecked" else "unchecked"
+        assert not set(getattr(report, other)) & set(HOUSE["home_office"])
 
 
 def test_labels_never_taught_are_ignored_on_patrol() -> None:

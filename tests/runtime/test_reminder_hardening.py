@@ -33,6 +33,7 @@ def taught(house: Mapping[str, Sequence[str]] = HOUSE, **kwargs: Any) -> Grocery
     """A taught, learned reminder; the paper's product rule unless ``reasoner`` is given
     (these tests pin its arithmetic)."""
     kwargs.setdefault("reasoner", "product")
+    kwargs.setdefault("check_within", 0)  # every reported item to buy, as the paper has it
     r = GroceryReminder(**kwargs)
     for _ in range(3):
         for context, items in house.items():
@@ -333,7 +334,7 @@ def test_the_stcm_counts_from_the_first_day_used() -> None:
 
 def test_a_window_without_a_single_view_reports_nothing_with_the_product_rule() -> None:
     """Days the robot was off close with no views: no view is no evidence of absence."""
-    r = GroceryReminder(storage=(), reasoner="product")
+    r = GroceryReminder(storage=(), reasoner="product", check_within=0)
     for _ in range(3):
         r.teach("kitchen", [Detection("milk"), Detection("apple")])
         r.teach("office", [Detection("book")])

@@ -102,6 +102,7 @@ def test_status_json_is_the_documented_document(
         "report_day",
         "to_buy",
         "in_storage",
+        "unchecked",
         "items",
     }
     assert doc["learned"] is True
@@ -114,6 +115,7 @@ def test_status_json_is_the_documented_document(
         assert r.report is not None
         assert doc["to_buy"] == list(r.report.missing)
         assert doc["in_storage"] == list(r.report.in_storage)
+        assert doc["unchecked"] == list(r.report.unchecked)
         assert doc["events"] == r.last_seq
     milk = next(i for i in doc["items"] if i["name"] == "milk")
     assert milk["to_do"] == "buy" and milk["in_storage"] is False
@@ -121,6 +123,8 @@ def test_status_json_is_the_documented_document(
     assert "kitchen" in milk["expected_in"]
     assert (milk["probability"] is None) == (doc["reasoner"] == "product")
     for item in doc["items"]:
+        assert (item["to_do"] == "check") == (item["name"] in doc["unchecked"])
+        assert (item["last_checked"] is None) or item["to_do"] == "check"
         if item["in_storage"]:
             assert item["spare_in"] == "storage_space" and item["to_do"] == "fetch"
 
