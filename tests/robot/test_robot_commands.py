@@ -346,3 +346,49 @@ def test_without_a_perceiver_the_taught_objects_perceive(
     (tmp_path / "objects.npz").unlink()
     assert main(["teach", "--db", str(db), "--context", "kitchen", "--robot", fake_robot.NAME]) == 2
     assert "'--objects' option must name the objects file" in error_line(capsys)
+
+
+# -- the user's own modules ----------------------------------------------------------------------
+USER_MODULES = {
+    # name: (source, the line that fails, what the message says)
+    "syntax_perceiver": (
+        "def perceive(frame):\n    return [\n",
+        2,
+        "SyntaxError: '[' was never closed",
+    ),
+    "raising_robot": (
+        "import os\nraise RuntimeError('no robot here')\n",
+        2,
+        "RuntimeError: no robot here",
+    ),
+    "importing_robot": (
+        "import os\nimport no_such_package_xyz\n",
+        2,
+        "No module named 'no_such_package_xyz'",
+    ),
+    "factory_robot": (
+        "def connect(poses, **options):\n    raise OSError('the arm is unplugged')\n",
+        2,
+        "(in connect): OSError: the arm is unplugged",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(USER_MODULES))
+def test_an_error_in_the_users_module_names_their_file_and_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, name: str
+) -> None:
+    source, line, says = USER_MODULES[name]
+    module = tmp_path / f"{name}.py"
+    module.write_text(source, encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    option = "--perceiver" if name.endswith("perceiver") else "--robot"
+    spec = {"--perceiver": PERCEIVER, "--robot": fake_robot.NAME, option: f"{name}:connect"}
+    db = tmp_path / "home.db"
+    argv = ["teach", "--db", str(db), "--context", "kitchen"]
+    assert main([*argv, "--robot", spec["--robot"], "--perceiver", spec["--perceiver"]]) == 2
+    err = error_line(capsys)
+    assert f"error: in your {option} module {module}, line {line}" in err
+    assert says in err
+    assert "bug in ctxmem" not in err
+    assert not db.exists()

@@ -19,15 +19,17 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import inspect
 import math
 import re
 import sys
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
-from ctxmem.exceptions import UnknownLabelError, ValidationError
+from ctxmem.exceptions import CtxmemError, UnknownLabelError, ValidationError
 
 if TYPE_CHECKING:
     from ctxmem.robot.runtime import RobotConnection
@@ -544,13 +546,85 @@ def add_output(p: Any, *, json_help: str) -> None:
     )
 
 
+def _is_ctxmem_file(filename: str) -> bool:
+    """Whether ``filename`` is a module of ctxmem itself (or Python's import machinery)."""
+    if filename.startswith("<frozen"):
+        return True
+    package = Path(__file__).resolve().parent.parent  # src/ctxmem
+    return Path(filename).resolve().is_relative_to(package)
+
+
+def _where(error: BaseException, module_file: str | None) -> tuple[str, int | None, str | None]:
+    """(file, line, function) of the user's code that raised ``error``.
+
+    A syntax error names its own place. Otherwise it is the innermost frame of
+    ``module_file`` (the module the option names), or else the innermost frame
+    outside ctxmem: where the user's code called what failed.
+    """
+    if isinstance(error, SyntaxError) and error.filename:
+        return error.filename, error.lineno, None
+    frames = traceback.extract_tb(error.__traceback__)
+    if module_file is not None:
+        mine = [f for f in frames if Path(f.filename).resolve() == Path(module_file).resolve()]
+        if mine:
+            return mine[-1].filename, mine[-1].lineno, mine[-1].name
+    outside = [f for f in frames if not _is_ctxmem_file(f.filename)]
+    if outside:
+        return outside[-1].filename, outside[-1].lineno, outside[-1].name
+    return module_file or "?", None, None
+
+
+def user_code_error(error: BaseException, option: str, module_file: str | None) -> ValidationError:
+    """``error``, raised by the user's code that ``option`` names, as theirs: its file and line.
+
+    ``in your --perceiver module /x/my.py, line 3: SyntaxError: invalid syntax``: the
+    message points at the user's code, not at ctxmem (whose own unexpected errors the
+    command reports as bugs).
+    """
+    filename, line, function = _where(error, module_file)
+    at = "" if line is None else f", line {line}"
+    if function not in (None, "<module>"):
+        at += f" (in {function})"
+    text = error.msg if isinstance(error, SyntaxError) else str(error)
+    detail = f"{type(error).__name__}: {text}" if text else type(error).__name__
+    return ValidationError(f"in your {option} module {filename}{at}: {detail}")
+
+
+def _module_file(module: str) -> str | None:
+    """The file ``module`` is loaded from (without importing it), or ``None``."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):  # a parent package that fails, or a bad name
+        return None
+    return None if spec is None or not spec.has_location else spec.origin
+
+
+def _import_user_module(module: str, option: str) -> Any:
+    """Import the user's ``module``; a failure inside it is reported as theirs."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as e:
+        missing = e.name or ""
+        if missing == module or module.startswith(missing + ".") or not missing:
+            raise ValidationError(
+                f"The {option!r} option must name an importable module. Got {module!r} "
+                f"instead ({e})."
+            ) from e
+        raise user_code_error(e, option, _module_file(module)) from e  # an import of theirs
+    except CtxmemError:
+        raise
+    except Exception as e:  # a syntax error, or an exception while it ran
+        raise user_code_error(e, option, _module_file(module)) from e
+
+
 def load_callable(spec: str, option: str) -> Any:
     """The callable ``MODULE:NAME`` names (``NAME`` may be dotted).
 
     Raises
     ------
     ValidationError
-        ``spec`` is not of that form, the module cannot be imported, or the
+        ``spec`` is not of that form, the module cannot be imported, fails
+        while it is imported (the message names its file and line), or the
         name is missing or not callable.
     """
     module, sep, name = spec.partition(":")
@@ -559,12 +633,7 @@ def load_callable(spec: str, option: str) -> Any:
             f"The {option!r} option must be MODULE:CALLABLE (mypkg.vision:detect). "
             f"Got {spec!r} instead."
         )
-    try:
-        obj: Any = importlib.import_module(module)
-    except ImportError as e:
-        raise ValidationError(
-            f"The {option!r} option must name an importable module. Got {module!r} instead ({e})."
-        ) from e
+    obj: Any = _import_user_module(module, option)
     for part in name.split("."):
         if not hasattr(obj, part):
             raise ValidationError(
@@ -626,8 +695,35 @@ def check_robot(args: Any) -> None:
         )
 
 
+def _users_factory(args: Any) -> str | None:
+    """The file of ``--robot``'s module when it names the user's factory, else ``None``."""
+    if ":" not in args.robot:
+        return None
+    return _module_file(args.robot.partition(":")[0]) or args.robot
+
+
+def _as_theirs(call: Callable[..., Any], module_file: str) -> Callable[..., Any]:
+    """``call``, whose failures (but ctxmem's own errors) are reported as the user's code."""
+
+    def guarded(*a: Any, **kw: Any) -> Any:
+        try:
+            return call(*a, **kw)
+        except CtxmemError:
+            raise
+        except Exception as e:
+            raise user_code_error(e, "--robot", module_file) from e
+
+    return guarded
+
+
 def connect_robot_of(args: Any, poses: Mapping[str, Any] | None) -> RobotConnection:
-    from ctxmem.exceptions import ValidationError
+    """The robot ``--robot`` names, connected with the robot options.
+
+    A factory of the user's (``MODULE:CALLABLE``) that raises, or whose ``close``
+    raises, is reported as an error in their module, naming its file and line.
+    """
+    from dataclasses import replace
+
     from ctxmem.robot.fetch_adapter import Camera, Navigator
     from ctxmem.robot.runtime import RobotConnection, connect_robot
 
@@ -638,7 +734,9 @@ def connect_robot_of(args: Any, poses: Mapping[str, Any] | None) -> RobotConnect
     }
     if poses is not None:
         options.update(action=args.move_base, cmd_vel=args.cmd_vel, timeout=args.nav_timeout)
-    robot = connect_robot(args.robot, poses, **options)
+    theirs = _users_factory(args)
+    connect = connect_robot if theirs is None else _as_theirs(connect_robot, theirs)
+    robot = connect(args.robot, poses, **options)
     problem = None
     if not isinstance(robot, RobotConnection):
         problem = "a RobotConnection"
@@ -654,4 +752,4 @@ def connect_robot_of(args: Any, poses: Mapping[str, Any] | None) -> RobotConnect
             f"The '--robot' option must name a robot whose factory returns {problem}. "
             f"Got {args.robot!r}, which returned {type(robot).__name__}, instead."
         )
-    return robot
+    return robot if theirs is None else replace(robot, close=_as_theirs(robot.close, theirs))
