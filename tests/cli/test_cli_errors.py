@@ -14,6 +14,7 @@ existing folder, ``{missing}`` by a path that does not exist.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -21,6 +22,7 @@ import pytest
 from ctxmem.cli import main
 
 HUGE = "1" + "0" * 12
+FAKE = "tests.robot.fake_robot:perceive"  # a perceiver that imports
 # fmt: off
 LINE_ERRORS: list[tuple[str, str]] = [
     # simulate: every flag
@@ -45,7 +47,7 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("simulate -e 1 --stcm-days -1", "'-1'"),
     ("simulate -e 1 --stcm-days " + HUGE, "[1, 31]"),
     ("simulate -e 1 --stcm-days nan", "'nan'"),
-    ("simulate -e 1 --stcm-days 7", "'stcm_days'"),  # longer than the 6-day week
+    ("simulate -e 1 --stcm-days 7", "'--stcm-days' option"),  # longer than the 6-day week
     ("simulate -e 1 --visits-per-day 0", "'--visits-per-day'"),
     ("simulate -e 1 --visits-per-day 201", "[1, 200]"),
     ("simulate -e 1 --visits-per-day " + HUGE, "[1, 200]"),
@@ -65,11 +67,11 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("simulate -e one", "'one'"),
     ("simulate -e=", "'--experiment'"),
     ("simulate -e 1 --reasoner=", "'--reasoner'"),
-    ("simulate -e 1 --reasoner psychic", "'psychic'"),
+    ("simulate -e 1 --reasoner psychic", "'--reasoner' option"),
     ("simulate -e 1 --patrol=", "'--patrol'"),
     ("simulate -e 1 --patrol teleport", "'teleport'"),
-    ("simulate", "exactly one"),
-    ("simulate {file} -e 1", "exactly one"),
+    ("simulate", "Got neither instead"),
+    ("simulate {file} -e 1", "Got both '--experiment 1' and"),
     ("simulate {missing}", "an existing file"),
     ("simulate {dir}", "scenario file"),
     ("simulate {file}", "scenario file"),
@@ -84,7 +86,7 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("sweep -e 1 --stcm-days -3", "'-3'"),
     ("sweep -e 1 --stcm-days 1,,2", "'1,,2'"),
     ("sweep -e 1 --stcm-days nan", "'nan'"),
-    ("sweep -e 1 --stcm-days 1-7", "'stcm_days'"),  # 7 days in a 6-day week
+    ("sweep -e 1 --stcm-days 1-7", "'--stcm-days' option"),  # 7 days in a 6-day week
     ("sweep -e 1 --visits-per-day 1-1000000000", "[1, 200]"),
     ("sweep -e 1 --visits-per-day 0", "'--visits-per-day'"),
     ("sweep -e 1 --visits-per-day 201", "[1, 200]"),
@@ -104,8 +106,8 @@ LINE_ERRORS: list[tuple[str, str]] = [
     # compare: every flag
     ("compare -e 1 --reasoners=", "'--reasoners'"),
     ("compare -e 1 --reasoners ,", "','"),
-    ("compare -e 1 --reasoners psychic", "'psychic'"),
-    ("compare -e 1 --patrols teleport", "'teleport'"),
+    ("compare -e 1 --reasoners psychic", "'--reasoners' option"),
+    ("compare -e 1 --patrols teleport", "'--patrols' option"),
     ("compare -e 1 --seeds -1:3", "never negative"),
     ("compare -e 1 --seeds 0:" + HUGE, "at most 10,000"),
     ("compare -e 1 --stcm-days 0", "'--stcm-days'"),
@@ -161,6 +163,8 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("check --db {missing}", "does not exist"),
     ("check --db {dir}", "is a folder"),
     ("check --db {file}", "not a ctxmem database"),
+    # teach-objects
+    ("teach-objects {missing}", "The 'DIR' argument must be an existing folder"),
     # status, history, learn
     ("status --db {missing}", "does not exist"),
     ("status --db {dir}", "is a folder"),
@@ -185,10 +189,13 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("teach --db {missing} --context ''", "'--context'"),
     ("teach --db {missing} --context kitchen --views 0", "'--views'"),
     ("teach --db {missing} --context kitchen --views 201", "'--views'"),
-    ("teach --db {missing} --context kitchen --reasoner guess", "'reasoner'"),
+    ("teach --db {missing} --context kitchen --reasoner guess", "'--reasoner' option"),
     ("teach --db {missing} --context k --perceiver m:f --objects o.npz", "'--objects'"),
     ("teach --db {missing} --context k --objects {missing}", "'--objects'"),
     ("teach --db {missing} --context k --frame-timeout 0", "'--frame-timeout'"),
+    ("teach --db {missing} --context k --storage ''", "'--storage' option"),
+    ("teach --db {missing} --context k --perceiver " + FAKE + " --master ftp://x", "'--master'"),
+    ("teach --db {missing} --context k --perceiver " + FAKE + " --node-name a/b", "'--node-name'"),
     ("teach --db {missing} --context k --robot ros3", "'--robot' option must be one of 'ros1'"),
     ("patrol --db {missing} --poses p --robot ros3", "'--robot' option must be one of 'ros1'"),
     # patrol
@@ -203,7 +210,7 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("run --db {missing} --poses {missing}", "taught reminder"),
     ("run --db {missing} --poses p --times 25:00", "'--times'"),
     ("run --db {missing} --poses p --times 09:00,", "'--times'"),
-    ("run --db {missing} --poses p --times 09:00,09:00", "once"),
+    ("run --db {missing} --poses p --times 09:00,09:00", "'--times' option must be times each"),
     ("run --db {missing} --poses p --visits 300", "'--visits'"),
     ("run --db {missing} --poses p --log-level loud", "'--log-level'"),
     # serve
@@ -306,6 +313,8 @@ def test_a_bad_value_is_one_error_line(
     assert lines[0].startswith(f"{_command(argv)}: error: "), err
     assert says in lines[0], err
     assert "Traceback" not in err
+    # in the command line's terms: no parameter of one of ctxmem's functions
+    assert not re.search(r"parameter of (?!the )", lines[0]), err
 
 
 @pytest.mark.parametrize(("line", "prog"), USAGE_ERRORS, ids=[x or "-" for x, _ in USAGE_ERRORS])

@@ -143,7 +143,7 @@ def test_the_folder_is_checked_before_the_backbone(
         (root / "red" / "0.png").write_text("not a PNG")
     out = tmp_path / "objects.npz"
     err = _fails(["teach-objects", str(root), "-o", str(out)], capsys, match)
-    assert "The 'DIR' parameter of ctxmem teach-objects" in err
+    assert "The 'DIR' argument" in err
     assert not out.exists()
 
 
@@ -152,7 +152,7 @@ def test_missing_weights_are_refused_before_the_backbone(
 ) -> None:
     root = _folder(tmp_path / "objects", {"red": RED})
     argv = ["teach-objects", str(root), "--weights", str(tmp_path / "resnet18.pth")]
-    _fails(argv, capsys, "'--weights' parameter of ctxmem teach-objects must be an existing file")
+    _fails(argv, capsys, "The '--weights' option must be an existing file")
 
 
 @torch_needed
@@ -167,7 +167,7 @@ def test_a_device_this_machine_lacks_is_refused_before_the_backbone(
     if device == "cuda" and torch.cuda.is_available():
         pytest.skip("this machine has CUDA")
     root = _folder(tmp_path / "objects", {"red": RED})
-    err = _fails(["teach-objects", str(root), "--device", device], capsys, "'device'")
+    err = _fails(["teach-objects", str(root), "--device", device], capsys, "The '--device' option")
     assert repr(device) in err
 
 

@@ -128,6 +128,25 @@ class _PytzLike(tzinfo):
         raise AssertionError("not used")
 
 
+@pytest.mark.parametrize(
+    ("name", "meant"),
+    [
+        ("europe/london", "'Europe/London'"),
+        ("LONDON", "'Europe/London'"),
+        ("America/New_Yrok", "'America/New_York'"),
+    ],
+)
+def test_a_misspelt_zone_is_refused_with_the_zone_it_was_meant_to_be(name: str, meant: str) -> None:
+    with pytest.raises(ValidationError, match=f"Got '{name}' instead. Did you mean {meant}"):
+        Clock(date(2026, 1, 1), timezone=name)
+
+
+def test_a_zone_like_no_other_is_refused_without_a_guess() -> None:
+    with pytest.raises(ValidationError) as caught:
+        Clock(date(2026, 1, 1), timezone="Mars/Olympus_Mons")
+    assert "Did you mean" not in str(caught.value)
+
+
 def test_a_pytz_zone_is_used_by_its_name() -> None:
     assert Clock(date(2026, 1, 1), timezone=_PytzLike()).zone == LONDON
 

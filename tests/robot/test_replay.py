@@ -589,6 +589,25 @@ def test_the_replay_command(command: tuple[Path, Path], capsys: pytest.CaptureFi
         (["--perceiver", "replay_perceiver:nothing"], "which it does not have"),
         (["--perceiver", "replay_perceiver:NOT_CALLABLE"], "which is not"),
         (["--perceiver", "replay_perceiver:perceive", "--camera-topic", "/x"], "which has:"),
+        (
+            ["--perceiver", "replay_perceiver:perceive", "--camera-topic", CONTEXT],
+            "The '--camera-topic' option must name a sensor_msgs/msg/Image topic",
+        ),
+        (
+            ["--perceiver", "replay_perceiver:perceive", "--start", "2026-03-02"],
+            "The '--start' option (or the clock the database keeps) must begin no later than",
+        ),
+        (
+            [
+                "--perceiver",
+                "replay_perceiver:perceive",
+                "--start",
+                "2026-03-01",
+                "--timezone",
+                "europe/london",
+            ],
+            "Got 'europe/london' instead. Did you mean 'Europe/London'?",
+        ),
         (["--perceiver", "replay_perceiver:perceive", "--timezone", "UTC"], "'--start'"),
         (["--perceiver", "replay_perceiver:perceive", "--start", "1 March"], "YYYY-MM-DD"),
         (["--perceiver", "replay_perceiver:perceive", "--day-change", "4h"], "HH:MM"),
@@ -604,7 +623,9 @@ def test_the_replay_command_refuses_bad_input(
 
     bag, db = command
     assert main(["replay", str(bag), "--db", str(db), "--context-topic", CONTEXT, *extra]) == 2
-    assert match in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert match in err
+    assert "replay_bag" not in err and "parameter" not in err  # the command line's names
     with GroceryReminder.open(db) as r:
         assert observed(r) == []
 
@@ -620,6 +641,20 @@ def test_the_replay_command_needs_an_existing_database(
     assert main([*args, "--perceiver", "replay_perceiver:perceive"]) == 2
     assert "database file of a taught reminder" in capsys.readouterr().err
     assert not missing.exists()
+
+
+def test_the_replay_command_needs_a_database_that_learned(
+    command: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ctxmem.cli import main
+
+    bag, _ = command
+    db = bag.parent / "untaught.db"
+    with GroceryReminder.open(db, storage=()) as r:
+        r.teach("kitchen", [Detection("milk")])
+    args = ["replay", str(bag), "--db", str(db), "--context-topic", CONTEXT]
+    assert main([*args, "--perceiver", "replay_perceiver:perceive"]) == 2
+    assert f"then run 'ctxmem learn --db {db}'" in capsys.readouterr().err
 
 
 def test_the_progress_bar_redraws_per_percent() -> None:

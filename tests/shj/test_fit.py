@@ -390,8 +390,8 @@ LINE_ERRORS = [
     ("--bounds r=1:2,r=1:3", "'--bounds'"),
     ("--bounds r=a:b", "'r=a:b'"),
     ("--bounds=", "'--bounds'"),
-    ("--start 9,1.2,17,0.09 --bounds r=1:2", "'start' parameter of fit_shj"),
-    ("--method nelder-mead --workers 2", "'workers' parameter of fit_shj"),
+    ("--start 9,1.2,17,0.09 --bounds r=1:2", "The '--start' option must be inside the bounds"),
+    ("--method nelder-mead --workers 2", "The '--workers' option must be 1 with method"),
 ]
 
 

@@ -31,7 +31,7 @@ from types import ModuleType
 
 from ctxmem import __version__
 from ctxmem.cli import demo, gui, perception, robot, shj, sim, store
-from ctxmem.cli.options import EXIT_USAGE, CommandParser, one_line
+from ctxmem.cli.options import EXIT_USAGE, CommandParser, command_parser, in_cli_terms, one_line
 from ctxmem.exceptions import CtxmemError
 from ctxmem.perception.threads import prefer_passive_wait
 
@@ -169,6 +169,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         ``CTXMEM_DEBUG=1`` to see one of an unexpected failure).
     """
     prog = "ctxmem"
+    parser: argparse.ArgumentParser | None = None
+    args: argparse.Namespace | None = None
     # before anything imports torch: its idle OpenMP threads then sleep instead of spinning
     # on cores the robot shares (see ctxmem.perception.threads)
     prefer_passive_wait()
@@ -194,7 +196,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()
         return int(status or 0)
     except CtxmemError as e:
-        _report(prog, str(e))
+        message = str(e)
+        if parser is not None:  # the API's parameters named as the command's options
+            message = in_cli_terms(message, command_parser(parser, args), args)
+        _report(prog, message)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED

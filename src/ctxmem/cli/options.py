@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     from ctxmem.robot.runtime import RobotConnection
 
 __all__ = [
+    "API_PARAMETERS",
     "CAMERA_TOPIC",
     "EXIT_USAGE",
     "LOG_LEVELS",
@@ -57,10 +58,13 @@ __all__ = [
     "add_visit",
     "check_robot",
     "choice",
+    "command_parser",
     "connect_robot_of",
+    "in_cli_terms",
     "int_option",
     "int_part",
     "load_callable",
+    "name_parameters",
     "number_option",
     "one_line",
     "parse_seeds",
@@ -99,6 +103,100 @@ class BadValue(argparse.ArgumentTypeError):
 def one_line(text: str) -> str:
     """``text`` on one line, its runs of white space made one space."""
     return " ".join(str(text).split())
+
+
+#: The parameters of ctxmem's functions whose value comes from an option of another name:
+#: parameter -> the option's ``dest`` (``connect(master_uri=args.master)``), used where the
+#: command has no option of the parameter's own name.
+API_PARAMETERS: Mapping[str, str] = {
+    "master_uri": "master",
+    "action": "move_base",
+    "topic": "camera_topic",
+    "reasoner": "reasoners",  # ctxmem compare --reasoners: one scenario per reasoner
+    "patrol": "patrols",
+}
+
+_PARAMETER = re.compile(
+    r"The '(?P<name>[^']+)' parameter of (?P<owner>.+?) (?P<verb>must|was|cannot|has|is)\b"
+)
+_SCENARIO_SETTING = re.compile(
+    r"The '(?P<name>\w+)' (?:key|setting) of scenario (?P<scenario>'[^']*') (?P<verb>must)\b"
+)
+_CLI_NAMES = "_cli_names"
+
+
+def command_parser(parser: argparse.ArgumentParser, args: Any) -> argparse.ArgumentParser:
+    """The parser of the (sub-)sub-command ``args`` ran (``parser`` itself without one)."""
+    current = parser
+    while True:
+        subs = [a for a in current._actions if isinstance(a, argparse._SubParsersAction)]
+        name = getattr(args, subs[0].dest, None) if subs else None
+        if not subs or name not in subs[0].choices:
+            return current
+        current = subs[0].choices[name]
+
+
+def _names_on_the_command_line(parser: argparse.ArgumentParser) -> dict[str, tuple[str, str]]:
+    """What each of ``parser``'s values is called on its command line, and its ``dest``.
+
+    Keys are each value's ``dest``, flags (``--day-change``) and positional names
+    (``DIR``), :data:`API_PARAMETERS` and the names of :func:`name_parameters`;
+    values are (``'--flag' option`` or ``'DIR' argument``, dest).
+    """
+    out: dict[str, tuple[str, str]] = {}
+    for action in parser._actions:  # argparse keeps no public list of a parser's actions
+        if action.option_strings:
+            shown = (f"{max(action.option_strings, key=len)!r} option", action.dest)
+            out.update(dict.fromkeys(action.option_strings, shown))
+        else:
+            metavar = action.metavar if isinstance(action.metavar, str) else action.dest
+            shown = (f"{metavar!r} argument", action.dest)
+            out[metavar] = shown
+        out.setdefault(action.dest, shown)
+    for parameter, dest in API_PARAMETERS.items():
+        if dest in out:
+            out.setdefault(parameter, out[dest])
+    named = parser.get_default(_CLI_NAMES) or {}
+    out.update({name: (shown, "") for name, shown in named.items()})
+    return out
+
+
+def name_parameters(parser: argparse.ArgumentParser, **names: str) -> None:
+    """Name parameters of the functions ``parser``'s command calls that no one option gives.
+
+    ``name_parameters(replay, clock="'--start' option (or the clock the database keeps)")``
+    makes :func:`in_cli_terms` say that for replay_bag's ``clock``.
+    """
+    parser.set_defaults(**{_CLI_NAMES: {**(parser.get_default(_CLI_NAMES) or {}), **names}})
+
+
+def in_cli_terms(message: str, parser: argparse.ArgumentParser, args: Any = None) -> str:
+    """``message`` with the parameters of ctxmem's functions named as ``parser``'s options.
+
+    ``The 'context_topic' parameter of replay_bag must …`` becomes ``The
+    '--context-topic' option must …`` when ``parser`` has that option; a function's
+    name is dropped, a description (``of the clock of home.db``) is kept, and a
+    parameter no option gives is left as it is. A scenario's setting (``The
+    'stcm_days' key of scenario 'x'``) is named as its option when ``args`` gave that
+    option. Every command's errors go through this once
+    (:func:`ctxmem.cli.command.main`), so no command rewords the API's messages itself.
+    """
+    names = _names_on_the_command_line(parser)
+
+    def rename(m: re.Match[str]) -> str:
+        if m["name"] not in names:
+            return m[0]
+        owner = f" of {m['owner']}" if m["owner"].startswith("the ") else ""
+        return f"The {names[m['name']][0]}{owner} {m['verb']}"
+
+    def rename_setting(m: re.Match[str]) -> str:
+        shown, dest = names.get(m["name"], ("", ""))
+        value = getattr(args, dest, None) if dest else None
+        if value is None or value == parser.get_default(dest):
+            return m[0]  # the scenario's own value: its file is at fault
+        return f"The {shown} (for scenario {m['scenario']}) {m['verb']}"
+
+    return _SCENARIO_SETTING.sub(rename_setting, _PARAMETER.sub(rename, message))
 
 
 class CommandParser(argparse.ArgumentParser):

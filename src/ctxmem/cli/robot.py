@@ -30,6 +30,7 @@ from ctxmem.cli.options import (
     add_visit,
     check_robot,
     connect_robot_of,
+    name_parameters,
     perceiver_of,
     visit_of,
 )
@@ -131,6 +132,7 @@ def register(subparsers: Any) -> None:
     add_visit(replay)
     add_perceiver(replay)
     add_clock(replay)
+    name_parameters(replay, clock="'--start' option (or the clock the database keeps)")
     replay.add_argument("--quiet", action="store_true", help="no progress bar")
     replay.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -174,23 +176,13 @@ def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) ->
     """The database's clock, with the command line's values checked against it."""
     from ctxmem.robot.runtime import database_clock
 
-    try:
-        return database_clock(
-            reminder,
-            start=_parse_date(args.start, "--start"),
-            timezone=args.timezone,
-            day_change=_day_change(args.day_change),
-            now=now,
-        )
-    except ValidationError as e:
-        text = str(e)
-        for name, flag in (
-            ("'start'", "'--start'"),
-            ("'timezone'", "'--timezone'"),
-            ("'day_change'", "'--day-change'"),
-        ):
-            text = text.replace(f"The {name} parameter", f"The {flag} option", 1)
-        raise ValidationError(text) from None
+    return database_clock(
+        reminder,
+        start=_parse_date(args.start, "--start"),
+        timezone=args.timezone,
+        day_change=_day_change(args.day_change),
+        now=now,
+    )
 
 
 def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime | None) -> None:
@@ -634,6 +626,7 @@ def _cmd_replay(args: Any) -> int:
 
     reminder = _existing_database(args.db)
     try:
+        _learned(reminder)
         _parse_date(args.start, "--start")
         _day_change(args.day_change)
         perceiver = perceiver_of(args)

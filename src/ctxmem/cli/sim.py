@@ -374,10 +374,14 @@ def _scenario_arg(args: argparse.Namespace) -> int | str | Path:
     from ctxmem.sim.scenario import HOUSEHOLD_SCENARIOS
 
     if (args.scenario is None) == (args.experiment is None):
+        got = (
+            "neither"
+            if args.scenario is None
+            else f"both '--experiment {args.experiment}' and {str(args.scenario)!r}"
+        )
         raise ValidationError(
-            "Give exactly one of --experiment {1,2,3} and SCENARIO.json. "
-            f"Got experiment={args.experiment!r} and scenario="
-            f"{None if args.scenario is None else str(args.scenario)!r}."
+            "Give exactly one of '--experiment {1,2,3}' and SCENARIO.json (a scenario file or "
+            f"a shipped household's name). Got {got} instead."
         )
     if args.experiment is not None:
         return int(args.experiment)

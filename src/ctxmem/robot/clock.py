@@ -34,8 +34,9 @@ datetime.timedelta(seconds=82800)
 
 from __future__ import annotations
 
+import difflib
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, date, datetime, time, timedelta, timezone, tzinfo
 from pathlib import Path
@@ -76,8 +77,35 @@ def _is_aware(value: datetime) -> bool:
     return value.tzinfo is not None and value.utcoffset() is not None
 
 
+def _zone_suggestions(name: str, zones: Iterable[str] | None = None) -> list[str]:
+    """The zone names ``name`` was probably meant to be, best first (at most three).
+
+    First the zone spelled the same but for case, then the zones whose city is
+    ``name``, then close spellings.
+
+    Examples
+    --------
+    >>> _zone_suggestions("europe/london")
+    ['Europe/London']
+    >>> _zone_suggestions("london")
+    ['Europe/London']
+    >>> _zone_suggestions("Europe/Londn")
+    ['Europe/London', 'Europe/Lisbon']
+    """
+    key = name.strip().casefold()
+    by_case = {z.casefold(): z for z in sorted(available_timezones() if zones is None else zones)}
+    out = [by_case[key]] if key in by_case else []
+    out += [z for k, z in by_case.items() if k.rpartition("/")[2] == key]
+    out += [by_case[k] for k in difflib.get_close_matches(key, list(by_case), n=3, cutoff=0.8)]
+    return list(dict.fromkeys(out))[:3]
+
+
 def _zone_by_name(name: str, param: str, owner: str) -> ZoneInfo:
-    """The zone called ``name``, or a ValidationError naming ``param`` of ``owner``."""
+    """The zone called ``name``, or a ValidationError naming ``param`` of ``owner``.
+
+    The message suggests the zones ``name`` was probably meant to be
+    (:func:`zone_suggestions`).
+    """
     if not name.strip():
         raise ValidationError(must(param, owner, _ZONE_HINT, name))
     try:
@@ -86,7 +114,11 @@ def _zone_by_name(name: str, param: str, owner: str) -> ZoneInfo:
         hint = _ZONE_HINT
         if not available_timezones():  # no database at all: tell how to get one
             hint += " (no time-zone database was found here: install the 'tzdata' package)"
-        raise ValidationError(must(param, owner, hint, name)) from e
+        message = must(param, owner, hint, name)
+        meant = _zone_suggestions(name)
+        if meant:
+            message += f" Did you mean {' or '.join(repr(z) for z in meant)}?"
+        raise ValidationError(message) from e
 
 
 def _zone_key_of(target: Path) -> str | None:
