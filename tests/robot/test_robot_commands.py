@@ -350,23 +350,24 @@ def test_without_a_perceiver_the_taught_objects_perceive(
 
 # -- the user's own modules ----------------------------------------------------------------------
 USER_MODULES = {
-    # name: (source, the line that fails, what the message says)
-    "syntax_perceiver": (
+    # name: (source, the line that fails, what the message says); a --robot that imports stays
+    # registered for the process, so every name sorts after 'ros1' (other tests list the robots)
+    "users_syntax_perceiver": (
         "def perceive(frame):\n    return [\n",
         2,
         "SyntaxError: '[' was never closed",
     ),
-    "raising_robot": (
+    "users_raising_robot": (
         "import os\nraise RuntimeError('no robot here')\n",
         2,
         "RuntimeError: no robot here",
     ),
-    "importing_robot": (
+    "users_importing_robot": (
         "import os\nimport no_such_package_xyz\n",
         2,
         "No module named 'no_such_package_xyz'",
     ),
-    "factory_robot": (
+    "users_factory_robot": (
         "def connect(poses, **options):\n    raise OSError('the arm is unplugged')\n",
         2,
         "(in connect): OSError: the arm is unplugged",
