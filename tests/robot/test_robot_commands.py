@@ -393,3 +393,45 @@ def test_an_error_in_the_users_module_names_their_file_and_line(
     assert says in err
     assert "bug in ctxmem" not in err
     assert not db.exists()
+
+
+# -- rehearsals ----------------------------------------------------------------------------------
+def test_a_patrol_after_today_is_a_rehearsal_that_must_be_asked_for(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    n = events(db)
+    later = datetime.now(UTC) + timedelta(days=10)
+    argv = [a for a in patrol(db, poses, later) if a not in CLOCK]
+    assert main(argv) == 2
+    line = error_line(capsys)
+    assert "'--now' option must be a moment no later than today" in line
+    assert "'--rehearse'" in line and repr(later.isoformat()) in line
+    assert events(db) == n
+    assert WORLD["connections"][-1][0] is None  # the robot was not reached: teaching's
+    assert main([*argv[: argv.index("--now")], "--rehearse", *ROBOT]) == 2
+    assert "'--rehearse' option is for a rehearsal" in error_line(capsys)
+
+
+def test_after_a_rehearsal_real_use_says_what_happened_and_how_to_go_on(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    later = datetime.now(UTC) + timedelta(days=10)
+
+    def rehearsal(when: datetime) -> list[str]:
+        return [*(a for a in patrol(db, poses, when) if a not in CLOCK), "--rehearse"]
+
+    assert main(rehearsal(later)) == 0
+    assert "day 1 round" in capsys.readouterr().out
+    n = events(db)
+    real = [a for a in rehearsal(later) if a not in ("--now", later.isoformat(), "--rehearse")]
+    for command in (real, ["run", *real[1:]]):
+        assert main(command) == 2
+        line = error_line(capsys)
+        assert "a rehearsal with a future '--now'" in line
+        assert "check the machine's clock" not in line
+        assert "use a copy of the database made before the rehearsal" in line
+        assert "--rehearse' goes on rehearsing" in line
+    assert events(db) == n
+    assert main(rehearsal(later + timedelta(days=1))) == 0  # the rehearsal may go on

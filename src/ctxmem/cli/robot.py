@@ -93,6 +93,12 @@ def register(subparsers: Any) -> None:
         help="the moment the round counts as, ISO 8601 with its offset (default: now; for "
         "trials and tests)",
     )
+    patrol.add_argument(
+        "--rehearse",
+        action="store_true",
+        help="allow a --now after today: a rehearsal, whose days block real use of the "
+        "database until they come (rehearse on a copy)",
+    )
     add_output(patrol, json_help="print the round and the days closed as JSON")
 
     run = add_command(subparsers, "run", _cmd_run)
@@ -188,20 +194,24 @@ def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) ->
 def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime | None) -> None:
     """The round's moment (``--now``, or this machine's time) is one the database can use."""
     from ctxmem.robot.clock import days_to_close
+    from ctxmem.robot.runtime import CLOCK_SETTING
 
     moment = clock.time_source() if now is None else now
     begin = clock.bounds(1)[0]
+    if now is not None:
+        _check_rehearsal(args, reminder, clock, now)
     if moment < begin:
         if now is not None:
             raise ValidationError(
                 f"The '--now' option must be a moment at or after the start of day 1 of "
                 f"{reminder.path} ({begin.isoformat()}). Got {args.now!r} instead."
             )
-        kept = "" if args.start is not None else ", the date the database keeps,"
+        if reminder.setting(CLOCK_SETTING) is not None:
+            raise ValidationError(_ahead_of_the_clock(reminder, clock, moment, 1))
         raise ValidationError(
             f"The '--start' option must be a date no later than today (day 1 of "
             f"{reminder.path} begins {begin.isoformat()}; this machine's clock says "
-            f"{moment.isoformat()}). Got {clock.as_dict()['start']!r}{kept} instead."
+            f"{moment.isoformat()}). Got {clock.as_dict()['start']!r} instead."
         )
     today = clock.day_of(moment)
     last_seen = reminder.stcm.observations[-1].day if reminder.stcm.observations else None
@@ -214,12 +224,65 @@ def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datet
                 f"already {what} day {used}, which begins {clock.bounds(used)[0].isoformat()}). "
                 f"Got {args.now!r}, a moment of day {today}, instead."
             )
-        raise ValidationError(
-            f"The clock of {reminder.path} must say day {used} or later, which the database "
-            f"already {what}. Got day {today} ({moment.isoformat()}, this machine's clock) "
-            "instead: check the machine's clock."
-        )
+        raise ValidationError(_ahead_of_the_clock(reminder, clock, moment, used))
     days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
+
+
+def _check_rehearsal(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime) -> None:
+    """A ``--now`` on a day after this machine's today needs ``--rehearse``.
+
+    Such a round records days that have not come yet, and a database's days never go
+    back: real use of it is then refused until they come.
+    """
+    machine = clock.time_source()
+    today = clock.day_of(machine) if machine >= clock.bounds(1)[0] else 0
+    day = clock.day_of(now) if now >= clock.bounds(1)[0] else 0
+    if day <= today or args.rehearse:
+        return
+    raise ValidationError(
+        f"The '--now' option must be a moment no later than today ({machine.date().isoformat()} "
+        f"by this machine's clock) unless it is a rehearsal: a round on "
+        f"{now.date().isoformat()} records that day in {reminder.path}, whose days never go "
+        "back, and real use of it is then refused until that day comes. Rehearse on a copy "
+        f"of the database, with '--rehearse'. Got {args.now!r} instead."
+    )
+
+
+def _rehearsed_event(reminder: GroceryReminder, clock: Clock) -> Any:
+    """The latest event the database recorded before its day began (a rehearsal's), or None."""
+    ahead = [
+        e
+        for e in reminder.history()
+        if e.day is not None and e.day >= 1 and e.time < clock.bounds(e.day)[0]
+    ]
+    return ahead[-1] if ahead else None
+
+
+def _ahead_of_the_clock(
+    reminder: GroceryReminder, clock: Clock, moment: datetime, used: int
+) -> str:
+    """Why ``reminder``'s database cannot be used at ``moment``, before its day ``used``.
+
+    When the database recorded a day before that day began, it was a rehearsal (a
+    ``--now`` in the future): the message says so and how to go on. Otherwise this
+    machine's clock is behind.
+    """
+    db = reminder.path
+    held = (
+        f"{db} already holds day {used}, which begins {clock.bounds(used)[0].isoformat()}, "
+        f"and this machine's clock says {moment.isoformat()}"
+    )
+    event = _rehearsed_event(reminder, clock)
+    if event is None:
+        return f"{held}: check the machine's clock (its days never go back)."
+    when = event.time.astimezone(UTC).isoformat(timespec="minutes")
+    return (
+        f"{held}. It recorded day {event.day} at {when}, before that day began: a rehearsal "
+        f"with a future '--now'. A database's days never go back, so real use of {db} waits "
+        f"until {clock.bounds(used)[0].isoformat()}. To go on now, use a copy of the database "
+        "made before the rehearsal, or teach a new one; 'ctxmem patrol --now TIME --rehearse' "
+        "goes on rehearsing in this one."
+    )
 
 
 def _existing_database(db: str) -> GroceryReminder:
@@ -455,6 +518,11 @@ def _prepare(args: Any) -> tuple[GroceryReminder, Clock, Any, Any, datetime | No
 
     check_robot(args)
     now = _parse_moment(getattr(args, "now", None), "--now")
+    if getattr(args, "rehearse", False) and now is None:
+        raise ValidationError(
+            "The '--rehearse' option is for a rehearsal at the moment '--now' gives. "
+            "Got '--rehearse' without '--now' instead."
+        )
     reminder = _existing_database(args.db)
     try:
         _learned(reminder)
