@@ -470,7 +470,9 @@ def test_a_clock_starting_after_the_bag_is_refused(tmp_path: Path) -> None:
     assert observed(r) == []
 
 
-def test_a_failing_perceiver_is_counted_and_skipped(tmp_path: Path) -> None:
+def test_a_stay_whose_every_frame_fails_is_counted_and_skipped(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
     bag = write_bag(tmp_path / "run.bag", script())
 
     def flaky(frame: Frame) -> list[Detection]:
@@ -478,9 +480,38 @@ def test_a_failing_perceiver_is_counted_and_skipped(tmp_path: Path) -> None:
             raise RuntimeError("the detector crashed")
         return perceive(frame)
 
-    report = replay_bag(bag, household(), flaky, clock=clock(), context_topic=CONTEXT)
-    assert report.failures == {"perception_error": 5}
+    with caplog.at_level("WARNING", logger="ctxmem.robot"):
+        report = replay_bag(bag, household(), flaky, clock=clock(), context_topic=CONTEXT)
+    assert report.failures == {"perception_error": 5, "no_view": 5}  # the table's one frame
     assert [v.context for v in report.visits] == ["kitchen"] * 5
+    assert sum("no view of 'table'" in r.getMessage() for r in caplog.records) == 5
+
+
+def test_a_frame_the_perceiver_fails_on_is_followed_by_the_stays_next(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    bag = write_bag(tmp_path / "run.bag", script())
+    first = {T0 + timedelta(days=d, seconds=1.5) for d in range(5)}  # each kitchen stay's first
+
+    def fails_first(frame: Frame) -> list[Detection]:
+        if frame.timestamp in first:
+            raise RuntimeError("the detector crashed")
+        return perceive(frame)
+
+    r = household()
+    with caplog.at_level("WARNING", logger="ctxmem.robot"):
+        report = replay_bag(bag, r, fails_first, clock=clock(), context_topic=CONTEXT)
+    kitchen = [v for v in report.visits if v.context == "kitchen"]
+    # each kitchen stay is observed from its second frame, as the live loop tries the next one
+    assert [v.time for v in kitchen] == [T0 + timedelta(days=d, seconds=2) for d in range(5)]
+    assert [v.frames for v in kitchen] == [1] * 5
+    assert [sorted(d.label for d in v.view) for v in kitchen] == [["apple", "milk"]] + [
+        ["apple"]
+    ] * 4
+    assert report.failures == {"perception_error": 5}
+    failed = [r for r in caplog.records if "perception failed at 'kitchen'" in r.getMessage()]
+    assert len(failed) == 5 and all(r.levelname == "WARNING" for r in failed)
+    assert observed(r) == observed(live(script())[0])  # what a live patrol would have seen
 
 
 # -- images ------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ robot stands in from that message on; an empty string while it moves) or from
 a side file of time ranges (:func:`load_context_ranges`). Each stay in one
 context is one visit, taken as :class:`~ctxmem.robot.fetch_adapter.PatrolLoop`
 takes a visit: frames count from ``settle`` seconds after arrival, the first
-``frames`` of them are perceived and merged into one view
+``frames`` of them the perceiver does not fail on (a failed frame is logged and the
+next one tried) are merged into one view
 (:func:`~ctxmem.robot.fetch_adapter.merge_views`), and the view is observed on
 the logical day of its time (:class:`~ctxmem.robot.clock.Clock`). Days are
 closed with :func:`~ctxmem.robot.clock.catch_up` as the bag's time passes.
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -77,6 +79,8 @@ IMAGE_ENCODINGS: Mapping[str, tuple[int, int, tuple[int, int, int]]] = {
     "bgra16": (4, 2, (2, 1, 0)),
     "mono16": (1, 2, (0, 0, 0)),
 }
+
+logger = logging.getLogger("ctxmem.robot")
 
 _IMAGE_TYPE = "sensor_msgs/msg/Image"
 _STRING_TYPE = "std_msgs/msg/String"
@@ -310,7 +314,9 @@ class ReplayReport:
     failures : dict of str to int
         ``"stale_frame"`` (a stamp not after the previous frame of its visit)
         and ``"perception_error"`` (the perceiver raised or returned no
-        detections), where they happened; such frames are skipped.
+        detections), where they happened: such frames are skipped, and the stay's
+        next frame is tried; ``"no_view"``: stays whose every frame tried failed,
+        observed not at all (as a visit of the live loop that got no view).
     reports : list of MissingReport
         The reports of the days closed, in order.
     days : tuple of int
@@ -354,6 +360,46 @@ class _Pending:
     since_ns: int
     frames: list[tuple[int, Frame]] = field(default_factory=list)
     last_ns: int | None = None
+
+
+def _perceive_stay(
+    perceive: Callable[[Frame], Any], stay: _Pending, frames: int, report: ReplayReport
+) -> list[tuple[int, list[Detection]]]:
+    """The stay's first ``frames`` frames the perceiver sees, as (stamp, detections).
+
+    As the robot's live loop does, a frame the perceiver fails on (it raises, or
+    returns no detections) is logged, counted as ``perception_error`` and skipped,
+    and the stay's next frame is tried; a stay whose every frame failed is logged,
+    counted as ``no_view``, and observed not at all.
+    """
+    used: list[tuple[int, list[Detection]]] = []
+    for ns, frame in stay.frames:
+        if len(used) == frames:
+            break
+        at = _ns_to_datetime(ns).isoformat()
+        try:
+            dets = _detections(perceive(frame))
+        except Exception:
+            logger.warning("perception failed at %r (frame of %s)", stay.context, at, exc_info=True)
+            dets = None
+        else:
+            if dets is None:
+                logger.warning(
+                    "the perceiver returned no sequence of detections at %r (frame of %s)",
+                    stay.context,
+                    at,
+                )
+        if dets is None:
+            report.failures["perception_error"] = report.failures.get("perception_error", 0) + 1
+            continue
+        used.append((ns, dets))
+    if not used:
+        since = _ns_to_datetime(stay.since_ns).isoformat()
+        logger.warning(
+            "no view of %r (the stay from %s): every frame tried failed", stay.context, since
+        )
+        report.failures["no_view"] = report.failures.get("no_view", 0) + 1
+    return used
 
 
 def _open_reader(path: Path) -> Any:
@@ -402,6 +448,7 @@ def replay_bag(
     contexts: str | Path | Sequence[ContextRange] | None = None,
     frames: int = 1,
     settle: float = 1.0,
+    frame_tries: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
 ) -> ReplayReport:
     """Replay a ROS 1 or ROS 2 bag into ``reminder``.
@@ -430,6 +477,9 @@ def replay_bag(
         Frames perceived per visit, merged into one view (as ``PatrolLoop``).
     settle : float, default 1.0
         Seconds after arriving in a context before a frame counts.
+    frame_tries : int, optional
+        The most frames of a stay tried (default ``2 * frames``, as ``PatrolLoop``): a
+        frame the perceiver fails on is logged and the stay's next frame is tried.
     progress : callable, optional
         ``progress(done, total)`` after each camera message read.
 
@@ -477,6 +527,11 @@ def replay_bag(
             )
         )
     frames = check_int(frames, "frames", owner, low=1)
+    tries = (
+        2 * frames
+        if frame_tries is None
+        else check_int(frame_tries, "frame_tries", owner, low=frames)
+    )
     settle_ns = round(check_number(settle, "settle", owner, low=0.0) * 1e9)
     if progress is not None and not callable(progress):
         raise ValidationError(must("progress", owner, "callable or None", progress))
@@ -529,21 +584,11 @@ def replay_bag(
         def finish(p: _Pending | None) -> None:
             if p is None or not p.frames:
                 return
-            views = []
-            for _, frame in p.frames:
-                try:
-                    dets = _detections(perceive(frame))
-                except Exception:
-                    dets = None
-                if dets is None:
-                    report.failures["perception_error"] = (
-                        report.failures.get("perception_error", 0) + 1
-                    )
-                    continue
-                views.append(dets)
-            if views:
-                report.frames_used += len(views)
-                visits.append((p.frames[0][0], p.context, merge_views(views), len(views)))
+            used = _perceive_stay(perceive, p, frames, report)
+            if used:
+                report.frames_used += len(used)
+                view = merge_views([dets for _, dets in used])
+                visits.append((used[0][0], p.context, view, len(used)))
 
         def arrive(context: str, ns: int) -> None:
             nonlocal pending
@@ -588,7 +633,7 @@ def replay_bag(
                 report.moving_frames += 1
             elif pending.last_ns is not None and ns <= pending.last_ns:
                 report.failures["stale_frame"] = report.failures.get("stale_frame", 0) + 1
-            elif len(pending.frames) < frames:
+            elif len(pending.frames) < tries:
                 try:
                     image = image_to_array(
                         msg.data, msg.height, msg.width, encoding, msg.step, msg.is_bigendian
