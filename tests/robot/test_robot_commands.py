@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from tests.robot import fake_robot
+from tests.robot import LOG_LINE, fake_robot
 from tests.robot.fake_robot import HOUSE, WORLD
 
 from ctxmem.cli import main
@@ -80,12 +80,42 @@ def patrol(db: Path, poses: Path, when: datetime, *extra: str) -> list[str]:
     ]
 
 
+def log_lines(err: str) -> list[str]:
+    """The lines of the robot's log in ``err``."""
+    return [line for line in err.splitlines() if LOG_LINE.match(line)]
+
+
 def error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    """The one error line of a refused command (the robot's log lines aside)."""
     out, err = capsys.readouterr()
     assert out == ""
-    lines = err.strip().splitlines()
+    lines = [line for line in err.strip().splitlines() if not LOG_LINE.match(line)]
     assert len(lines) == 1, err
     return lines[0]
+
+
+# -- the robot's log -----------------------------------------------------------------------------
+def test_the_robots_log_shows_each_step_at_info_and_failures_by_default(
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db, poses = house
+    assert main(patrol(db, poses, DAY1)) == 0
+    log = log_lines(capsys.readouterr().err)
+    assert log and all(" ctxmem.robot WARNING: " in line for line in log)
+    assert any("navigation to 'dining_area' failed" in line for line in log)
+    assert main([*patrol(db, poses, DAY1 + timedelta(days=1)), "--log-level", "info"]) == 0
+    log = log_lines(capsys.readouterr().err)
+    steps = [line.split(" INFO: ", 1)[1] for line in log if " ctxmem.robot INFO: " in line]
+    assert steps[:6] == [
+        "closed day 1",
+        "going to 'kitchen'",
+        "arrived at 'kitchen'",
+        steps[3],  # the frame, with its time
+        "perceived at 'kitchen': milk (0.90), apple (0.90), cereal (0.90)",
+        "observed 'kitchen' on day 2: milk (0.90), apple (0.90), cereal (0.90)",
+    ]
+    assert steps[3].startswith("frame of 'kitchen' taken at ")
+    assert any("WARNING: navigation to 'dining_area' failed" in line for line in log)
 
 
 # -- teach ---------------------------------------------------------------------------------------

@@ -50,6 +50,7 @@ __all__ = [
     "add_database",
     "add_int",
     "add_json",
+    "add_log_level",
     "add_output",
     "add_patrol",
     "add_perceiver",
@@ -634,6 +635,11 @@ def add_json(p: Any, help_text: str) -> None:
 def add_output(p: Any, *, json_help: str) -> None:
     """``--json`` and ``--log-level``, of the commands that drive a robot."""
     add_json(p, json_help)
+    add_log_level(p)
+
+
+def add_log_level(p: Any) -> None:
+    """``--log-level``: what the robot's log (``ctxmem.robot``) shows on stderr."""
     add_choice(
         p,
         "--log-level",

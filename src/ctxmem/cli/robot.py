@@ -23,6 +23,7 @@ from ctxmem.cli.options import (
     add_command,
     add_database,
     add_int,
+    add_log_level,
     add_output,
     add_patrol,
     add_perceiver,
@@ -141,6 +142,7 @@ def register(subparsers: Any) -> None:
     name_parameters(replay, clock="'--start' option (or the clock the database keeps)")
     replay.add_argument("--quiet", action="store_true", help="no progress bar")
     replay.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_log_level(replay)
 
 
 # -- checking what was given -----------------------------------------------------------------
@@ -326,12 +328,26 @@ def _patrol_policy(args: Any, reminder: GroceryReminder) -> Any:
     return ScheduledPatrol(tour)
 
 
+#: The name of the handler that shows ctxmem's log on stderr (one per process).
+LOG_HANDLER = "ctxmem-stderr"
+
+
 def _configure_logging(level: str) -> None:
-    logging.basicConfig(
-        level=getattr(logging, level.upper()),
-        stream=sys.stderr,
-        format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-    )
+    """Show ctxmem's log (``ctxmem.robot`` and the rest) on stderr from ``level`` up.
+
+    The handler belongs to the ``ctxmem`` logger, not to the root logger, which a
+    middleware may take over (``rospy.init_node`` gives it its log file alone; the ROS
+    binding keeps ctxmem's loggers as they were). Records still reach the root's handlers
+    too. Calling it again replaces the handler (the stderr of now, the new level).
+    """
+    log = logging.getLogger("ctxmem")
+    for old in [h for h in log.handlers if h.get_name() == LOG_HANDLER]:
+        log.removeHandler(old)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.set_name(LOG_HANDLER)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(getattr(logging, level.upper()))
 
 
 # -- printing ---------------------------------------------------------------------------------
@@ -692,6 +708,7 @@ def _cmd_replay(args: Any) -> int:
     from ctxmem.robot.replay import replay_bag
     from ctxmem.robot.runtime import CLOCK_SETTING, keep_clock
 
+    _configure_logging(args.log_level)
     reminder = _existing_database(args.db)
     try:
         _learned(reminder)

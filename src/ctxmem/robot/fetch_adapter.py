@@ -337,6 +337,11 @@ def merge_views(frames: Sequence[Sequence[Detection]]) -> list[Detection]:
     return [d for i, dets in enumerate(frames) for d in dets if best[d.label][1] == i]
 
 
+def _labels(detections: Sequence[Detection]) -> str:
+    """The labels of ``detections`` for the log: ``milk (0.90), apple (0.80)``, or ``nothing``."""
+    return ", ".join(f"{d.label} ({d.confidence:.2f})" for d in detections) or "nothing"
+
+
 def _detections(value: Any) -> list[Detection] | None:
     if isinstance(value, str | bytes) or not isinstance(value, Sequence | list | tuple):
         return None
@@ -510,6 +515,7 @@ class PatrolLoop:
     # -- one visit -----------------------------------------------------------------------
     def _arrive(self, context: str, record: DayRecord) -> datetime | None:
         """Drive to ``context``; the time from which frames count, or None."""
+        logger.info("going to %r", context)
         try:
             arrived = self.navigator.go_to(context)
         except TimeoutError:
@@ -524,6 +530,7 @@ class PatrolLoop:
             logger.warning("navigation to %r failed", context)
             record.fail("navigation_failed")
             return None
+        logger.info("arrived at %r", context)
         since = self.now() + timedelta(seconds=self.settle)
         if isinstance(self.navigator, HeadControl):
             try:
@@ -569,12 +576,15 @@ class PatrolLoop:
                 record.fail("no_frame")
                 continue
             if frame.timestamp < since:
+                logger.debug("a frame of %s dropped: taken before %s", frame.timestamp, since)
                 record.fail("moving_frame")  # taken on the way, or before the camera settled
                 continue
             if last is not None and frame.timestamp <= last:
+                logger.debug("a frame of %s dropped: not newer than the last", frame.timestamp)
                 record.fail("stale_frame")
                 continue
             last = frame.timestamp
+            logger.info("frame of %r taken at %s", context, frame.timestamp.isoformat())
             try:
                 dets = _detections(self.perceiver(frame))
             except Exception:
@@ -585,6 +595,7 @@ class PatrolLoop:
                 logger.warning("the perceiver returned no sequence of detections at %r", context)
                 record.fail("perception_error")
                 continue
+            logger.info("perceived at %r: %s", context, _labels(dets))
             views.append(dets)
         if not views:
             logger.warning("no view of %r", context)
@@ -626,6 +637,7 @@ class PatrolLoop:
             if view is None:
                 continue
             self.reminder.observe(view, context, day)
+            logger.info("observed %r on day %d: %s", context, day, _labels(view))
             record.visits_done += 1
             record.visited.append(context)
         if self.stop.is_set():
@@ -672,6 +684,11 @@ class PatrolLoop:
             self.records.append(previous)  # left open by a stop request
         record.report = report
         record.closed = True
+        logger.info(
+            "closed day %d%s",
+            day,
+            "" if report is None else f": to buy {', '.join(report.missing) or 'nothing'}",
+        )
         self.records.append(record)
         self._open = None
         return record
@@ -787,6 +804,7 @@ def teach_context(
             continue
         reminder.teach(context, dets)
         done += 1
+        logger.info("taught view %d of %d of %r: %s", done, views, context, _labels(dets))
     if done < views:
         logger.warning("taught %d of %d views of %r", done, views, context)
     return done

@@ -13,23 +13,27 @@ ROS 1's Python packages are not on PyPI. On Debian 12 they come from apt::
         python3-sensor-msgs python3-geometry-msgs python3-actionlib \\
         python3-move-base-msgs python3-genpy
 
-and a virtual environment sees them through a ``.pth`` file naming
-``/usr/lib/python3/dist-packages`` (see the "ROS 1" section of the robot
-guide). Importing this module needs no ROS; its classes and :func:`connect`
-raise :class:`~ctxmem.exceptions.MissingDependencyError` when ROS is absent.
+and a virtual environment sees them through a folder of links to their modules,
+named in a ``.pth`` file (:func:`link_commands`; see the "ROS 1" section of the
+robot guide). Importing this module needs no ROS; its classes and
+:func:`connect` raise :class:`~ctxmem.exceptions.MissingDependencyError`, which
+names those commands for the running interpreter, when ROS is absent.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
 import math
 import os
+import sys
+import sysconfig
 import threading
 import time
 import types
 import xmlrpc.client
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -50,12 +54,15 @@ from ctxmem.robot.replay import image_to_array as fields_to_array
 
 __all__ = [
     "APT_COMMAND",
+    "DEBIAN_PACKAGES",
     "DEFAULT_CAMERA_TOPIC",
     "ENCODINGS",
+    "LINKS_FOLDER",
     "MoveBaseNavigator",
     "RosCamera",
     "connect",
     "image_to_array",
+    "link_commands",
     "probe_master",
     "ros_now",
 ]
@@ -87,9 +94,45 @@ _GOAL_STATES = {
 _SUCCEEDED = 3
 
 
+#: Where Debian installs ROS 1's Python packages.
+DEBIAN_PACKAGES = "/usr/lib/python3/dist-packages"
+#: The folder of links to them in a virtual environment, and its ``.pth`` file.
+LINKS_FOLDER = "ros1-debian-packages"
+
+
+def link_commands(prefix: str | os.PathLike[str], purelib: str | os.PathLike[str]) -> str:
+    """The shell commands that let the environment at ``prefix`` see Debian's ROS packages.
+
+    The robot guide's recipe: link the modules of :data:`DEBIAN_PACKAGES` (not their
+    ``*-info`` metadata, so pip never takes them for its own) into ``prefix``'s
+    :data:`LINKS_FOLDER`, and name that folder in a ``.pth`` file of ``purelib`` (the
+    environment's site-packages), which appends it to the end of ``sys.path``.
+    """
+    links = Path(prefix) / LINKS_FOLDER
+    return (
+        f'links="{links}"; mkdir -p "$links"; for entry in {DEBIAN_PACKAGES}/*; do '
+        'case "$(basename "$entry")" in *.dist-info | *.egg-info | *.pth | __pycache__) ;; '
+        '*) ln -sf "$entry" "$links/" ;; esac; done; '
+        f'echo "$links" > "{Path(purelib) / LINKS_FOLDER}.pth"'
+    )
+
+
+def _install_hint() -> str:
+    """How to install ROS 1's Python packages for the interpreter that runs now."""
+    hint = f"On Debian 12: sudo {APT_COMMAND}"
+    if sys.prefix == sys.base_prefix:
+        return hint  # not a virtual environment: Debian's python3 sees them as they are
+    purelib = sysconfig.get_paths()["purelib"]
+    return (
+        f"{hint}; then let this virtual environment ({sys.prefix}) see them, as the robot "
+        f"guide says (never with a .pth naming {DEBIAN_PACKAGES} itself): "
+        f"{link_commands(sys.prefix, purelib)}"
+    )
+
+
 # -- ROS, imported late --------------------------------------------------------------------
 def _ros() -> types.SimpleNamespace:
-    """ROS 1's modules, or MissingDependencyError naming the apt command."""
+    """ROS 1's modules, or MissingDependencyError naming the commands that install them."""
     try:
         return types.SimpleNamespace(
             rospy=importlib.import_module("rospy"),
@@ -101,9 +144,7 @@ def _ros() -> types.SimpleNamespace:
     except ImportError as e:
         raise MissingDependencyError(
             f"The ROS 1 binding needs ROS 1's Python packages ({e.name or e} is missing), which "
-            f"pip cannot install. On Debian 12: sudo {APT_COMMAND}; then let the virtual "
-            "environment see them: echo /usr/lib/python3/dist-packages > "
-            "$VIRTUAL_ENV/lib/python3.11/site-packages/ros1-debian-dist-packages.pth"
+            f"pip cannot install. {_install_hint()}"
         ) from e
 
 
@@ -251,6 +292,33 @@ def probe_master(master_uri: str | None = None, timeout: float = 3.0) -> int:
     return int(pid)
 
 
+@contextlib.contextmanager
+def _ctxmem_logging_kept() -> Iterator[None]:
+    """ctxmem's loggers as they were before the block, whatever it did to Python's logging.
+
+    ``rospy.init_node`` configures logging from ROS's ``python_logging.conf`` (rospy 1.15:
+    ``rosgraph.roslogging.configure_logging``, a ``logging.config.fileConfig``): the root
+    logger's handlers are replaced by the node's log file in ``$ROS_LOG_DIR``, and a YAML
+    configuration disables every logger it does not name. The handlers, level and switches of
+    ``ctxmem`` and its children (the stderr of ``ctxmem patrol``, say) are put back after it.
+    """
+    manager = logging.Logger.manager
+    names = ["ctxmem", *(n for n in manager.loggerDict if n.startswith("ctxmem."))]
+    kept = []
+    for name in names:
+        log = logging.getLogger(name)
+        kept.append((log, list(log.handlers), log.level, log.propagate, log.disabled))
+    try:
+        yield
+    finally:
+        for log, handlers, level, propagate, disabled in kept:
+            for handler in handlers:
+                if handler not in log.handlers:
+                    log.addHandler(handler)
+            log.setLevel(level)
+            log.propagate, log.disabled = propagate, disabled
+
+
 _node_lock = threading.Lock()
 _node: tuple[str, str] | None = None  # (node name asked for, master URI) once started
 
@@ -315,7 +383,8 @@ def connect(
             return str(ros.rospy.get_name())
         probe_master(uri, timeout)
         os.environ["ROS_MASTER_URI"] = uri
-        ros.rospy.init_node(node_name, anonymous=bool(anonymous), disable_signals=True)
+        with _ctxmem_logging_kept():
+            ros.rospy.init_node(node_name, anonymous=bool(anonymous), disable_signals=True)
         _node = (node_name, uri)
         logger.info("ROS node %s started on %s", ros.rospy.get_name(), uri)
         return str(ros.rospy.get_name())

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import IO, Any
 
 import pytest
+from tests.robot import LOG_LINE
 from tests.robot.ros.conftest import NODES, POSES, UNREACHABLE, free_port
 
 from ctxmem.robot.ros1 import APT_COMMAND
@@ -37,7 +38,7 @@ pytestmark = pytest.mark.skipif(
     importlib.util.find_spec("rospy") is None or shutil.which("rosmaster") is None,
     reason=(
         "ROS 1 is not installed here (rospy is not importable, or rosmaster is not on PATH). "
-        f"CI installs it: {APT_COMMAND}, and a .pth file naming /usr/lib/python3/dist-packages."
+        f"CI installs it: {APT_COMMAND}, and links its modules into the venv (docs/robot.md)."
     ),
 )
 
@@ -84,7 +85,7 @@ def refused(proc: subprocess.CompletedProcess[str], *words: str) -> str:
     """The one error line of a command that must have been refused as bad input (status 2)."""
     assert proc.returncode == 2, f"exit {proc.returncode}: {proc.stdout}{proc.stderr[-3000:]}"
     assert proc.stdout == ""
-    lines = proc.stderr.strip().splitlines()
+    lines = [line for line in proc.stderr.strip().splitlines() if not LOG_LINE.match(line)]
     assert len(lines) == 1, proc.stderr
     for word in words:
         assert word in lines[0]
@@ -272,6 +273,45 @@ def test_patrols_close_each_day_and_report_every_second_day(
 
     for day in (1, 2, 3, 6):
         assert observed(home, day) == REACHED
+
+
+def test_the_robots_log_reaches_stderr_under_ros(
+    env: dict[str, str], robot: Path, home: Path
+) -> None:
+    set_world(env, HOUSE)
+    clock = ["--start", DAY_ONE, "--timezone", "UTC"]
+    for level in ("warning", "info"):
+        proc = ctxmem(
+            env,
+            "patrol",
+            "--db",
+            home,
+            "--poses",
+            robot,
+            "--visits",
+            "3",
+            *SCHEDULE,
+            *PERCEIVER,
+            *clock,
+            "--now",
+            f"2026-03-0{1 if level == 'warning' else 2}T09:00Z",
+            "--log-level",
+            level,
+        )
+        ok(proc)
+        log = proc.stderr.splitlines()
+        # rospy.init_node takes over Python's logging: ctxmem's own lines still reach stderr
+        failed = f"ctxmem.robot WARNING: going to {UNREACHABLE!r} ended aborted"
+        assert any(failed in line for line in log), proc.stderr
+        infos = [line for line in log if " ctxmem.robot INFO: " in line]
+        if level == "warning":
+            assert infos == [], proc.stderr
+            continue
+        assert any("ROS node /ctxmem started" in line for line in infos), proc.stderr
+        for context in REACHED:  # each step of each visit
+            for step in ("going to", "arrived at", "frame of", "perceived at", "observed"):
+                assert any(f"{step} {context!r}" in line for line in infos), (step, proc.stderr)
+        clock = []
 
 
 def test_status_and_history_tell_the_same_days(

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import importlib.util
 import socket
+import subprocess
 import sys
+import sysconfig
 from datetime import UTC, datetime
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -20,10 +23,13 @@ from ctxmem.exceptions import MissingDependencyError, RobotError, ShapeError, Va
 from ctxmem.robot import Frame, Pose
 from ctxmem.robot.ros1 import (
     APT_COMMAND,
+    DEBIAN_PACKAGES,
     ENCODINGS,
+    LINKS_FOLDER,
     MoveBaseNavigator,
     RosCamera,
     image_to_array,
+    link_commands,
     probe_master,
 )
 
@@ -172,6 +178,39 @@ def test_without_ros_the_binding_names_the_apt_command(monkeypatch: pytest.Monke
     assert APT_COMMAND in str(info.value)
     with pytest.raises(MissingDependencyError, match="rospy"):
         MoveBaseNavigator({"kitchen": Pose(0.0, 0.0, 0.0)})
+
+
+def test_without_ros_the_hint_is_the_guides_recipe_for_this_environment(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setitem(sys.modules, "rospy", None)
+    with pytest.raises(MissingDependencyError) as info:
+        RosCamera()
+    message = str(info.value)
+    assert "$VIRTUAL_ENV" not in message
+    assert f"echo {DEBIAN_PACKAGES} >" not in message  # the .pth the guide forbids
+    if sys.prefix == sys.base_prefix:
+        assert "links" not in message  # Debian's own python3 sees the packages
+        return
+    commands = link_commands(sys.prefix, sysconfig.get_paths()["purelib"])
+    assert message.endswith(commands)
+    # the guide gives the same commands
+    guide = (Path(__file__).parents[3] / "docs" / "robot.md").read_text(encoding="utf-8")
+    for part in ('mkdir -p "$links"', f"for entry in {DEBIAN_PACKAGES}/*; do", 'ln -sf "$entry"'):
+        assert part in guide and part in commands
+    assert "*.dist-info | *.egg-info | *.pth | __pycache__) ;;" in guide
+    # run in a stand-in environment, they link the modules and name the folder in a .pth
+    venv = tmp_path / "venv"
+    site = Path(str(sysconfig.get_paths()["purelib"]).replace(sys.prefix, str(venv), 1))
+    site.mkdir(parents=True)
+    subprocess.run(["bash", "-c", commands.replace(sys.prefix, str(venv))], check=True)
+    links = venv / LINKS_FOLDER
+    assert (site / f"{LINKS_FOLDER}.pth").read_text(encoding="utf-8").strip() == str(links)
+    debian = Path(DEBIAN_PACKAGES)
+    if debian.is_dir():
+        linked = {p.name for p in links.iterdir()}
+        assert linked and all(not n.endswith(("-info", ".pth")) for n in linked)
+        assert all((links / n).resolve() == (debian / n).resolve() for n in linked)
 
 
 def test_bad_arguments_are_refused_before_ros_is_needed() -> None:

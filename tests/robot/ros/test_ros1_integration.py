@@ -23,7 +23,7 @@ pytestmark = pytest.mark.skipif(
     importlib.util.find_spec("rospy") is None or shutil.which("rosmaster") is None,
     reason=(
         "ROS 1 is not installed here (rospy is not importable, or rosmaster is not on PATH). "
-        f"CI installs it: {APT_COMMAND}, and a .pth file naming /usr/lib/python3/dist-packages."
+        f"CI installs it: {APT_COMMAND}, and links its modules into the venv (docs/robot.md)."
     ),
 )
 
