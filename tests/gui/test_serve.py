@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -325,6 +326,19 @@ def test_serve_without_the_gui_extra_says_what_to_install(
     out, err = capsys.readouterr()
     assert out == "" and len(err.splitlines()) == 1
     assert "pip install 'ctxmem[gui]'" in err
+
+
+def test_the_gui_extra_installs_what_its_guide_imports() -> None:
+    import tomllib
+
+    root = Path(__file__).parents[2]
+    project = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    gui = project["optional-dependencies"]["gui"]
+    names = {re.split(r"[\[<>=!~; ]", requirement, maxsplit=1)[0].lower() for requirement in gui}
+    guide = (root / "docs" / "gui.md").read_text(encoding="utf-8")
+    # the guide drives the app through FastAPI's TestClient, which needs httpx
+    assert "from fastapi.testclient import TestClient" in guide
+    assert {"fastapi", "httpx"} <= names, names
 
 
 def test_a_quiet_stream_pings(monkeypatch: pytest.MonkeyPatch) -> None:
