@@ -444,17 +444,21 @@ def test_a_patrol_after_today_is_a_rehearsal_that_must_be_asked_for(
     assert "'--rehearse' option is for a rehearsal" in error_line(capsys)
 
 
+@pytest.mark.parametrize("used_before", [False, True], ids=["rehearsal-keeps-the-clock", "used"])
 def test_after_a_rehearsal_real_use_says_what_happened_and_how_to_go_on(
-    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+    house: tuple[Path, Path], capsys: pytest.CaptureFixture[str], used_before: bool
 ) -> None:
     db, poses = house
-    later = datetime.now(UTC) + timedelta(days=10)
+    now = datetime.now(UTC)
+    later = now + timedelta(days=10)
 
     def rehearsal(when: datetime) -> list[str]:
         return [*(a for a in patrol(db, poses, when) if a not in CLOCK), "--rehearse"]
 
+    if used_before:  # a real patrol first: the clock's day 1 is today
+        assert main([a for a in patrol(db, poses, now) if a not in CLOCK]) == 0
     assert main(rehearsal(later)) == 0
-    assert "day 1 round" in capsys.readouterr().out
+    assert "round" in capsys.readouterr().out
     n = events(db)
     real = [a for a in rehearsal(later) if a not in ("--now", later.isoformat(), "--rehearse")]
     for command in (real, ["run", *real[1:]]):

@@ -209,7 +209,8 @@ def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datet
                 f"{reminder.path} ({begin.isoformat()}). Got {args.now!r} instead."
             )
         if reminder.setting(CLOCK_SETTING) is not None:
-            raise ValidationError(_ahead_of_the_clock(reminder, clock, moment, 1))
+            held = f"Day 1 of {reminder.path} (the clock it keeps) begins {begin.isoformat()}"
+            raise ValidationError(_ahead_of_the_clock(reminder, clock, held, moment, begin))
         raise ValidationError(
             f"The '--start' option must be a date no later than today (day 1 of "
             f"{reminder.path} begins {begin.isoformat()}; this machine's clock says "
@@ -226,7 +227,9 @@ def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datet
                 f"already {what} day {used}, which begins {clock.bounds(used)[0].isoformat()}). "
                 f"Got {args.now!r}, a moment of day {today}, instead."
             )
-        raise ValidationError(_ahead_of_the_clock(reminder, clock, moment, used))
+        until = clock.bounds(used)[0]
+        held = f"{reminder.path} already {what} day {used}, which begins {until.isoformat()}"
+        raise ValidationError(_ahead_of_the_clock(reminder, clock, held, moment, until))
     days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
 
 
@@ -261,29 +264,29 @@ def _rehearsed_event(reminder: GroceryReminder, clock: Clock) -> Any:
 
 
 def _ahead_of_the_clock(
-    reminder: GroceryReminder, clock: Clock, moment: datetime, used: int
+    reminder: GroceryReminder, clock: Clock, held: str, moment: datetime, until: datetime
 ) -> str:
-    """Why ``reminder``'s database cannot be used at ``moment``, before its day ``used``.
+    """Why ``reminder``'s database cannot be used at ``moment``: what it ``held`` is later.
 
     When the database recorded a day before that day began, it was a rehearsal (a
-    ``--now`` in the future): the message says so and how to go on. Otherwise this
+    ``--now`` in the future): the message says so, and how to go on. Otherwise this
     machine's clock is behind.
     """
     db = reminder.path
-    held = (
-        f"{db} already holds day {used}, which begins {clock.bounds(used)[0].isoformat()}, "
-        f"and this machine's clock says {moment.isoformat()}"
-    )
+    held += f", and this machine's clock says {moment.isoformat()}"
     event = _rehearsed_event(reminder, clock)
     if event is None:
-        return f"{held}: check the machine's clock (its days never go back)."
+        return (
+            f"{held}: check the machine's clock (a database's days never go back; a rehearsal "
+            "with a future '--now' may have kept this clock)."
+        )
     when = event.time.astimezone(UTC).isoformat(timespec="minutes")
     return (
         f"{held}. It recorded day {event.day} at {when}, before that day began: a rehearsal "
         f"with a future '--now'. A database's days never go back, so real use of {db} waits "
-        f"until {clock.bounds(used)[0].isoformat()}. To go on now, use a copy of the database "
-        "made before the rehearsal, or teach a new one; 'ctxmem patrol --now TIME --rehearse' "
-        "goes on rehearsing in this one."
+        f"until {until.isoformat()}. To go on now, use a copy of the database made before the "
+        "rehearsal, or teach a new one; 'ctxmem patrol --now TIME --rehearse' goes on "
+        "rehearsing in this one."
     )
 
 
