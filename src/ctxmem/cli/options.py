@@ -9,7 +9,10 @@
   (:func:`add_perceiver`), a visit and the patrol (:func:`add_visit`,
   :func:`add_patrol`), the clock (:func:`add_clock`), the seeds (:func:`add_seeds`), the
   JSON output (:func:`add_json`, :func:`add_output`); and what they resolve to
-  (:func:`perceiver_of`, :func:`check_robot`, :func:`connect_robot_of`).
+  (:func:`perceiver_of`, :func:`check_robot`, :func:`connect_robot_of`), where a failure in
+  the user's own module is reported as theirs, with its file and line;
+* an error in the command line's terms (:func:`in_cli_terms`): the API's parameters named as
+  the options that gave them.
 
 Nothing heavy is imported here: ``ctxmem --help`` stays cheap, and what a value needs
 (torch, a robot's binding) loads when a command resolves it.
@@ -678,7 +681,7 @@ def _where(error: BaseException, module_file: str | None) -> tuple[str, int | No
     return module_file or "?", None, None
 
 
-def user_code_error(error: BaseException, option: str, module_file: str | None) -> ValidationError:
+def _user_code_error(error: BaseException, option: str, module_file: str | None) -> ValidationError:
     """``error``, raised by the user's code that ``option`` names, as theirs: its file and line.
 
     ``in your --perceiver module /x/my.py, line 3: SyntaxError: invalid syntax``: the
@@ -714,11 +717,11 @@ def _import_user_module(module: str, option: str) -> Any:
                 f"The {option!r} option must name an importable module. Got {module!r} "
                 f"instead ({e})."
             ) from e
-        raise user_code_error(e, option, _module_file(module)) from e  # an import of theirs
+        raise _user_code_error(e, option, _module_file(module)) from e  # an import of theirs
     except CtxmemError:
         raise
     except Exception as e:  # a syntax error, or an exception while it ran
-        raise user_code_error(e, option, _module_file(module)) from e
+        raise _user_code_error(e, option, _module_file(module)) from e
 
 
 def load_callable(spec: str, option: str) -> Any:
@@ -833,7 +836,7 @@ def _as_theirs(call: Callable[..., Any], module_file: str) -> Callable[..., Any]
         except CtxmemError:
             raise
         except Exception as e:
-            raise user_code_error(e, "--robot", module_file) from e
+            raise _user_code_error(e, "--robot", module_file) from e
 
     return guarded
 

@@ -337,9 +337,19 @@ def merge_views(frames: Sequence[Sequence[Detection]]) -> list[Detection]:
     return [d for i, dets in enumerate(frames) for d in dets if best[d.label][1] == i]
 
 
-def _labels(detections: Sequence[Detection]) -> str:
-    """The labels of ``detections`` for the log: ``milk (0.90), apple (0.80)``, or ``nothing``."""
-    return ", ".join(f"{d.label} ({d.confidence:.2f})" for d in detections) or "nothing"
+class _Labels:
+    """The labels of detections for the log, ``milk (0.90), apple (0.80)`` or ``nothing``.
+
+    Formatted only when a record is written: the simulator runs this loop with the log off.
+    """
+
+    __slots__ = ("detections",)
+
+    def __init__(self, detections: Sequence[Detection]) -> None:
+        self.detections = detections
+
+    def __str__(self) -> str:
+        return ", ".join(f"{d.label} ({d.confidence:.2f})" for d in self.detections) or "nothing"
 
 
 def _detections(value: Any) -> list[Detection] | None:
@@ -584,7 +594,7 @@ class PatrolLoop:
                 record.fail("stale_frame")
                 continue
             last = frame.timestamp
-            logger.info("frame of %r taken at %s", context, frame.timestamp.isoformat())
+            logger.info("frame of %r taken at %s", context, frame.timestamp)
             try:
                 dets = _detections(self.perceiver(frame))
             except Exception:
@@ -595,7 +605,7 @@ class PatrolLoop:
                 logger.warning("the perceiver returned no sequence of detections at %r", context)
                 record.fail("perception_error")
                 continue
-            logger.info("perceived at %r: %s", context, _labels(dets))
+            logger.info("perceived at %r: %s", context, _Labels(dets))
             views.append(dets)
         if not views:
             logger.warning("no view of %r", context)
@@ -637,7 +647,7 @@ class PatrolLoop:
             if view is None:
                 continue
             self.reminder.observe(view, context, day)
-            logger.info("observed %r on day %d: %s", context, day, _labels(view))
+            logger.info("observed %r on day %d: %s", context, day, _Labels(view))
             record.visits_done += 1
             record.visited.append(context)
         if self.stop.is_set():
@@ -684,11 +694,10 @@ class PatrolLoop:
             self.records.append(previous)  # left open by a stop request
         record.report = report
         record.closed = True
-        logger.info(
-            "closed day %d%s",
-            day,
-            "" if report is None else f": to buy {', '.join(report.missing) or 'nothing'}",
-        )
+        if report is None:
+            logger.info("closed day %d", day)
+        else:
+            logger.info("closed day %d: to buy %s", day, ", ".join(report.missing) or "nothing")
         self.records.append(record)
         self._open = None
         return record
@@ -804,7 +813,7 @@ def teach_context(
             continue
         reminder.teach(context, dets)
         done += 1
-        logger.info("taught view %d of %d of %r: %s", done, views, context, _labels(dets))
+        logger.info("taught view %d of %d of %r: %s", done, views, context, _Labels(dets))
     if done < views:
         logger.warning("taught %d of %d views of %r", done, views, context)
     return done
