@@ -27,6 +27,7 @@ from ctxmem.cli.options import (
     add_command,
     add_database,
     add_int,
+    add_log_level,
     add_new_database,
     add_output,
     add_patrol,
@@ -35,6 +36,7 @@ from ctxmem.cli.options import (
     add_visit,
     check_robot,
     connect_robot_of,
+    name_parameters,
     new_database_params,
     perceiver_of,
     visit_of,
@@ -96,6 +98,12 @@ def register(subparsers: Any) -> None:
         help="the moment the round counts as, ISO 8601 with its offset (default: now; for "
         "trials and tests)",
     )
+    patrol.add_argument(
+        "--rehearse",
+        action="store_true",
+        help="allow a --now after today: a rehearsal, whose days block real use of the "
+        "database until they come (rehearse on a copy)",
+    )
     add_output(patrol, json_help="print the round and the days closed as JSON")
 
     run = add_command(subparsers, "run", _cmd_run)
@@ -135,8 +143,10 @@ def register(subparsers: Any) -> None:
     add_visit(replay)
     add_perceiver(replay)
     add_clock(replay)
+    name_parameters(replay, clock="'--start' option (or the clock the database keeps)")
     replay.add_argument("--quiet", action="store_true", help="no progress bar")
     replay.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_log_level(replay)
 
 
 # -- checking what was given -----------------------------------------------------------------
@@ -178,42 +188,37 @@ def _clock(args: Any, reminder: GroceryReminder, now: datetime | None = None) ->
     """The database's clock, with the command line's values checked against it."""
     from ctxmem.robot.runtime import database_clock
 
-    try:
-        return database_clock(
-            reminder,
-            start=_parse_date(args.start, "--start"),
-            timezone=args.timezone,
-            day_change=_day_change(args.day_change),
-            now=now,
-        )
-    except ValidationError as e:
-        text = str(e)
-        for name, flag in (
-            ("'start'", "'--start'"),
-            ("'timezone'", "'--timezone'"),
-            ("'day_change'", "'--day-change'"),
-        ):
-            text = text.replace(f"The {name} parameter", f"The {flag} option", 1)
-        raise ValidationError(text) from None
+    return database_clock(
+        reminder,
+        start=_parse_date(args.start, "--start"),
+        timezone=args.timezone,
+        day_change=_day_change(args.day_change),
+        now=now,
+    )
 
 
 def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime | None) -> None:
     """The round's moment (``--now``, or this machine's time) is one the database can use."""
     from ctxmem.robot.clock import days_to_close
+    from ctxmem.robot.runtime import CLOCK_SETTING
 
     moment = clock.time_source() if now is None else now
     begin = clock.bounds(1)[0]
+    if now is not None:
+        _check_rehearsal(args, reminder, clock, now)
     if moment < begin:
         if now is not None:
             raise ValidationError(
                 f"The '--now' option must be a moment at or after the start of day 1 of "
                 f"{reminder.path} ({begin.isoformat()}). Got {args.now!r} instead."
             )
-        kept = "" if args.start is not None else ", the date the database keeps,"
+        if reminder.setting(CLOCK_SETTING) is not None:
+            held = f"Day 1 of {reminder.path} (the clock it keeps) begins {begin.isoformat()}"
+            raise ValidationError(_ahead_of_the_clock(reminder, clock, held, moment, begin))
         raise ValidationError(
             f"The '--start' option must be a date no later than today (day 1 of "
             f"{reminder.path} begins {begin.isoformat()}; this machine's clock says "
-            f"{moment.isoformat()}). Got {clock.as_dict()['start']!r}{kept} instead."
+            f"{moment.isoformat()}). Got {clock.as_dict()['start']!r} instead."
         )
     today = clock.day_of(moment)
     last_seen = reminder.stcm.observations[-1].day if reminder.stcm.observations else None
@@ -226,12 +231,67 @@ def _check_moment(args: Any, reminder: GroceryReminder, clock: Clock, now: datet
                 f"already {what} day {used}, which begins {clock.bounds(used)[0].isoformat()}). "
                 f"Got {args.now!r}, a moment of day {today}, instead."
             )
-        raise ValidationError(
-            f"The clock of {reminder.path} must say day {used} or later, which the database "
-            f"already {what}. Got day {today} ({moment.isoformat()}, this machine's clock) "
-            "instead: check the machine's clock."
-        )
+        until = clock.bounds(used)[0]
+        held = f"{reminder.path} already {what} day {used}, which begins {until.isoformat()}"
+        raise ValidationError(_ahead_of_the_clock(reminder, clock, held, moment, until))
     days_to_close(reminder, clock, now)  # the clock agrees with what the database holds
+
+
+def _check_rehearsal(args: Any, reminder: GroceryReminder, clock: Clock, now: datetime) -> None:
+    """A ``--now`` on a day after this machine's today needs ``--rehearse``.
+
+    Such a round records days that have not come yet, and a database's days never go
+    back: real use of it is then refused until they come.
+    """
+    machine = clock.time_source()
+    today = clock.day_of(machine) if machine >= clock.bounds(1)[0] else 0
+    day = clock.day_of(now) if now >= clock.bounds(1)[0] else 0
+    if day <= today or args.rehearse:
+        return
+    raise ValidationError(
+        f"The '--now' option must be a moment no later than today ({machine.date().isoformat()} "
+        f"by this machine's clock) unless it is a rehearsal: a round on "
+        f"{now.date().isoformat()} records that day in {reminder.path}, whose days never go "
+        "back, and real use of it is then refused until that day comes. Rehearse on a copy "
+        f"of the database, with '--rehearse'. Got {args.now!r} instead."
+    )
+
+
+def _rehearsed_event(reminder: GroceryReminder, clock: Clock) -> Any:
+    """The latest event the database recorded before its day began (a rehearsal's), or None."""
+    ahead = [
+        e
+        for e in reminder.history()
+        if e.day is not None and e.day >= 1 and e.time < clock.bounds(e.day)[0]
+    ]
+    return ahead[-1] if ahead else None
+
+
+def _ahead_of_the_clock(
+    reminder: GroceryReminder, clock: Clock, held: str, moment: datetime, until: datetime
+) -> str:
+    """Why ``reminder``'s database cannot be used at ``moment``: what it ``held`` is later.
+
+    When the database recorded a day before that day began, it was a rehearsal (a
+    ``--now`` in the future): the message says so, and how to go on. Otherwise this
+    machine's clock is behind.
+    """
+    db = reminder.path
+    held += f", and this machine's clock says {moment.isoformat()}"
+    event = _rehearsed_event(reminder, clock)
+    if event is None:
+        return (
+            f"{held}: check the machine's clock (a database's days never go back; a rehearsal "
+            "with a future '--now' may have kept this clock)."
+        )
+    when = event.time.astimezone(UTC).isoformat(timespec="minutes")
+    return (
+        f"{held}. It recorded day {event.day} at {when}, before that day began: a rehearsal "
+        f"with a future '--now'. A database's days never go back, so real use of {db} waits "
+        f"until {until.isoformat()}. To go on now, use a copy of the database made before the "
+        "rehearsal, or teach a new one; 'ctxmem patrol --now TIME --rehearse' goes on "
+        "rehearsing in this one."
+    )
 
 
 def _database_file(db: str) -> str:
@@ -292,12 +352,26 @@ def _patrol_policy(args: Any, reminder: GroceryReminder) -> Any:
     return ScheduledPatrol(tour)
 
 
+#: The name of the handler that shows ctxmem's log on stderr (one per process).
+LOG_HANDLER = "ctxmem-stderr"
+
+
 def _configure_logging(level: str) -> None:
-    logging.basicConfig(
-        level=getattr(logging, level.upper()),
-        stream=sys.stderr,
-        format="%(asctime)s %(name)s %(levelname)s: %(message)s",
-    )
+    """Show ctxmem's log (``ctxmem.robot`` and the rest) on stderr from ``level`` up.
+
+    The handler belongs to the ``ctxmem`` logger, not to the root logger, which a
+    middleware may take over (``rospy.init_node`` gives it its log file alone; the ROS
+    binding keeps ctxmem's loggers as they were). Records still reach the root's handlers
+    too. Calling it again replaces the handler (the stderr of now, the new level).
+    """
+    log = logging.getLogger("ctxmem")
+    for old in [h for h in log.handlers if h.get_name() == LOG_HANDLER]:
+        log.removeHandler(old)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.set_name(LOG_HANDLER)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(getattr(logging, level.upper()))
 
 
 # -- printing ---------------------------------------------------------------------------------
@@ -507,6 +581,11 @@ def _prepare(
 
     check_robot(args)
     now = _parse_moment(getattr(args, "now", None), "--now")
+    if getattr(args, "rehearse", False) and now is None:
+        raise ValidationError(
+            "The '--rehearse' option is for a rehearsal at the moment '--now' gives. "
+            "Got '--rehearse' without '--now' instead."
+        )
     held.enter_context(_driving(args.db, command))
     reminder = held.enter_context(_existing_database(args.db))
     _learned(reminder)
@@ -666,6 +745,7 @@ def _cmd_replay(args: Any) -> int:
     days as the bag's time passes. Everything is checked before the first write. Needs rosbags (pip
     install 'ctxmem[replay]').
     """
+    _configure_logging(args.log_level)
     with _driving(args.db, "ctxmem replay"), _existing_database(args.db) as reminder:
         return _replay(args, reminder)
 
@@ -675,6 +755,7 @@ def _replay(args: Any, reminder: GroceryReminder) -> int:
     from ctxmem.robot.replay import replay_bag
     from ctxmem.robot.runtime import CLOCK_SETTING, keep_clock
 
+    _learned(reminder)
     _parse_date(args.start, "--start")
     _day_change(args.day_change)
     perceiver = perceiver_of(args)

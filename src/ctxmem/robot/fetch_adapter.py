@@ -344,6 +344,21 @@ def merge_views(frames: Sequence[Sequence[Detection]]) -> list[Detection]:
     return [d for i, dets in enumerate(frames) for d in dets if best[d.label][1] == i]
 
 
+class _Labels:
+    """The labels of detections for the log, ``milk (0.90), apple (0.80)`` or ``nothing``.
+
+    Formatted only when a record is written: the simulator runs this loop with the log off.
+    """
+
+    __slots__ = ("detections",)
+
+    def __init__(self, detections: Sequence[Detection]) -> None:
+        self.detections = detections
+
+    def __str__(self) -> str:
+        return ", ".join(f"{d.label} ({d.confidence:.2f})" for d in self.detections) or "nothing"
+
+
 def _detections(value: Any) -> list[Detection] | None:
     if isinstance(value, str | bytes) or not isinstance(value, Sequence | list | tuple):
         return None
@@ -517,6 +532,7 @@ class PatrolLoop:
     # -- one visit -----------------------------------------------------------------------
     def _arrive(self, context: str, record: DayRecord) -> datetime | None:
         """Drive to ``context``; the time from which frames count, or None."""
+        logger.info("going to %r", context)
         try:
             arrived = self.navigator.go_to(context)
         except TimeoutError:
@@ -531,6 +547,7 @@ class PatrolLoop:
             logger.warning("navigation to %r failed", context)
             record.fail("navigation_failed")
             return None
+        logger.info("arrived at %r", context)
         since = self.now() + timedelta(seconds=self.settle)
         if isinstance(self.navigator, HeadControl):
             try:
@@ -576,12 +593,15 @@ class PatrolLoop:
                 record.fail("no_frame")
                 continue
             if frame.timestamp < since:
+                logger.debug("a frame of %s dropped: taken before %s", frame.timestamp, since)
                 record.fail("moving_frame")  # taken on the way, or before the camera settled
                 continue
             if last is not None and frame.timestamp <= last:
+                logger.debug("a frame of %s dropped: not newer than the last", frame.timestamp)
                 record.fail("stale_frame")
                 continue
             last = frame.timestamp
+            logger.info("frame of %r taken at %s", context, frame.timestamp)
             try:
                 dets = _detections(self.perceiver(frame))
             except Exception:
@@ -592,6 +612,7 @@ class PatrolLoop:
                 logger.warning("the perceiver returned no sequence of detections at %r", context)
                 record.fail("perception_error")
                 continue
+            logger.info("perceived at %r: %s", context, _Labels(dets))
             views.append(dets)
         if not views:
             logger.warning("no view of %r", context)
@@ -633,6 +654,7 @@ class PatrolLoop:
             if view is None:
                 continue
             self.reminder.observe(view, context, day)
+            logger.info("observed %r on day %d: %s", context, day, _Labels(view))
             record.visits_done += 1
             record.visited.append(context)
         if self.stop.is_set():
@@ -679,6 +701,10 @@ class PatrolLoop:
             self.records.append(previous)  # left open by a stop request
         record.report = report
         record.closed = True
+        if report is None:
+            logger.info("closed day %d", day)
+        else:
+            logger.info("closed day %d: to buy %s", day, ", ".join(report.missing) or "nothing")
         self.records.append(record)
         self._open = None
         return record
@@ -805,6 +831,7 @@ def teach_context(
             continue
         reminder.teach(context, dets, allow_empty=allow_empty, new_context=new_context)
         done += 1
+        logger.info("taught view %d of %d of %r: %s", done, views, context, _Labels(dets))
     if done < views:
         logger.warning("taught %d of %d views of %r", done, views, context)
     return done
