@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ctxmem.runtime.backup import Backup, backup_database
 from ctxmem.runtime.check import DatabaseCheck, check_database
-from ctxmem.runtime.grocery import GroceryList
+from ctxmem.runtime.grocery import GroceryList, ListComparison
 from ctxmem.runtime.log import (
     APPLICATION_ID,
     KINDS,
@@ -47,6 +47,7 @@ __all__ = [
     "Event",
     "GroceryList",
     "GroceryReminder",
+    "ListComparison",
     "Look",
     "backup_database",
     "check_database",

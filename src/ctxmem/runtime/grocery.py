@@ -22,12 +22,65 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from ctxmem._render import html_table, text, text_table
 from ctxmem._validation import must
 from ctxmem.encoding import normalize_name
 from ctxmem.exceptions import ValidationError
 from ctxmem.predict import MissingItem, MissingReport
 
-__all__ = ["GroceryList"]
+__all__ = ["GroceryList", "ListComparison"]
+
+
+class ListComparison(tuple[str, ...]):
+    """What :meth:`GroceryList.compare` answers: the items the user's list lacks.
+
+    A tuple of those names (the robot's spelling, in its list's order), which also
+    keeps both lists: printed, or shown in a notebook, it is a table of every item on
+    either list and what to do about it.
+
+    >>> c = ListComparison(("milk",), robot=("milk", "eggs"), user=("eggs", "bread"))
+    >>> c
+    ('milk',)
+    >>> print(c)
+    item  | robot's list | your list | to do
+    ------+--------------+-----------+--------------------
+    milk  | yes          | no        | add it to your list
+    eggs  | yes          | yes       | —
+    bread | no           | yes       | —
+    """
+
+    robot: tuple[str, ...]
+    user: tuple[str, ...]
+
+    def __new__(
+        cls, lacking: Iterable[str], *, robot: Iterable[str], user: Iterable[str]
+    ) -> ListComparison:
+        self = super().__new__(cls, lacking)
+        self.robot, self.user = tuple(robot), tuple(user)
+        return self
+
+    def _rows(self) -> list[list[str]]:
+        on_robot = {normalize_name(n) for n in self.robot}
+        on_user = {normalize_name(n) for n in self.user}
+        names = [*self.robot, *(n for n in self.user if normalize_name(n) not in on_robot)]
+        rows = []
+        for name in names:
+            key = normalize_name(name)
+            todo = "add it to your list" if key in on_robot and key not in on_user else "—"
+            rows.append([name, text(key in on_robot), text(key in on_user), todo])
+        return rows
+
+    def __str__(self) -> str:
+        if not self.robot and not self.user:
+            return "both lists are empty"
+        return text_table(_COMPARISON_HEAD, self._rows())
+
+    def _repr_html_(self) -> str:
+        """The table, for Jupyter (every name escaped)."""
+        return html_table(_COMPARISON_HEAD, self._rows(), caption="The robot's list and yours")
+
+
+_COMPARISON_HEAD = ("item", "robot's list", "your list", "to do")
 
 
 class GroceryList:
@@ -69,8 +122,11 @@ class GroceryList:
         """Every report since the list was created (a reset does not clear it)."""
         return tuple(self._history)
 
-    def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
+    def compare(self, user_list: Iterable[str]) -> ListComparison:
         """Items the robot believes are to buy that ``user_list`` lacks, in list order.
+
+        A :class:`ListComparison`: a tuple of those names that prints as a table of
+        both lists.
 
         Names on both lists are compared through
         :func:`~ctxmem.encoding.normalize_name` (Unicode NFC, case-folded,
@@ -94,7 +150,8 @@ class GroceryList:
                     must("user_list", "GroceryList.compare", "made of non-blank strings", n)
                 )
         wanted = {normalize_name(n) for n in names}
-        return tuple(i for i in self.items if normalize_name(i) not in wanted)
+        lacking = (i for i in self.items if normalize_name(i) not in wanted)
+        return ListComparison(lacking, robot=self.items, user=names)
 
     def reset(self) -> None:
         """Empty the list (after shopping). The history is kept."""

@@ -50,6 +50,7 @@ from typing import Any, Self
 
 import numpy as np
 
+from ctxmem._render import html_table, text
 from ctxmem._validation import (
     check_bool,
     check_in,
@@ -72,10 +73,10 @@ from ctxmem.exceptions import (
     ValidationError,
 )
 from ctxmem.ltcm import DEFAULT_STORAGE, LongTermMemory
-from ctxmem.predict import MissingReport, Reasoner
+from ctxmem.predict import MissingReport, Reasoner, unchecked_text
 from ctxmem.reasoning.registry import REASONERS, make_reasoner
 from ctxmem.runtime.database import DatabaseAccess
-from ctxmem.runtime.grocery import GroceryList
+from ctxmem.runtime.grocery import GroceryList, ListComparison
 from ctxmem.runtime.journal import (
     Journal,
     diverged,
@@ -699,10 +700,12 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
             self._journal.catch_up_quietly()
         return self.grocery_list.report
 
-    def compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
+    def compare(self, user_list: Iterable[str]) -> ListComparison:
         """What the robot believes is to buy that ``user_list`` lacks.
 
         Names match case- and space-insensitively; the answer keeps the taught spelling.
+        It is a tuple of those names that prints (and shows in a notebook) as a table of
+        both lists (:class:`~ctxmem.runtime.grocery.ListComparison`).
         A durable reminder records the user's list.
         """
         if self._journal is None:
@@ -715,7 +718,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
             lambda result: {"user_list": list(names), "result": list(result)},
         )
 
-    def _compare(self, user_list: Iterable[str]) -> tuple[str, ...]:
+    def _compare(self, user_list: Iterable[str]) -> ListComparison:
         return self.grocery_list.compare(user_list)
 
     def reset(self) -> None:
@@ -821,10 +824,43 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         self.stcm.start_day = start
 
     def __repr__(self) -> str:
+        """Where it is kept, its reasoner, its places and its list, on a few lines."""
         if self._journal is None:
-            return f"<{type(self).__name__}: {len(self.contexts)} contexts taught>"
-        state = "closed" if self._journal.log.closed else f"{self._journal.seq} events"
-        return f"{type(self).__name__}.open({self._journal.where!r}): {state}"
+            head = f"{type(self).__name__}()"
+        else:
+            state = "closed" if self._journal.log.closed else f"{self._journal.seq} events"
+            head = f"{type(self).__name__}.open({self._journal.where!r}): {state}"
+        rows = self._summary()
+        width = max(len(k) for k, _ in rows)
+        return "\n".join([head, *(f"  {k.ljust(width)}  {v}" for k, v in rows)])
+
+    def _repr_html_(self) -> str:
+        """The same summary as an HTML table, for Jupyter (every name escaped)."""
+        where = "in memory" if self._journal is None else self._journal.where
+        return html_table(["", ""], self._summary(), caption=f"{type(self).__name__} · {where}")
+
+    def _summary(self) -> list[tuple[str, str]]:
+        """What :meth:`__repr__` shows: (what, value) pairs."""
+        report = self.grocery_list.report
+        learned = "learned" if self.ltcm.is_learned() else "not learned yet"
+        rows = [
+            ("reasoner", f"{self.reasoner.name} ({learned})"),
+            ("patrolled", text(self.patrolled_contexts)),
+            ("storage", text(self.storage_contexts or self.ltcm.storage)),
+            ("items", f"{len(self.vocabulary)} taught"),
+            ("last closed day", text(self._last_day)),
+        ]
+        if report is None:
+            return [*rows, ("list", "no report since the last shopping")]
+        rows += [
+            (f"to buy (day {report.day})", text(report.missing)),
+            ("in storage", text(report.in_storage)),
+        ]
+        if report.unchecked:
+            since = {i.name: i.last_checked for i in report.items if i.unchecked}
+            shown = [f"{name} ({unchecked_text(day)})" for name, day in since.items()]
+            rows.append(("not checked recently", text(shown)))
+        return rows
 
     # -- what the journal calls (see ctxmem.runtime.journal.Replica) ---------------------------
     @contextlib.contextmanager
