@@ -188,3 +188,13 @@ def test_compare_is_a_tuple_that_shows_as_a_table() -> None:
     assert lines[0].split(" | ")[0].strip() == "item" and len(lines) == 2 + 3
     assert any(line.startswith("milk") and "add it to your list" in line for line in lines)
     assert "<table" in c._repr_html_() and "Bread" in c._repr_html_()
+
+
+def test_a_comparison_pickles_and_copies_whole() -> None:
+    import copy
+    import pickle
+
+    c = ListComparison(("milk",), robot=("milk", "eggs"), user=("eggs",))
+    for again in (pickle.loads(pickle.dumps(c)), copy.deepcopy(c), copy.copy(c)):
+        assert again == c and (again.robot, again.user) == (c.robot, c.user)
+        assert str(again) == str(c)

@@ -21,6 +21,7 @@ Examples
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 from ctxmem._render import html_table, text, text_table
 from ctxmem._validation import must
@@ -58,6 +59,10 @@ class ListComparison(tuple[str, ...]):
         self = super().__new__(cls, lacking)
         self.robot, self.user = tuple(robot), tuple(user)
         return self
+
+    def __getnewargs_ex__(self) -> tuple[tuple[Any, ...], dict[str, Any]]:
+        """What pickling and copying rebuild it from (its names and both lists)."""
+        return (tuple(self),), {"robot": self.robot, "user": self.user}
 
     def _rows(self) -> list[list[str]]:
         on_robot = {normalize_name(n) for n in self.robot}
