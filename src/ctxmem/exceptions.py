@@ -140,3 +140,8 @@ class CtxmemWarning(UserWarning):
 
 class NearDuplicateViewsWarning(CtxmemWarning):
     """A category was taught from views so alike that they say nothing about its spread."""
+
+
+class IndistinguishablePlacesWarning(CtxmemWarning):
+    """Two places were taught with identical views, which SUSTAIN cannot tell apart: it
+    recruits one more cluster at each such view."""

@@ -247,3 +247,25 @@ def test_binding_again_is_the_identity_on_an_unchanged_memory() -> None:
     np.testing.assert_array_equal(p.p_detect_, before[1])
     np.testing.assert_array_equal(p._informative, before[2])
     assert p._last_seen == before[3]
+
+
+# -- a storage place taught exactly like a patrolled one ----------------------------------------
+def test_identical_views_of_two_places_are_explained() -> None:
+    from ctxmem.exceptions import IndistinguishablePlacesWarning
+
+    r = GroceryReminder()
+    for _ in range(3):
+        r.teach("kitchen", [D("milk"), D("apple")])
+        r.teach("storage_space", [D("milk"), D("apple")])
+    with pytest.warns(IndistinguishablePlacesWarning, match=r"'kitchen' and 'storage_space'.*30"):
+        r.learn_contexts()
+    assert r.ltcm.cluster_contexts_.count("kitchen") == 30  # what the warning explains
+    apart = GroceryReminder()
+    for _ in range(3):
+        apart.teach("kitchen", [D("milk"), D("apple")])
+        apart.teach("storage_space", [D("milk"), D("rice")])
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        apart.learn_contexts()

@@ -45,6 +45,7 @@ from __future__ import annotations
 import contextlib
 import inspect
 import os
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any, Self
 
@@ -68,6 +69,7 @@ from ctxmem.encoding import (
 )
 from ctxmem.exceptions import (
     EmptyMemoryError,
+    IndistinguishablePlacesWarning,
     NotFittedError,
     StoreError,
     ValidationError,
@@ -450,10 +452,46 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
             Nothing was taught, no taught view holds an object, or every taught
             context is a storage context (there is nothing to patrol). Nothing
             is learned then: a previous learning stays as it was.
+
+        Warns
+        -----
+        IndistinguishablePlacesWarning
+            Two places were taught with identical views (a storage shelf taught
+            exactly like the kitchen): SUSTAIN cannot tell them apart, and at each
+            such view of each epoch it recruits one more cluster, 30 instead of 1
+            for three views of each at the default 10 epochs. The list is made as
+            usual; learning and each report take longer.
         """
         if self._journal is None:
-            return self._learn()
-        return self._journal.record("learn", None, self._learn, lambda _: {})
+            self._learn()
+        else:
+            self._journal.record("learn", None, self._learn, lambda _: {})
+        self._warn_indistinguishable()
+
+    def _warn_indistinguishable(self) -> None:
+        """Warn of two places taught with an identical view (see :meth:`learn_contexts`)."""
+        where: dict[bytes, str] = {}
+        for context in self.ltcm.contexts:
+            for lv in self.ltcm.examples(context):
+                if not lv.any():  # empty views are taught on purpose (allow_empty)
+                    continue
+                other = where.setdefault(lv.tobytes(), context)
+                if other == context:
+                    continue
+                items = ", ".join(self.vocabulary.labels[j] for j in np.flatnonzero(lv > 0))
+                clusters = self.ltcm.cluster_contexts_
+                n = {c: clusters.count(c) for c in (other, context)}
+                warnings.warn(
+                    f"The places {other!r} and {context!r} were taught with identical views "
+                    f"({items}): SUSTAIN cannot tell them apart by what they "
+                    f"hold, so it recruited a cluster at each such view ({n[other]} for "
+                    f"{other!r}, {n[context]} for {context!r}). The list is made as usual, "
+                    "more slowly; teach each place with what sets it apart, or leave it so "
+                    "if they really hold the same things.",
+                    IndistinguishablePlacesWarning,
+                    stacklevel=3,
+                )
+                return
 
     def _learn(self) -> None:
         owner = "GroceryReminder.learn_contexts"
