@@ -56,8 +56,8 @@ def test_a_mug_that_is_gone_from_the_camera_is_on_the_list(pipeline) -> None:  #
     for day in (1, 2):  # the mug is there: nothing to buy
         robot.observe(pipeline.detect(kitchen(True)), "kitchen", day)
         robot.end_day(day)
-    assert robot.grocery_list.items == ()
+    assert robot.grocery_list.missing == ()
     for day in (3, 4):  # two days of an empty counter
         robot.observe(pipeline.detect(kitchen(False)), "kitchen", day)
         robot.end_day(day)
-    assert robot.grocery_list.items == ("mug",)
+    assert robot.grocery_list.missing == ("mug",)

@@ -14,10 +14,10 @@ def report(day: int, *names: str, storage: tuple[str, ...] = ()) -> MissingRepor
 
 def test_list_follows_the_latest_report_and_keeps_history() -> None:
     g = GroceryList()
-    assert g.items == () and g.report is None
+    assert g.missing == () and g.report is None
     g.update(report(2, "milk", "apple"))
     g.update(report(4, "milk", "cereal", storage=("cereal",)))
-    assert g.items == ("milk",)
+    assert g.missing == ("milk",)
     assert g.in_storage == ("cereal",)
     assert [r.day for r in g.history] == [2, 4]
     assert len(g) == 1
@@ -38,7 +38,7 @@ def test_reset_after_shopping() -> None:
     g = GroceryList()
     g.update(report(6, "milk"))
     g.reset()
-    assert g.items == () and g.compare(["x"]) == ()
+    assert g.missing == () and g.compare(["x"]) == ()
     assert len(g.history) == 1
     with pytest.raises(ValidationError):
         g.update(["milk"])  # type: ignore[arg-type]
@@ -52,3 +52,10 @@ def test_compare_normalises_both_lists_and_keeps_the_robots_spelling() -> None:
     for blank in ("", "  ", "\t"):
         with pytest.raises(ValidationError, match="non-blank"):
             g.compare(["milk", blank])
+
+
+def test_the_old_name_of_missing_warns_and_answers_the_same() -> None:
+    g = GroceryList()
+    g.update(MissingReport(2, "product", (MissingItem("milk", 0.4),)))
+    with pytest.warns(DeprecationWarning, match="GroceryList.missing"):
+        assert g.items == g.missing == ("milk",)

@@ -47,10 +47,10 @@ def test_missing_moved_and_storage() -> None:
     assert report.missing == ("milk",)
     assert report.in_storage == ("cereal",)
     assert report.item("cereal").explanation["spare_in"] == "storage_space"  # type: ignore[union-attr]
-    assert r.grocery_list.items == ("milk",)
+    assert r.grocery_list.missing == ("milk",)
     assert r.compare(["bread"]) == ("milk",)
     r.reset()
-    assert r.grocery_list.items == () and len(r.stcm) == 0
+    assert r.grocery_list.missing == () and len(r.stcm) == 0
 
 
 def test_an_unvisited_context_is_unchecked_not_missing_with_the_product_rule() -> None:

@@ -32,7 +32,7 @@ def snapshot(r: GroceryReminder) -> tuple[object, ...]:
         repr(learned),
         tuple((o.context, o.day, o.lv.tobytes()) for o in r.stcm.observations),
         (r.stcm.start_day, r.stcm.processed_day_),
-        r.grocery_list.items,
+        r.grocery_list.missing,
         r.grocery_list.in_storage,
         len(r.grocery_list.history),
         (r._last_day, r._period_open, r._stale),
@@ -99,7 +99,7 @@ class ReminderMachine(RuleBasedStateMachine):
     @rule(restart=st.booleans())
     def shop(self, restart: bool) -> None:
         self.r.reset()
-        assert self.r.grocery_list.items == () and len(self.r.stcm) == 0
+        assert self.r.grocery_list.missing == () and len(self.r.stcm) == 0
         if restart:  # the next week may count from day 1 again
             self.day = 1
 
@@ -107,15 +107,15 @@ class ReminderMachine(RuleBasedStateMachine):
     def compare(self, user: list[str]) -> None:
         out = self.r.compare(user)
         crossed = {normalize_name(u) for u in user}
-        assert set(out) <= set(self.r.grocery_list.items)
+        assert set(out) <= set(self.r.grocery_list.missing)
         assert not {normalize_name(o) for o in out} & crossed
 
     @invariant()
     def list_is_consistent(self) -> None:
         if not hasattr(self, "r"):
             return
-        assert not set(self.r.grocery_list.items) & set(self.r.grocery_list.in_storage)
-        assert set(self.r.grocery_list.items) <= set(self.r.vocabulary)
+        assert not set(self.r.grocery_list.missing) & set(self.r.grocery_list.in_storage)
+        assert set(self.r.grocery_list.missing) <= set(self.r.vocabulary)
         assert "unicorn" not in self.r.vocabulary
         assert len({normalize_name(n) for n in self.r.vocabulary}) == len(self.r.vocabulary)
         days = [o.day for o in self.r.stcm.observations]

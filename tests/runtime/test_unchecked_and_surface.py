@@ -46,7 +46,7 @@ def test_a_holiday_leaves_the_unseen_items_unchecked_not_on_the_list(days: int) 
     assert all(i.last_checked == 4 for i in report.items if i.unchecked)
     assert "not checked since day 4" in repr(report)
     assert "not checked since day 4" in report._repr_html_()
-    assert r.grocery_list.items == ("milk",)
+    assert r.grocery_list.missing == ("milk",)
     assert r.compare([]) == ("milk",)
 
 

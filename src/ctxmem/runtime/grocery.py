@@ -12,7 +12,7 @@ Examples
 >>> g = GroceryList()
 >>> g.update(MissingReport(2, "product", (MissingItem("milk", 0.4),
 ...                                       MissingItem("cereal", 0.3, in_storage=True))))
->>> g.items, g.in_storage
+>>> g.missing, g.in_storage
 (('milk',), ('cereal',))
 >>> g.compare(["bread"])
 ('milk',)
@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable
 from typing import Any
 
@@ -103,9 +104,25 @@ class GroceryList:
         self._history.append(report)
 
     @property
-    def items(self) -> tuple[str, ...]:
-        """Items to buy, strongest belief first."""
+    def missing(self) -> tuple[str, ...]:
+        """Items to buy, strongest belief first (the report's ``missing``)."""
         return self._report.missing if self._report else ()
+
+    @property
+    def items(self) -> tuple[str, ...]:
+        """The old name of :attr:`missing` (deprecated: it goes in ctxmem 0.3)."""
+        warnings.warn(
+            "GroceryList.items is now GroceryList.missing, the name the report uses; "
+            "GroceryList.items goes in ctxmem 0.3.",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.missing
+
+    @property
+    def unchecked(self) -> tuple[str, ...]:
+        """Items not checked recently enough to say they are gone (the report's ``unchecked``)."""
+        return self._report.unchecked if self._report else ()
 
     @property
     def in_storage(self) -> tuple[str, ...]:
@@ -155,15 +172,15 @@ class GroceryList:
                     must("user_list", "GroceryList.compare", "made of non-blank strings", n)
                 )
         wanted = {normalize_name(n) for n in names}
-        lacking = (i for i in self.items if normalize_name(i) not in wanted)
-        return ListComparison(lacking, robot=self.items, user=names)
+        lacking = (i for i in self.missing if normalize_name(i) not in wanted)
+        return ListComparison(lacking, robot=self.missing, user=names)
 
     def reset(self) -> None:
         """Empty the list (after shopping). The history is kept."""
         self._report = None
 
     def __len__(self) -> int:
-        return len(self.items)
+        return len(self.missing)
 
     def __repr__(self) -> str:
-        return f"GroceryList(items={self.items!r}, in_storage={self.in_storage!r})"
+        return f"GroceryList(missing={self.missing!r}, in_storage={self.in_storage!r})"
