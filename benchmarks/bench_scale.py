@@ -47,13 +47,13 @@ VIEWS = 5
 def household(n_ctx: int, n_obj: int, seed: int = 0) -> GroceryReminder:
     """A reminder taught ``n_ctx`` contexts of ``n_obj`` objects, ``VIEWS`` views each."""
     rng = np.random.default_rng(seed)
-    r = GroceryReminder(storage=())
+    r = GroceryReminder(storage=(), reasoner="product")  # what the figures measured
     names = [f"object{i}" for i in range(VOCABULARY)]
     for c in range(n_ctx):
         objs = rng.choice(VOCABULARY, size=n_obj, replace=False)
         for _ in range(VIEWS):
             shown = [Detection(names[o]) for o in objs if rng.random() > 0.1]
-            r.teach(f"context{c}", shown)
+            r.teach(f"context{c}", shown, allow_empty=True)
     return r
 
 

@@ -52,7 +52,8 @@ def home(contexts: int, views: int, epochs: int, seed: int = 0) -> tuple[Grocery
     r = GroceryReminder(reasoner="probabilistic", storage=(), epochs=epochs, seed=seed)
     for c, items in enumerate(holds):
         for _ in range(views):
-            r.teach(f"place{c}", [Detection(f"item{j}") for j in items if rng.random() < 0.9])
+            shown = [Detection(f"item{j}") for j in items if rng.random() < 0.9]
+            r.teach(f"place{c}", shown, allow_empty=True)
     r.learn_contexts()
     return r, holds
 

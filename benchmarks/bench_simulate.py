@@ -63,10 +63,12 @@ def phases(s: Scenario, seed: int) -> dict[str, float]:
     noise = NoiseModel(s.perception, s.labels, rng)
     world = World(s)
     t0 = time.perf_counter()
-    r = GroceryReminder(stcm_days=s.stcm_days, storage=s.storage_contexts, seed=seed)
+    r = GroceryReminder(
+        stcm_days=s.stcm_days, reasoner=s.reasoner, storage=s.storage_contexts, seed=seed
+    )
     for c in s.all_contexts:
         for _ in range(s.views_per_context):
-            r.teach(c, noise.view(world.objects(c)))
+            r.teach(c, noise.view(world.objects(c)), allow_empty=True)  # as the simulator
     t1 = time.perf_counter()
     r.learn_contexts()
     t2 = time.perf_counter()

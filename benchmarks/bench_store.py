@@ -62,7 +62,8 @@ def patrol_year(reminder: GroceryReminder, days: int, seed: int = 0) -> int:
     calls = 0
     for context, items in HOUSEHOLD.items():
         for _ in range(5):
-            reminder.teach(context, [Detection(i) for i in items if rng.random() < 0.9])
+            shown = [Detection(i) for i in items if rng.random() < 0.9]
+            reminder.teach(context, shown, allow_empty=True)
             calls += 1
     reminder.learn_contexts()
     calls += 1

@@ -49,7 +49,8 @@ def test_a_mug_that_is_gone_from_the_camera_is_on_the_list(pipeline) -> None:  #
     for flip in (False, True, False, True, False):
         frame = kitchen(True)
         robot.teach("kitchen", pipeline.detect(frame[:, ::-1].copy() if flip else frame))
-        robot.teach("hallway", pipeline.detect(np.full((240, 320, 3), 90, np.uint8)))
+        hall = pipeline.detect(np.full((240, 320, 3), 90, np.uint8))
+        robot.teach("hallway", hall, allow_empty=True)  # a bare hallway
     robot.learn_contexts()
     assert robot.ltcm.items_of("kitchen") == ("mug",)
 

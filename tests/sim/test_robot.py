@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 
@@ -98,5 +99,11 @@ def test_reports_are_those_of_the_robot_before_it_became_the_patrol_loop(
         "probabilistic-fixed-run-out",
         lambda: ProbabilisticReasoner(BeliefParams(learn_run_out=False, threshold=0.45)),
     )
-    # recorded with the simulator's own robot before it became the shared patrol loop
+    # recorded with the simulator's own robot before it became the shared patrol loop, and
+    # before reports kept the items not checked recently apart (check_within=0: as then)
+    import ctxmem.sim.runner as runner
+
+    monkeypatch.setattr(
+        runner, "GroceryReminder", functools.partial(GroceryReminder, check_within=0)
+    )
     assert _fingerprint(run_experiment(experiment, seed=seed, **overrides)) == expected
