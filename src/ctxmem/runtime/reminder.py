@@ -469,7 +469,8 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
         self._warn_indistinguishable()
 
     def _warn_indistinguishable(self) -> None:
-        """Warn of two places taught with an identical view (see :meth:`learn_contexts`)."""
+        """Warn of two places taught with an identical view, when SUSTAIN recruited more than
+        two clusters per taught view of one of them (see :meth:`learn_contexts`)."""
         where: dict[bytes, str] = {}
         for context in self.ltcm.contexts:
             for lv in self.ltcm.examples(context):
@@ -481,6 +482,9 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
                 items = ", ".join(self.vocabulary.labels[j] for j in np.flatnonzero(lv > 0))
                 clusters = self.ltcm.cluster_contexts_
                 n = {c: clusters.count(c) for c in (other, context)}
+                views = self.ltcm.n_examples()
+                if all(n[c] <= 2 * views[c] for c in n):
+                    continue  # a view or two alike by chance: no run of recruitments
                 warnings.warn(
                     f"The places {other!r} and {context!r} were taught with identical views "
                     f"({items}): SUSTAIN cannot tell them apart by what they "

@@ -33,12 +33,14 @@ settle or the camera takes a frame.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
 
 from ctxmem.encoding import Detection
+from ctxmem.exceptions import IndistinguishablePlacesWarning
 from ctxmem.predict import MissingReport
 from ctxmem.reasoning.patrol import PatrolPolicy
 from ctxmem.robot.fetch_adapter import Frame, PatrolLoop, teach_context
@@ -177,7 +179,9 @@ class SimulatedRobot:
             teach_context(
                 self.reminder, cam, pass_through, context, views_per_context, allow_empty=True
             )
-        self.reminder.learn_contexts()
+        with warnings.catch_warnings():  # the protocol's noise makes places alike by design
+            warnings.simplefilter("ignore", IndistinguishablePlacesWarning)
+            self.reminder.learn_contexts()
 
     def patrol_day(self, day: int, visits: int) -> list[str]:
         """Spend the day's ``visits``; returns the contexts visited, in order."""
