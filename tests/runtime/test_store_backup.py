@@ -6,9 +6,7 @@ import errno
 import hashlib
 import re
 import shutil
-import subprocess
-import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -46,31 +44,6 @@ def db(tmp_path: Path) -> Path:
         r.observe([D("apple")], "kitchen", 1)
         r.end_day(1, look=lambda c: [D("cereal")])
     return path
-
-
-@pytest.fixture
-def holder(db: Path) -> Iterator[Callable[[int], int]]:
-    """Start a second process that records views and keeps ``db`` open; returns its seq."""
-    procs: list[subprocess.Popen[str]] = []
-
-    def start(views: int) -> int:
-        proc = subprocess.Popen(
-            [sys.executable, str(WORKER), "hold", str(db), str(views)],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        procs.append(proc)
-        assert proc.stdout is not None
-        line = proc.stdout.readline()
-        assert line.startswith("ready "), proc.stderr.read() if proc.stderr else line
-        return int(line.split()[1])
-
-    yield start
-    for proc in procs:
-        proc.communicate(timeout=60)
-        assert proc.returncode == 0
 
 
 def test_a_backup_of_a_database_in_use_holds_every_committed_event(

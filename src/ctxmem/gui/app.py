@@ -225,11 +225,13 @@ def create_app(
         model: type[BaseModel],
         access: Callable[[Request], Awaitable[None]],
         statuses: tuple[int, ...],
+        *,
+        method: str = "post",
         **extra: Any,
     ) -> Callable[[DecoratedCallable], DecoratedCallable]:
-        """A state-changing endpoint: answers ``model``, needs ``access``, refuses with the
-        errors of ``statuses``."""
-        return app.post(
+        """A state-changing endpoint (``POST``, or ``method``): answers ``model``, needs
+        ``access``, refuses with the errors of ``statuses``."""
+        return getattr(app, method)(  # type: ignore[no-any-return]
             path,
             summary=summary,
             response_model=model,
@@ -239,19 +241,10 @@ def create_app(
         )
 
     def delete(
-        path: str,
-        summary: str,
-        model: type[BaseModel],
-        statuses: tuple[int, ...],
+        path: str, summary: str, model: type[BaseModel], statuses: tuple[int, ...]
     ) -> Callable[[DecoratedCallable], DecoratedCallable]:
-        """A state-changing ``DELETE``: as :func:`post`, with the user's access code."""
-        return app.delete(
-            path,
-            summary=summary,
-            response_model=model,
-            dependencies=[Depends(user_access)],
-            responses=error_responses(*statuses),
-        )
+        """A state-changing ``DELETE``, with the user's access code."""
+        return post(path, summary, model, user_access, statuses, method="delete")
 
     def demo(
         path: str, summary: str, model: type[BaseModel]
