@@ -324,10 +324,12 @@ def test_paper_figures_follow_the_content_not_the_name(
     paper = builtin_scenario(1).to_dict()
     edited = paper | {"views_per_context": 6}  # still named "paper-exp1"
     renamed = paper | {"name": "my-copy"}
+    paper_list = ["--check-within", "0"]  # the paper's system: every reported item listed
     cases = [
-        (_write(tmp_path, "edited", edited), [], None),
-        (_write(tmp_path, "renamed", renamed), [], "Paper (one run):"),
-        ("-e1", ["--reasoner", "probabilistic"], "Paper (one run, its own settings):"),
+        (_write(tmp_path, "edited", edited), paper_list, None),
+        (_write(tmp_path, "renamed", renamed), paper_list, "Paper (one run):"),
+        ("-e1", [*paper_list, "--reasoner", "probabilistic"], "Paper (one run, its own settings):"),
+        ("-e1", [], "Paper (one run, its own settings):"),  # the runtime's unchecked list
     ]
     for source, extra, expect in cases:
         args = ["-e", "1"] if source == "-e1" else [source]

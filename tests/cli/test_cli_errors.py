@@ -154,6 +154,8 @@ LINE_ERRORS: list[tuple[str, str]] = [
     ("bench shj --subjects nan", "'nan'"),
     ("bench shj --seed -1", "'--seed'"),
     ("bench shj --engine fast", "'batch', 'loop'"),
+    ("simulate -e 1 --check-within -1", "'--check-within'"),
+    ("compare -e 1 --check-within soon", "'--check-within'"),
     # fit shj
     ("fit shj --subjects 0", "'--subjects'"),
     ("fit shj --maxiter 0", "'--maxiter'"),

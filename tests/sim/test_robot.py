@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 
@@ -101,9 +100,5 @@ def test_reports_are_those_of_the_robot_before_it_became_the_patrol_loop(
     )
     # recorded with the simulator's own robot before it became the shared patrol loop, and
     # before reports kept the items not checked recently apart (check_within=0: as then)
-    import ctxmem.sim.runner as runner
-
-    monkeypatch.setattr(
-        runner, "GroceryReminder", functools.partial(GroceryReminder, check_within=0)
-    )
-    assert _fingerprint(run_experiment(experiment, seed=seed, **overrides)) == expected
+    run = run_experiment(experiment, seed=seed, check_within=0, **overrides)
+    assert _fingerprint(run) == expected

@@ -245,3 +245,21 @@ def test_bad_perception_override() -> None:
         run_experiment(1, perception={"mis": 0.1})
     with pytest.raises(ScenarioError, match="'miss'"):
         run_experiment(1, perception={"miss": 2.0})
+
+
+def test_check_within_is_a_setting_of_the_scenario_and_of_a_run() -> None:
+    """0 is the paper's list (nothing kept apart); the default keeps apart the items of
+    places the random patrol did not visit in the window; a bad value names the key."""
+    from ctxmem.exceptions import ScenarioError
+    from ctxmem.sim.scenario import scenario_from_dict
+
+    paper = run_experiment(1, seed=0, check_within=0)
+    assert paper.settings()["check_within"] == 0
+    default = run_experiment(1, seed=0)
+    assert default.settings()["check_within"] is None
+    listed = sum(len(r.missing) for r in paper.reports)
+    assert sum(len(r.missing) for r in default.reports) < listed
+    d = builtin_scenario(1).to_dict() | {"check_within": 0}
+    assert scenario_from_dict(d).check_within == 0
+    with pytest.raises(ScenarioError, match="'check_within'"):
+        scenario_from_dict(d | {"check_within": -1})

@@ -193,6 +193,19 @@ def _noise_argument(p: argparse.ArgumentParser, help_text: str) -> None:
     )
 
 
+def _check_within_argument(p: argparse.ArgumentParser) -> None:
+    """``--check-within N``: the runtime's ``check_within`` (0: the paper's list)."""
+    add_int(
+        p,
+        "--check-within",
+        0,
+        MAX_DAYS_PER_WEEK,
+        help="days within which an item must have been checked to be on the list to buy, "
+        "else it is 'not checked recently' (default: the STCM size; 0: the paper's list, "
+        "every reported item on it)",
+    )
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     _scenario_arguments(
         p,
@@ -213,6 +226,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         help="patrol policy (default: the scenario's, 'random')",
     )
     _noise_argument(p, "perception noise preset (default: the scenario's rates)")
+    _check_within_argument(p)
     _workers_and_ceiling(p)
 
 
@@ -311,6 +325,7 @@ def register(subparsers: Any) -> None:
     _noise_argument(cmp, "perception noise preset")
     add_int(cmp, "--stcm-days", 1, MAX_DAYS_PER_WEEK, help="STCM size in days")
     add_int(cmp, "--visits-per-day", 1, MAX_VISITS_PER_DAY, help="visits per day")
+    _check_within_argument(cmp)
     _workers_and_ceiling(cmp)
     cmp.add_argument("--json", action="store_true", help="print one JSON document")
 
@@ -340,6 +355,7 @@ def _register_calibration(subparsers: Any) -> None:
         help="patrol policy (default: the scenario's, 'random')",
     )
     _noise_argument(cal, "perception noise preset (default: the scenario's rates)")
+    _check_within_argument(cal)
     add_seeds(cal, f"seeds A..B-1 (default 0:100, at most {MAX_SEEDS:,})")
     add_int(
         cal,
@@ -396,6 +412,7 @@ def _load(args: argparse.Namespace, **overrides: Any) -> Scenario:
     from ctxmem.sim.runner import apply_overrides
     from ctxmem.sim.scenario import resolve_scenario
 
+    overrides.setdefault("check_within", getattr(args, "check_within", None))
     return apply_overrides(resolve_scenario(_scenario_arg(args)), **overrides)
 
 

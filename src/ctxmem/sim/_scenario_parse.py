@@ -165,7 +165,7 @@ def scenario_fields(data: Mapping[str, Any]) -> dict[str, Any]:
         kw["description"] = data["description"]
     kw["contexts"] = _layout(name, "contexts", data["contexts"])
     kw["storage"] = _layout(name, "storage", data.get("storage", {}))
-    for key in (*_COUNTS, "patrol", "reasoner", "window"):
+    for key in (*_COUNTS, "patrol", "reasoner", "window", "check_within"):
         if key in data:
             kw[key] = data[key]
     if "perception" in data:

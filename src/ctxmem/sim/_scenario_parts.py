@@ -134,6 +134,7 @@ SCENARIO_KEYS: tuple[str, ...] = (
     "days_per_week",
     "visits_per_day",
     "stcm_days",
+    "check_within",
     "views_per_context",
     "perception",
     "events",

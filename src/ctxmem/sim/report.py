@@ -64,6 +64,7 @@ _ROBOT_KEYS: tuple[str, ...] = (
     "stcm_days",
     "visits_per_day",
     "perception",
+    "check_within",
 )
 
 
@@ -84,14 +85,16 @@ def paper_experiment(scenario: Scenario) -> tuple[str, bool] | None:
     (name, same_settings) or None
         The paper experiment whose household (contexts, storage, calendar, events,
         teaching views, user list) ``scenario`` holds, and whether the robot's
-        settings (reasoner, patrol, STCM, visits, noise) are the paper's too;
+        settings (reasoner, patrol, STCM, visits, noise, the paper's list) are the paper's too;
         ``None`` for any other household. The scenario's name plays no part: an
         edited copy of ``paper-exp1.json`` is not the paper's experiment.
 
     Examples
     --------
-    >>> paper_experiment(builtin_scenario(1))
+    >>> paper_experiment(builtin_scenario(1).replace(check_within=0))
     ('paper-exp1', True)
+    >>> paper_experiment(builtin_scenario(1))  # the runtime's unchecked list: not the paper's
+    ('paper-exp1', False)
     >>> paper_experiment(builtin_scenario(1).replace(views_per_context=6)) is None
     True
     """
@@ -99,7 +102,9 @@ def paper_experiment(scenario: Scenario) -> tuple[str, bool] | None:
     for stem in PAPER_RESULTS:
         b = _builtin_dict(stem)
         if _household(d) == _household(b):
-            return stem, all(d[k] == b[k] for k in _ROBOT_KEYS)
+            # the paper's settings are the shipped file's, with the paper's list (check_within 0)
+            paper = {**b, "check_within": 0}
+            return stem, all(d.get(k) == paper.get(k) for k in _ROBOT_KEYS)
     return None
 
 
@@ -164,9 +169,17 @@ def _figures(tp: int, fp: int, fn: int) -> str:
 
 def _header(settings: dict[str, Any], name: str, seeds: str) -> str:
     p = settings["perception"]
+    within = settings.get("check_within")
+    checks = (
+        ""
+        if within is None
+        else " · the paper's list"
+        if within == 0
+        else f" · checked within {within} days"
+    )
     return (
-        f"{name} · {seeds} · {settings['reasoner']} reasoner · {settings['patrol']} patrol · "
-        f"STCM {settings['stcm_days']} days ({settings['window']}) · "
+        f"{name} · {seeds} · {settings['reasoner']} reasoner · {settings['patrol']} patrol"
+        f"{checks} · STCM {settings['stcm_days']} days ({settings['window']}) · "
         f"{settings['visits_per_day']} visits/day · noise: miss {p['miss']:.2f}, "
         f"confuse {p['confuse']:.2f}, spurious {p['spurious_per_visit']:.2f}/view"
     )

@@ -74,6 +74,7 @@ OVERRIDES: tuple[str, ...] = (
     "patrol",
     "reasoner",
     "window",
+    "check_within",
     "noise",
     "perception",
 )
@@ -256,6 +257,7 @@ class RunResult:
             "patrol": s.patrol,
             "reasoner": s.reasoner,
             "window": s.window,
+            "check_within": s.check_within,
             "perception": s.perception.to_dict(),
         }
 
@@ -475,6 +477,7 @@ def run_scenario(
             reasoner=scenario.reasoner,
             storage=scenario.storage_contexts,
             seed=sustain_seed,
+            check_within=scenario.check_within,
         )
     robot = SimulatedRobot(
         reminder,

@@ -198,6 +198,11 @@ class Scenario:
         Name of the reasoner the robot's :class:`~ctxmem.runtime.GroceryReminder` uses.
     window : {"tumbling", "sliding"}
         The STCM window kind.
+    check_within : int or None
+        The runtime's ``check_within`` (:class:`~ctxmem.runtime.GroceryReminder`):
+        ``None``, its default (an item not checked within the window is
+        ``unchecked``, not on the list to buy); ``0``, the paper's list, every
+        reported item on it.
     description : str
         Free text for people; not part of what the scenario means, so two
         scenarios that differ only in it compare equal.
@@ -222,6 +227,7 @@ class Scenario:
     patrol: str = "random"
     reasoner: str = "product"
     window: str = "tumbling"
+    check_within: int | None = None
     description: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -301,6 +307,8 @@ class Scenario:
                 "window": self.window,
             }
         )
+        if self.check_within is not None:
+            d["check_within"] = self.check_within
         if self.user_list is not None:
             d["user_list"] = {"week": self.user_list.week, "items": list(self.user_list.items)}
         return d
@@ -588,6 +596,8 @@ def _check(s: Scenario) -> None:
         _check_name(s, key, getattr(s, key))
     if s.window not in _WINDOWS:
         raise fail("window", s.name, "one of 'tumbling', 'sliding'", s.window)
+    if s.check_within is not None:
+        _check_int(s, "check_within", s.check_within, 0, MAX_DAYS_PER_WEEK * MAX_WEEKS)
     work = _work(s)
     if work > MAX_WORK_PER_RUN:
         views, trials, labels = _work_parts(s)
