@@ -339,3 +339,29 @@ def test_a_closed_pipe_is_quiet(
     monkeypatch.undo()
     assert code == 141
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize(
+    ("teach", "says"),
+    [
+        ([], "holds no taught place"),
+        ([("storage_space", ["milk"])], "holds only storage places (storage_space)"),
+    ],
+)
+def test_learn_with_nothing_to_learn_says_what_to_teach(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    teach: list[tuple[str, list[str]]],
+    says: str,
+) -> None:
+    db = tmp_path / "home.db"
+    with GroceryReminder.open(db) as r:
+        for place, items in teach:
+            r.teach(place, [D(i) for i in items])
+        n = len(r.history())
+    assert main(["learn", "--db", str(db)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0] and "ctxmem teach --db" in err[0], err
+    assert "GroceryReminder" not in err[0]
+    with GroceryReminder.open(db, read_only=True) as r:
+        assert len(r.history()) == n

@@ -23,6 +23,7 @@ from ctxmem.cli.options import (
     existing_database,
 )
 from ctxmem.exceptions import (
+    EmptyMemoryError,
     ValidationError,
 )
 
@@ -282,7 +283,10 @@ def _cmd_learn(args: Any) -> int:
     from ctxmem.runtime import GroceryReminder
 
     with GroceryReminder.open(_database(args.db)) as reminder:
-        reminder.learn_contexts()
+        try:
+            reminder.learn_contexts()
+        except EmptyMemoryError as e:
+            raise EmptyMemoryError(_nothing_to_learn(args.db, reminder, e)) from None
         clusters = Counter(reminder.ltcm.cluster_contexts_)
         views = reminder.ltcm.n_examples()
         lines = [
@@ -337,3 +341,19 @@ def _cmd_backup(args: Any) -> int:
         f"{done.size:,} bytes; checked: SQLite's integrity check, every event"
     )
     return 0
+
+
+def _nothing_to_learn(db: str, reminder: GroceryReminder, error: Exception) -> str:
+    """Why ``ctxmem learn`` could not learn, in the command's words."""
+    if not reminder.contexts:
+        what = "holds no taught place"
+    elif not reminder.patrolled_contexts:
+        what = f"holds only storage places ({', '.join(reminder.contexts)}), none to patrol"
+    elif not len(reminder.vocabulary):
+        what = "holds views with no object"
+    else:  # learn_contexts refuses for no other reason today
+        return str(error)
+    return (
+        f"{db} {what}: teach the places first, with 'ctxmem teach --db {db} --context NAME' "
+        "where the robot stands in each. Nothing was learned."
+    )
