@@ -218,7 +218,7 @@ def test_the_keyboard_works_the_page(browser: Any, demo: Server) -> None:
     page.keyboard.press("Space")
     expect(result).to_contain_text("Day 2 is over")
     wait_done(page, "#demo-next-day")
-    to_buy = demo.status()["list"]["to_buy"]
+    to_buy = demo.status()["list"]["missing"]
     assert to_buy, "the simulated home has an item to buy after two days"
     expect(page.locator("#list-to-buy li")).to_have_count(len(to_buy))
 
@@ -260,7 +260,7 @@ def test_the_keyboard_works_the_page(browser: Any, demo: Server) -> None:
     page.keyboard.press("Escape")
     expect(dialog).to_be_hidden()
     expect(page.locator("#reset-button")).to_be_focused()
-    assert demo.status()["list"]["to_buy"] == to_buy
+    assert demo.status()["list"]["missing"] == to_buy
 
     # ... and the keyboard confirms it too.
     page.keyboard.press("Enter")
@@ -270,7 +270,7 @@ def test_the_keyboard_works_the_page(browser: Any, demo: Server) -> None:
     expect(dialog).to_be_hidden()
     expect(page.locator("#reset-result")).to_contain_text("The list is empty.")
     expect(page.locator("#list-to-buy li")).to_have_count(0)
-    assert demo.status()["list"]["to_buy"] == []
+    assert demo.status()["list"]["missing"] == []
     page.close()
 
 

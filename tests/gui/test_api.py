@@ -87,7 +87,13 @@ def test_status_of_the_demo(demo: TestClient) -> None:
     assert doc["learned"] is True
     assert doc["contexts"]["patrolled"] == ["home_office", "kitchen", "dining_area"]
     assert doc["contexts"]["views"] == {"home_office": 5, "kitchen": 5, "dining_area": 5}
-    assert doc["list"] == {"day": None, "to_buy": [], "in_storage": [], "unchecked": []}
+    assert doc["list"] == {
+        "day": None,
+        "missing": [],
+        "to_buy": [],
+        "in_storage": [],
+        "unchecked": [],
+    }
     assert doc["robot"]["connected"] and doc["robot"]["can_move"]
     assert doc["demo"]["week"] == 1 and doc["demo"]["day"] == 0
     assert doc["auth"] == {"token_set": False, "robot_needs_token": True}
@@ -119,12 +125,12 @@ def test_a_demo_day_gives_a_report_and_the_report_endpoint_explains_it(demo: Tes
     assert second["report"] is not None and second["report"]["day"] == 2
     report = demo.get("/api/report").json()
     assert report["format"] == "ctxmem.status/1"
-    assert report["to_buy"] == second["report"]["to_buy"]
+    assert report["missing"] == second["report"]["missing"]
     for item in report["items"]:
         assert 0.0 <= item["probability"] <= 1.0  # the demo's probabilistic reasoner
         assert "expected_in" in item and "last_seen" in item
     status = demo.get("/api/status").json()
-    assert status["list"]["to_buy"] == second["report"]["to_buy"]
+    assert status["list"]["missing"] == second["report"]["missing"]
     assert status["day"] == 2 and status["last_closed_day"] == 2
 
 
@@ -374,10 +380,11 @@ def test_learning(client: TestClient, db: Path) -> None:
 def test_reset(demo: TestClient) -> None:
     demo.post("/api/demo/next-day")
     demo.post("/api/demo/next-day")
-    assert demo.get("/api/status").json()["list"]["to_buy"]
+    assert demo.get("/api/status").json()["list"]["missing"]
     r = demo.post("/api/reset").json()
     assert r["reset"] is True and r["status"]["list"] == {
         "day": None,
+        "missing": [],
         "to_buy": [],
         "in_storage": [],
         "unchecked": [],
@@ -387,7 +394,7 @@ def test_reset(demo: TestClient) -> None:
 # -- the user's list -------------------------------------------------------------------------
 def _with_a_list(demo: TestClient) -> list[str]:
     demo.post("/api/demo/next-day")
-    to_buy: list[str] = demo.post("/api/demo/next-day").json()["report"]["to_buy"]
+    to_buy: list[str] = demo.post("/api/demo/next-day").json()["report"]["missing"]
     assert to_buy
     return to_buy
 

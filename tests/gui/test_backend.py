@@ -86,7 +86,7 @@ def test_the_demo_is_the_simulators_run(demo: DemoBackend) -> None:
     for _ in range(demo.scenario.days_per_week):
         report = demo.next_day()["report"]
         if report is not None:
-            got.append((report["day"], tuple(sorted(report["to_buy"]))))
+            got.append((report["day"], tuple(sorted(report["missing"]))))
     assert got == expected
     visits = [c for w, _, c in run.visits if w == 1]
     seen = [e.payload["context"] for e in demo.reminder.history(kind="observe")]
@@ -96,11 +96,17 @@ def test_the_demo_is_the_simulators_run(demo: DemoBackend) -> None:
 def test_after_the_sixth_day_the_household_shops(demo: DemoBackend) -> None:
     for _ in range(6):
         demo.next_day()
-    assert demo.status()["list"]["to_buy"]  # the week's list stays until the next visit
+    assert demo.status()["list"]["missing"]  # the week's list stays until the next visit
     visit = demo.next_visit()
     assert (visit["week"], visit["day_of_week"]) == (2, 1)
     status = demo.status()
-    assert status["list"] == {"day": None, "to_buy": [], "in_storage": [], "unchecked": []}
+    assert status["list"] == {
+        "day": None,
+        "missing": [],
+        "to_buy": [],
+        "in_storage": [],
+        "unchecked": [],
+    }
     assert status["demo"]["week"] == 2
     assert "cereal" in demo.world.objects("kitchen")  # gone on day 2, bought at the weekend
 
@@ -169,8 +175,17 @@ def test_what_another_process_records_is_published(tmp_path: Path) -> None:
             assert event is not None, got
             got.append((event.name, event.data))
         assert ("view", {"day": 1, "context": "kitchen", "labels": ["apple"]}) in got
-        assert ("report", {"day": 2, "to_buy": ["milk"], "in_storage": []}) in got
-        assert backend.status()["list"]["to_buy"] == ["milk"]
+        assert (
+            "report",
+            {
+                "day": 2,
+                "missing": ["milk"],
+                "to_buy": ["milk"],
+                "in_storage": [],
+                "unchecked": [],
+            },
+        ) in got
+        assert backend.status()["list"]["missing"] == ["milk"]
         assert backend.status()["day"] == 2  # no clock kept: the last day recorded
     finally:
         backend.close()

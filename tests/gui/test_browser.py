@@ -150,7 +150,7 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
     for day in range(1, 7):
         press(page, "#demo-next-day")
         expect(page.locator("#demo-result")).to_contain_text(f"Day {day} is over")
-        if "cereal" in demo.api("GET", "/api/report", token=False)["to_buy"]:
+        if "cereal" in demo.api("GET", "/api/report", token=False)["missing"]:
             break
     else:
         pytest.fail("cereal never came on the list in the first week")
@@ -195,7 +195,7 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
     press(page, "#user-list-submit")
     result = page.locator("#user-list-result")
     expect(result).to_be_visible()
-    to_buy = demo.api("GET", "/api/report", token=False)["to_buy"]
+    to_buy = demo.api("GET", "/api/report", token=False)["missing"]
     adds = sorted(set(to_buy) - {"milk"})
     expect(result.locator("[data-testid=user-list-adds] li")).to_have_text(adds, ignore_case=True)
     expect(result.locator("[data-testid=user-list-unknown] li")).to_have_text(["bread"])
@@ -213,7 +213,7 @@ def test_demo_teach_learn_days_list_reset(browser: Any, demo: Server) -> None:
     expect(page.locator("#list-to-buy-empty")).to_have_text("Nothing to buy.")
     expect(page.locator("#list-summary")).to_have_text("The robot thinks you have everything.")
     expect(page.locator("#status-list-day")).to_have_text("There is no list at the moment.")
-    assert demo.status()["list"]["to_buy"] == []
+    assert demo.status()["list"]["missing"] == []
 
     # All of it offline: nothing asked of any other server, and no script error.
     assert outside == [], f"the page asked other servers: {outside}"
@@ -304,7 +304,7 @@ def test_database_teach_photos_learn_patrol_list_reset(browser: Any, database: S
     press(page, "#reset-confirm")
     expect(page.locator("#list-to-buy li")).to_have_count(0)
     expect(page.locator("#list-summary")).to_have_text("The robot thinks you have everything.")
-    assert database.status()["list"]["to_buy"] == []
+    assert database.status()["list"]["missing"] == []
     page.close()
 
 

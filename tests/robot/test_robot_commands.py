@@ -203,7 +203,7 @@ def test_three_patrols_make_a_report_with_a_spare_in_storage(
     assert lines[1].startswith("day 3 round: 2/3 visits (kitchen, home_office)")
     assert main(["status", "--db", str(db), "--json"]) == 0
     status = json.loads(capsys.readouterr().out)
-    assert (status["to_buy"], status["in_storage"], status["report_day"]) == (
+    assert (status["missing"], status["in_storage"], status["report_day"]) == (
         ["milk"],
         ["cereal"],
         2,

@@ -100,6 +100,7 @@ def test_status_json_is_the_documented_document(
         "last_closed_day",
         "last_day",
         "report_day",
+        "missing",
         "to_buy",
         "in_storage",
         "unchecked",
@@ -113,7 +114,7 @@ def test_status_json_is_the_documented_document(
     assert (doc["last_closed_day"], doc["last_day"], doc["report_day"]) == (4, 4, 4)
     with GroceryReminder.open(db, read_only=True) as r:
         assert r.report is not None
-        assert doc["to_buy"] == list(r.report.missing)
+        assert doc["missing"] == doc["to_buy"] == list(r.report.missing)
         assert doc["in_storage"] == list(r.report.in_storage)
         assert doc["unchecked"] == list(r.report.unchecked)
         assert doc["events"] == r.last_seq

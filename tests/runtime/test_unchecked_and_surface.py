@@ -102,7 +102,7 @@ def test_unchecked_survives_reopening_and_reaches_the_status(tmp_path: Path) -> 
         assert again.report == expected
         doc = status_document(again)
     assert set(doc["unchecked"]) == {"apple", "cereal", "book", "mouse"}
-    assert doc["to_buy"] == ["milk"]
+    assert doc["missing"] == ["milk"]
     by_name = {i["name"]: i for i in doc["items"]}
     assert by_name["apple"]["to_do"] == "check" and by_name["apple"]["last_checked"] == 4
     out = subprocess.run(

@@ -165,7 +165,7 @@ def _status_lines(doc: Mapping[str, Any]) -> list[str]:
         lines.append("list: empty (no report since the last shopping)")
         return lines
     lines.append(
-        f"list of day {doc['report_day']}: to buy {_names(doc['to_buy'])} · "
+        f"list of day {doc['report_day']}: to buy {_names(doc['missing'])} · "
         f"in storage {_names(doc['in_storage'])}"
         + (f" · not checked recently {_names(doc['unchecked'])}" if doc["unchecked"] else "")
     )

@@ -328,9 +328,9 @@ def create_app(
     )
     async def events(request: Request) -> StreamingResponse:
         """A ``text/event-stream``: ``view`` (a new patrol view: day, context, labels),
-        ``report`` (day, to_buy, in_storage), ``list`` (the list changed), ``robot`` (at,
-        busy) and ``status`` (anything else: fetch /api/status again); a ``: ping``
-        comment every 15 s."""
+        ``report`` (day, missing, in_storage, unchecked), ``list`` (the list changed),
+        ``robot`` (at, busy) and ``status`` (anything else: fetch /api/status again); a
+        ``: ping`` comment every 15 s."""
         sub = backend.events.subscribe()
 
         async def stream() -> AsyncIterator[str]:

@@ -52,6 +52,7 @@ __all__ = [
     "BusyError",
     "FixedPlacesError",
     "Shot",
+    "list_document",
     "no_robot",
 ]
 
@@ -128,6 +129,25 @@ def _checked_perception(value: Any) -> list[Detection]:
                 must("perceiver", "ctxmem serve", "a callable returning Detection objects", d)
             )
     return out
+
+
+def list_document(
+    day: int | None,
+    missing: Iterable[str],
+    in_storage: Iterable[str],
+    unchecked: Iterable[str] = (),
+) -> dict[str, Any]:
+    """The list as the API shows it: ``missing`` (to buy), ``in_storage`` (to fetch) and
+    ``unchecked`` (not checked recently); ``to_buy`` is ``missing`` under its old name (it goes
+    in ctxmem 0.3)."""
+    missing = list(missing)
+    return {
+        "day": day,
+        "missing": missing,
+        "to_buy": list(missing),
+        "in_storage": list(in_storage),
+        "unchecked": list(unchecked),
+    }
 
 
 def _context_name(
@@ -255,15 +275,13 @@ class Backend:
             if report is None:
                 self.events.publish("status", {"kind": "end_day", "day": e.day})
                 return
-            doc = {
-                "day": report["day"],
-                "to_buy": list(report["missing"]),
-                "in_storage": list(report["in_storage"]),
-            }
+            doc = list_document(
+                report["day"], report["missing"], report["in_storage"], report.get("unchecked", ())
+            )
             self.events.publish("report", doc)
             self.events.publish("list", doc)
         elif e.kind == "reset":
-            self.events.publish("list", {"day": None, "to_buy": [], "in_storage": []})
+            self.events.publish("list", list_document(None, (), ()))
             self.events.publish("status", {"kind": "reset"})
         elif e.kind == "teach":
             self.events.publish("status", {"kind": "teach", "context": p["context"]})
@@ -301,12 +319,9 @@ class Backend:
                 },
                 "items": list(r.vocabulary.labels),
                 "can_teach_photo": self.perceiver is not None,
-                "list": {
-                    "day": None if report is None else report.day,
-                    "to_buy": [] if report is None else list(report.missing),
-                    "in_storage": [] if report is None else list(report.in_storage),
-                    "unchecked": [] if report is None else list(report.unchecked),
-                },
+                "list": list_document(None, (), ())
+                if report is None
+                else list_document(report.day, report.missing, report.in_storage, report.unchecked),
                 "robot": self.robot_state(),
                 "demo": self._demo_state(),
                 "events": self.events.seq,

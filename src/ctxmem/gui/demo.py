@@ -32,7 +32,7 @@ import numpy as np
 from ctxmem._validation import check_int, must
 from ctxmem.encoding import Detection
 from ctxmem.exceptions import UnknownContextError
-from ctxmem.gui.base import Backend, FixedPlacesError, Shot
+from ctxmem.gui.base import Backend, FixedPlacesError, Shot, list_document
 from ctxmem.gui.render import render_view
 from ctxmem.reasoning.patrol import make_patrol
 from ctxmem.runtime import GroceryReminder
@@ -210,11 +210,7 @@ class DemoBackend(Backend):
         self._day_open = False
         if report is None:
             return None
-        return {
-            "day": report.day,
-            "to_buy": list(report.missing),
-            "in_storage": list(report.in_storage),
-        }
+        return list_document(report.day, report.missing, report.in_storage, report.unchecked)
 
     def next_visit(self) -> dict[str, Any]:
         """One patrol visit; a day whose visits are done is closed and the next begun.

@@ -63,7 +63,8 @@ class ListModel(BaseModel):
     """The grocery list of the latest report."""
 
     day: int | None
-    to_buy: list[str]
+    missing: list[str] = Field(description="To buy (the report's missing)")
+    to_buy: list[str] = Field(description="The same as missing, its old name (goes in 0.3)")
     in_storage: list[str]
     unchecked: list[str] = Field(
         default_factory=list, description="Items not checked recently enough to say"

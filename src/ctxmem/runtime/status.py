@@ -82,7 +82,8 @@ def status_document(reminder: GroceryReminder) -> dict[str, Any]:
         "last_closed_day": reminder.last_closed_day,
         "last_day": max((e.day for e in events if e.day is not None), default=None),
         "report_day": None if report is None else report.day,
-        "to_buy": [] if report is None else list(report.missing),
+        "missing": [] if report is None else list(report.missing),
+        "to_buy": [] if report is None else list(report.missing),  # its old name: goes in 0.3
         "in_storage": [] if report is None else list(report.in_storage),
         "unchecked": [] if report is None else list(report.unchecked),
         "items": items,

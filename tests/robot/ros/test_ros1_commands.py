@@ -333,7 +333,7 @@ def test_status_and_history_tell_the_same_days(
     assert status["last_closed_day"] == 2
     assert status["last_day"] == 3
     assert status["report_day"] == 2
-    assert (status["to_buy"], status["in_storage"]) == (["milk"], ["cereal"])
+    assert (status["missing"], status["in_storage"]) == (["milk"], ["cereal"])
     milk, cereal = (next(i for i in status["items"] if i["name"] == n) for n in ("milk", "cereal"))
     assert (milk["to_do"], milk["last_seen"]) == ("buy", {"day": 1, "context": "kitchen"})
     assert (cereal["to_do"], cereal["spare_in"]) == ("fetch", "storage_space")

@@ -1035,7 +1035,7 @@ async function nextDay() {
     ? `Day ${answer.day} is over, after ${plural(visits, "more visit", "more visits")}.`
     : `Day ${answer.day} is over.`;
   if (answer.report) {
-    const buy = answer.report.to_buy || answer.report.missing || [];
+    const buy = answer.report.missing || [];
     text += buy.length ? ` To buy: ${joinWords(buy.map(humanise))}.` : " Nothing to buy.";
   }
   showResult("demo", text);
