@@ -17,6 +17,7 @@ forgets a place, renames one or drops one view.
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -24,13 +25,24 @@ import numpy as np
 
 from ctxmem._validation import check_bool, check_int, did_you_mean, must
 from ctxmem.encoding import Vocabulary, display_name, near_duplicates, normalize_name
-from ctxmem.exceptions import EmptyMemoryError, UnknownContextError, ValidationError
+from ctxmem.exceptions import (
+    EmptyMemoryError,
+    IndistinguishablePlacesWarning,
+    UnknownContextError,
+    ValidationError,
+)
 from ctxmem.ltcm import LongTermMemory
 from ctxmem.predict import Reasoner
 from ctxmem.runtime.journal import Journal
 from ctxmem.stcm import ShortTermMemory
 
-__all__ = ["PlaceEditing", "known_place", "place_name", "taught_place"]
+__all__ = [
+    "PlaceEditing",
+    "known_place",
+    "place_name",
+    "taught_place",
+    "warn_if_indistinguishable",
+]
 
 
 def known_place(context: str, known: Sequence[str]) -> str | None:
@@ -291,3 +303,36 @@ class PlaceEditing:
         if state is not None:
             vars(self.reasoner).clear()
             vars(self.reasoner).update(state)
+
+
+def warn_if_indistinguishable(ltcm: LongTermMemory, *, stacklevel: int = 1) -> None:
+    """Warn (:class:`~ctxmem.exceptions.IndistinguishablePlacesWarning`) of two places of
+    ``ltcm`` taught with an identical view, when SUSTAIN recruited more than two clusters per
+    taught view of one of them (see :meth:`~ctxmem.runtime.GroceryReminder.learn_contexts`).
+    ``stacklevel`` counts from the caller: 1 names the line that called this."""
+    where: dict[bytes, str] = {}
+    labels = ltcm.vocabulary.labels
+    for context in ltcm.contexts:
+        for lv in ltcm.examples(context):
+            if not lv.any():  # empty views are taught on purpose (allow_empty)
+                continue
+            other = where.setdefault(lv.tobytes(), context)
+            if other == context:
+                continue
+            clusters = ltcm.cluster_contexts_
+            n = {c: clusters.count(c) for c in (other, context)}
+            views = ltcm.n_examples()
+            if all(n[c] <= 2 * views[c] for c in n):
+                continue  # a view or two alike by chance: no run of recruitments
+            items = ", ".join(labels[j] for j in np.flatnonzero(lv > 0))
+            warnings.warn(
+                f"The places {other!r} and {context!r} were taught with identical views "
+                f"({items}): SUSTAIN cannot tell them apart by what they hold, so it "
+                f"recruited a cluster at each such view ({n[other]} for {other!r}, "
+                f"{n[context]} for {context!r}). The list is made as usual, more slowly; teach "
+                "each place with what sets it apart, or leave it so if they really hold the "
+                "same things.",
+                IndistinguishablePlacesWarning,
+                stacklevel=stacklevel + 1,
+            )
+            return

@@ -45,7 +45,6 @@ from __future__ import annotations
 import contextlib
 import inspect
 import os
-import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any, Self
 
@@ -69,7 +68,6 @@ from ctxmem.encoding import (
 )
 from ctxmem.exceptions import (
     EmptyMemoryError,
-    IndistinguishablePlacesWarning,
     NotFittedError,
     StoreError,
     ValidationError,
@@ -96,7 +94,7 @@ from ctxmem.runtime.log import (
     materialized,
     path_text,
 )
-from ctxmem.runtime.places import PlaceEditing
+from ctxmem.runtime.places import PlaceEditing, warn_if_indistinguishable
 from ctxmem.stcm import WINDOW_KINDS, Observation, ShortTermMemory, WindowKind
 from ctxmem.sustain import SustainParams
 
@@ -466,36 +464,7 @@ class GroceryReminder(PlaceEditing, DatabaseAccess):
             self._learn()
         else:
             self._journal.record("learn", None, self._learn, lambda _: {})
-        self._warn_indistinguishable()
-
-    def _warn_indistinguishable(self) -> None:
-        """Warn of two places taught with an identical view, when SUSTAIN recruited more than
-        two clusters per taught view of one of them (see :meth:`learn_contexts`)."""
-        where: dict[bytes, str] = {}
-        for context in self.ltcm.contexts:
-            for lv in self.ltcm.examples(context):
-                if not lv.any():  # empty views are taught on purpose (allow_empty)
-                    continue
-                other = where.setdefault(lv.tobytes(), context)
-                if other == context:
-                    continue
-                items = ", ".join(self.vocabulary.labels[j] for j in np.flatnonzero(lv > 0))
-                clusters = self.ltcm.cluster_contexts_
-                n = {c: clusters.count(c) for c in (other, context)}
-                views = self.ltcm.n_examples()
-                if all(n[c] <= 2 * views[c] for c in n):
-                    continue  # a view or two alike by chance: no run of recruitments
-                warnings.warn(
-                    f"The places {other!r} and {context!r} were taught with identical views "
-                    f"({items}): SUSTAIN cannot tell them apart by what they "
-                    f"hold, so it recruited a cluster at each such view ({n[other]} for "
-                    f"{other!r}, {n[context]} for {context!r}). The list is made as usual, "
-                    "more slowly; teach each place with what sets it apart, or leave it so "
-                    "if they really hold the same things.",
-                    IndistinguishablePlacesWarning,
-                    stacklevel=3,
-                )
-                return
+        warn_if_indistinguishable(self.ltcm, stacklevel=2)
 
     def _learn(self) -> None:
         owner = "GroceryReminder.learn_contexts"
