@@ -10,22 +10,11 @@ numpy alone.
 
 from __future__ import annotations
 
-from ctxmem.robot import fetch_adapter
+from ctxmem.robot import fetch_adapter, runtime
 from ctxmem.robot.clock import DEFAULT_DAY_CHANGE, Clock, catch_up, system_timezone
 from ctxmem.robot.driver import DRIVER_SUFFIX, DriverLock, driver_lock_path
 from ctxmem.robot.fetch_adapter import *  # noqa: F403  # the patrol loop and its protocols
-from ctxmem.robot.runtime import (
-    PatrolSchedule,
-    PatrolService,
-    RobotConnection,
-    RoundRecord,
-    available_robots,
-    connect_robot,
-    database_clock,
-    keep_clock,
-    patrol_now,
-    register_robot,
-)
+from ctxmem.robot.runtime import *  # noqa: F403  # the connection, schedule and service
 
 __all__: list[str] = [
     # logical days from the wall clock
@@ -38,16 +27,7 @@ __all__: list[str] = [
     "DriverLock",
     "driver_lock_path",
     # the robot's connection, its schedule and the patrol service
-    "PatrolSchedule",
-    "PatrolService",
-    "RobotConnection",
-    "RoundRecord",
-    "available_robots",
-    "connect_robot",
-    "database_clock",
-    "keep_clock",
-    "patrol_now",
-    "register_robot",
+    *runtime.__all__,
     # the patrol loop every robot shares, and what it needs of a robot
     *fetch_adapter.__all__,
 ]
