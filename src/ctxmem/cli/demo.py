@@ -20,9 +20,11 @@ from ctxmem.cli.options import (
 
 __all__ = ["demo_command", "register"]
 
-ARMS: tuple[tuple[str, str, str], ...] = (
-    ("paper's rule, random patrol", "product", "random"),
-    ("ctxmem: probabilistic, active", "probabilistic", "active"),
+#: The summary's arms: (label, reasoner, patrol, check_within). The paper's system lists every
+#: item its rule reports (check_within 0); ctxmem's keeps the items not checked recently apart.
+ARMS: tuple[tuple[str, str, str, int | None], ...] = (
+    ("paper's rule, random patrol", "product", "random", 0),
+    ("ctxmem: probabilistic, active", "probabilistic", "active", None),
 )
 
 
@@ -64,25 +66,29 @@ def demo_command(args: argparse.Namespace) -> int:
     color = use_color(sys.stdout)
     runs = {}
     for exp in (1, 2, 3):
-        result = run_experiment(exp, seed=args.seed)
+        result = run_experiment(exp, seed=args.seed, check_within=0)  # the paper's system
         runs[exp] = result
         print(format_run(result, color=color))
         print()
     comparisons = {}
     if args.seeds:
         for exp in (1, 2, 3):
-            comparisons[exp] = compare(
-                exp,
-                range(args.seeds),
-                [(r, p) for _, r, p in ARMS],
-                workers=args.workers,
-                progress=ProgressBar(f"experiment {exp}, {args.seeds} seeds"),
-            )
+            comparisons[exp] = [
+                compare(
+                    exp,
+                    range(args.seeds),
+                    [(r, p)],
+                    workers=args.workers,
+                    progress=ProgressBar(f"experiment {exp}, {args.seeds} seeds"),
+                    check_within=within,
+                ).arms[0]
+                for _, r, p, within in ARMS
+            ]
 
     print("Summary: F1 and false alarms per week (the list handed over after day 6 of each week)")
     head = ["experiment", "paper (one run)", f"paper's rule, seed {args.seed}"]
     if comparisons:
-        head += [f"{label}, mean of {args.seeds} seeds" for label, _, _ in ARMS]
+        head += [f"{label}, mean of {args.seeds} seeds" for label, *_ in ARMS]
     rows = []
     for exp, result in runs.items():
         paper = PAPER_RESULTS[result.scenario.name]
@@ -94,7 +100,7 @@ def demo_command(args: argparse.Namespace) -> int:
             f"F1 {result.totals.f1:.2f}, {result.totals.false_alarms_per_week:.2f}/week",
         ]
         if comparisons:
-            for arm in comparisons[exp].arms:
+            for arm in comparisons[exp]:
                 t = arm.summary.total
                 row.append(f"F1 {t['f1'].mean:.2f}, {t['false_alarms_per_week'].mean:.2f}/week")
         rows.append(row)
@@ -103,7 +109,7 @@ def demo_command(args: argparse.Namespace) -> int:
         print(" | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
     print()
     print(
-        "More: ctxmem simulate --experiment 1 --seeds 0:100; ctxmem compare --experiment 2 "
-        "--patrols random,active; docs/ in the repository."
+        "More: ctxmem simulate --experiment 1 --seeds 0:100 --check-within 0; "
+        "ctxmem compare --experiment 2 --patrols random,active; docs/ in the repository."
     )
     return 0
