@@ -108,6 +108,21 @@ def script() -> list[Event]:
     return events
 
 
+def kitchen_frames(events: Sequence[Event], day: int) -> list[datetime]:
+    """The stamps of the frames of the ``day``-th kitchen stay (from 0) taken after it
+    settled: those between its context message and the next one, but the first."""
+    stays: list[list[datetime]] = []
+    inside = False
+    for t, kind, value in events:
+        if kind == "context":
+            inside = value == "kitchen"
+            if inside:
+                stays.append([])
+        elif inside:
+            stays[-1].append(t)
+    return stays[day][1:]  # the first frame of a stay is taken before the camera settled
+
+
 def image_msg(typestore: Any, t: datetime, labels: Sequence[str], encoding: str, pad: int) -> Any:
     types = typestore.types
     rgb = render(labels)
@@ -492,8 +507,11 @@ def test_a_stay_whose_every_frame_fails_is_counted_and_skipped(
 def test_a_frame_the_perceiver_fails_on_is_followed_by_the_stays_next(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    bag = write_bag(tmp_path / "run.bag", script())
-    first = {T0 + timedelta(days=d, seconds=1.5) for d in range(5)}  # each kitchen stay's first
+    events = script()
+    bag = write_bag(tmp_path / "run.bag", events)
+    # each kitchen stay's settled frames, in order: the perceiver fails on the first of each
+    settled = [kitchen_frames(events, day) for day in range(5)]
+    first = {frames[0] for frames in settled}
 
     def fails_first(frame: Frame) -> list[Detection]:
         if frame.timestamp in first:
@@ -505,7 +523,7 @@ def test_a_frame_the_perceiver_fails_on_is_followed_by_the_stays_next(
         report = replay_bag(bag, r, fails_first, clock=clock(), context_topic=CONTEXT)
     kitchen = [v for v in report.visits if v.context == "kitchen"]
     # each kitchen stay is observed from its second frame, as the live loop tries the next one
-    assert [v.time for v in kitchen] == [T0 + timedelta(days=d, seconds=2) for d in range(5)]
+    assert [v.time for v in kitchen] == [frames[1] for frames in settled]
     assert [v.frames for v in kitchen] == [1] * 5
     assert [sorted(d.label for d in v.view) for v in kitchen] == [["apple", "milk"]] + [
         ["apple"]
