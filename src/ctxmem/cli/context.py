@@ -12,7 +12,13 @@ from __future__ import annotations
 import json
 from typing import TYPE_CHECKING, Any
 
-from ctxmem.cli.options import add_command, add_int, add_json, existing_database
+from ctxmem.cli.options import (
+    add_command,
+    add_command_group,
+    add_int,
+    add_json,
+    existing_database,
+)
 from ctxmem.exceptions import ValidationError
 
 if TYPE_CHECKING:
@@ -23,13 +29,18 @@ __all__ = ["register"]
 
 def register(subparsers: Any) -> None:
     """Add ``ctxmem context`` and its sub-commands to the ``ctxmem`` parser."""
-    context = add_command(subparsers, "context", _cmd_usage)
-    actions = context.add_subparsers(
+    actions = add_command_group(
+        subparsers,
+        "context",
+        "show, forget or rename a taught place, or drop one of its views",
+        "List the taught views of a place, forget a place, rename one, or drop one taught "
+        "view: a mistaken place or view is undone. Each change is recorded in the database; a "
+        "learned memory learns again at once, keeping what the reasoner believes of the items "
+        "still taught.",
+        "an action",
         dest="context_command",
         metavar="{views,forget,rename,drop-view}",
-        parser_class=type(context),
     )
-    actions.required = True
 
     views = add_command(actions, "views", _cmd_views)
     _database_and_place(views)
@@ -78,16 +89,6 @@ def _place(reminder: GroceryReminder, name: str) -> str:
         raise UnknownContextError(
             f"NAME must be a place taught in {reminder.path} ({taught}). Got {name!r} instead{hint}"
         ) from None
-
-
-def _cmd_usage(args: Any) -> int:  # argparse asks for an action before this could run
-    """Show, forget or rename a taught place, or drop one of its views.
-
-    List the taught views of a place, forget a place, rename one, or drop one taught view: a
-    mistaken place or view is undone. Each change is recorded in the database; a learned memory
-    learns again at once, keeping what the reasoner believes of the items still taught.
-    """
-    return 2
 
 
 def _cmd_views(args: Any) -> int:

@@ -51,6 +51,7 @@ __all__ = [
     "add_choice",
     "add_clock",
     "add_command",
+    "add_command_group",
     "add_database",
     "add_int",
     "add_json",
@@ -395,6 +396,33 @@ def add_command(
     parser = subparsers.add_parser(name, **kw)
     parser.set_defaults(func=func)
     return parser
+
+
+def add_command_group(
+    subparsers: Any,
+    name: str,
+    help_text: str,
+    description: str,
+    what: str,
+    *,
+    dest: str = "bench_command",
+    metavar: str = "BENCHMARK",
+) -> Any:
+    """The parser of ``ctxmem NAME``, whose sub-commands are its actions; returns their group.
+
+    ``dest`` names the action in the parsed arguments, by which :mod:`ctxmem.cli.command`
+    names the command in its error lines ("ctxmem fit shj: error:"); ``ctxmem NAME`` alone
+    is an error asking for ``what``.
+    """
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        name, help=help_text, description=description
+    )
+
+    def nothing_asked(_args: argparse.Namespace) -> int:
+        parser.error(f"give {what} (ctxmem {name} --help lists them)")
+
+    parser.set_defaults(func=nothing_asked)
+    return parser.add_subparsers(dest=dest, metavar=metavar)
 
 
 def _command_texts(doc: str) -> tuple[str, str]:

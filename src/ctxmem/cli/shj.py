@@ -13,7 +13,7 @@ import math
 from typing import Any
 
 from ctxmem.bench import MAX_SUBJECTS, run_shj
-from ctxmem.cli.options import BadValue, add_choice, add_command, add_int
+from ctxmem.cli.options import BadValue, add_choice, add_command, add_command_group, add_int
 from ctxmem.fit import (
     DEFAULT_BOUNDS,
     DEFAULT_MAXITER,
@@ -52,26 +52,9 @@ def _cmd_shj(args: argparse.Namespace) -> int:
     return 0
 
 
-def _benchmarks(subparsers: Any, name: str, help_text: str, description: str, what: str) -> Any:
-    """The parser of ``ctxmem NAME``, whose sub-commands are benchmarks; returns their group.
-
-    Their ``dest`` is ``bench_command``: the benchmark (run, or whose data is fitted) by which
-    :mod:`ctxmem.cli.command` names the command in its error lines ("ctxmem fit shj: error:").
-    """
-    parser: argparse.ArgumentParser = subparsers.add_parser(
-        name, help=help_text, description=description
-    )
-
-    def no_benchmark(_args: argparse.Namespace) -> int:
-        parser.error(f"give {what} (ctxmem {name} --help lists them)")
-
-    parser.set_defaults(func=no_benchmark)
-    return parser.add_subparsers(dest="bench_command", metavar="BENCHMARK")
-
-
 def _register_bench(subparsers: Any) -> None:
     """Add ``ctxmem bench`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    sub = _benchmarks(
+    sub = add_command_group(
         subparsers, "bench", "model benchmarks", "Benchmarks of ctxmem's models.", "a benchmark"
     )
     shj = add_command(sub, "shj", _cmd_shj)
@@ -165,7 +148,7 @@ def _cmd_fit_shj(args: argparse.Namespace) -> int:
 
 def _register_fit(subparsers: Any) -> None:
     """Add ``ctxmem fit`` (with its ``shj`` sub-command) to the ``ctxmem`` parser."""
-    sub = _benchmarks(
+    sub = add_command_group(
         subparsers,
         "fit",
         "fit model parameters to human data",

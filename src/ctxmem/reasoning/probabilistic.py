@@ -206,14 +206,8 @@ class ProbabilisticReasoner:
             (i, old_label[label]) for i, label in enumerate(self.labels_) if label in old_label
         ]
         ctx = [(c, old_ctx[name]) for c, name in enumerate(self.contexts_) if name in old_ctx]
-        new_i, old_i = (
-            (np.array(x, dtype=np.intp) for x in zip(*items, strict=True))
-            if items
-            else (
-                np.zeros(0, dtype=np.intp),
-                np.zeros(0, dtype=np.intp),
-            )
-        )
+        new_i = np.array([i for i, _ in items], dtype=np.intp)
+        old_i = np.array([j for _, j in items], dtype=np.intp)
         new_c = np.array([c for c, _ in ctx], dtype=np.intp)
         old_c = np.array([k for _, k in ctx], dtype=np.intp)
         fresh_c = np.setdiff1d(np.arange(len(self.contexts_)), new_c)
@@ -226,12 +220,11 @@ class ProbabilisticReasoner:
             self._moved_to[new_c] = old["moved_to"][old_c]
         self._online_false[:, new_i] = old["online_false"][:, old_i]
         self.p_detect_, self.p_false_, self.p_item_ = self._rates()
-        index = dict(ctx)
-        inverse = {k: c for c, k in index.items()}
+        now_at = {k: c for c, k in ctx}  # an old context's index in this binding
         self._day_views = [
-            (inverse[k], _moved_rows(detected, old_i, new_i, len(self.labels_)))
+            (now_at[k], _moved_rows(detected, old_i, new_i, len(self.labels_)))
             for k, detected in old["day_views"]
-            if k in inverse
+            if k in now_at
         ]
 
         # beliefs: items whose expected location held
